@@ -1,0 +1,5 @@
+import sys
+
+from hoopjax.cli import main
+
+sys.exit(main())

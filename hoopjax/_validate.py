@@ -1,0 +1,34 @@
+"""Boundary checks shared by every public entry point (ValueError, precise message)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hoopjax._pytree import is_concrete
+
+
+def describe(value: np.ndarray) -> str:
+    if value.ndim == 0:
+        return f"{float(value):g}"
+    return f"values in [{np.nanmin(value):g}, {np.nanmax(value):g}] ({value.size} of them)"
+
+
+def require_finite(name: str, value) -> np.ndarray | None:
+    """The value as a float array, or ValueError if any element is NaN or infinite.
+
+    Returns None (and checks nothing) for traced values.
+    """
+    if not is_concrete(value):
+        return None
+    array = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {describe(array)}")
+    return array
+
+
+def require_positive(name: str, value) -> np.ndarray | None:
+    """As :func:`require_finite`, and every element must be > 0."""
+    array = require_finite(name, value)
+    if array is not None and not np.all(array > 0):
+        raise ValueError(f"{name} must be positive, got {describe(array)}")
+    return array

@@ -1,0 +1,187 @@
+"""The ``hoopjax`` command line: thin wrappers around the library.
+
+Bad input ends with one line on stderr and exit status 2; warnings are one
+line each. Every subcommand defaults to the paper's settings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import pathlib
+import sys
+import warnings
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported as one line, exit status 2."""
+
+    def __init__(self, message: str, prog: str | None = None):
+        super().__init__(message)
+        self.prog = prog
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, not usage + message
+        raise UsageError(message, prog=self.prog)
+
+
+def parse_floats(text: str, count: int, what: str) -> list[float]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != count:
+        raise UsageError(f"{what} needs {count} comma-separated numbers, got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise UsageError(f"{what} needs {count} comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise UsageError(f"{what} must be finite, got {text!r}")
+    return values
+
+
+def parse_gains(text: str):
+    from hoopjax.control.pid import Gains
+
+    kp, kd, ki = parse_floats(text, 3, "--gains kp,kd,ki")
+    return Gains(kp=kp, kd=kd, ki=ki)
+
+
+def parse_plant(text: str | None) -> dict:
+    from hoopjax.model.params import PARAM_FIELDS
+
+    if not text:
+        return {}
+    overrides = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UsageError(f"--plant takes name=value pairs separated by commas, got {item!r}")
+        if key not in PARAM_FIELDS:
+            raise UsageError(f"--plant: unknown parameter {key!r}; known: {', '.join(PARAM_FIELDS)}")
+        try:
+            overrides[key] = float(value)
+        except ValueError:
+            raise UsageError(f"--plant: {key} needs a number, got {value.strip()!r}") from None
+    return overrides
+
+
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--beta-deg", type=float, default=20.0, help="incline angle in degrees (default 20)")
+    p.add_argument("--plant", default=None, help="override true-plant parameters: m_h=..,I_h=..,r=..")
+    p.add_argument("--plant-scale", type=float, default=1.5, help="multiply m_h, I_h, m_a, I_a (default 1.5)")
+    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum")
+    p.add_argument("--gains", default="16,7,4", help="kp,kd,ki (default 16,7,4)")
+    p.add_argument("--T", type=float, default=30.0, help="horizon in seconds (default 30)")
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step in seconds (default 0.001)")
+    p.add_argument("--x64", action="store_true", help="compute in float64")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hoopjax", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("simulate", help="simulate one closed-loop scenario and save it as .npz")
+    p.add_argument(
+        "--scenario", choices=("fixed_point", "linear_velocity", "sinusoidal"), default="fixed_point"
+    )
+    _add_scenario_options(p)
+    p.add_argument("--out", required=True, help="output .npz file")
+    p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("reproduce", help="the paper's three scenarios: figures and summary.json")
+    _add_scenario_options(p)
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(run=cmd_reproduce)
+    return parser
+
+
+def _scenario_kwargs(args) -> dict:
+    return dict(
+        beta_deg=args.beta_deg,
+        plant_overrides=parse_plant(args.plant),
+        plant_scale=args.plant_scale,
+        actuator=args.actuator,
+        gains=parse_gains(args.gains),
+        T=args.T,
+        dt=args.dt,
+    )
+
+
+def _dtype(args):
+    if args.x64:
+        import jax
+
+        jax.config.update("jax_enable_x64", True)
+        return "float64"
+    return None
+
+
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from hoopjax.scenarios import paper_scenario, to_npz_dict
+    from hoopjax.simulation.trajectory import STATUS_NAMES
+
+    out = pathlib.Path(args.out)
+    if out.suffix != ".npz":
+        raise UsageError(f"--out must name a .npz file, got {args.out!r}")
+    dtype = _dtype(args)
+    scenario = paper_scenario(args.scenario, **_scenario_kwargs(args))
+    trajectory = scenario.run(dtype=dtype)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(out, **to_npz_dict(trajectory))
+    status = int(trajectory.metrics.status)
+    if status:
+        when = float(trajectory.metrics.failure_time)
+        _warn(f"rollout stopped at t = {when:g} s ({STATUS_NAMES[status]}); states after it are frozen")
+    print(f"wrote {out} ({trajectory.t.shape[0]} samples)")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    import json
+
+    from hoopjax.reproduce import reproduce
+    from hoopjax.scenarios import SCENARIOS, paper_scenario
+
+    dtype = _dtype(args)
+    kwargs = _scenario_kwargs(args)
+    scenarios = {name: paper_scenario(name, **kwargs) for name in SCENARIOS}
+    summary = reproduce(args.out, scenarios=scenarios, dtype=dtype)
+    print(json.dumps(summary, indent=2))
+    print(f"wrote figures and summary.json to {args.out}")
+    return 0
+
+
+def _warn(message: str) -> None:
+    print(f"hoopjax: warning: {message}", file=sys.stderr)
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    command = "hoopjax"
+    try:
+        args = parser.parse_args(argv)
+        command = f"hoopjax {args.command}"
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with contextlib.suppress(BrokenPipeError):
+                code = args.run(args)
+        for message in dict.fromkeys(str(w.message).splitlines()[0] for w in caught):
+            _warn(message)
+        return code
+    except (UsageError, ValueError) as exc:
+        command = getattr(exc, "prog", None) or command
+        print(f"{command}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,113 @@
+"""The paper's simulation scenarios (Section V) as ready-made closed loops.
+
+Defaults: initial state (-2, -0.1, 0, 0.1, 0), gains (16, 7, 4), incline
+20 deg, plant masses and inertias 1.5 x nominal (the paper's "50% different";
+r and l exact), 30 s. The controller always uses the actuator preset's
+nominal parameters.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax.control.pid import Controller, Gains
+from hoopjax.control.references import SCENARIO_REFERENCES
+from hoopjax.model.params import PARAM_FIELDS, preset
+from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, State
+from hoopjax.simulation.trajectory import Trajectory, simulate
+
+SCENARIOS = tuple(SCENARIO_REFERENCES)
+PAPER_BETA_DEG = 20.0
+PAPER_PLANT_SCALE = 1.5
+PAPER_T = 30.0
+PAPER_DT = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A closed loop plus its initial state and horizon."""
+
+    name: str
+    system: ClosedLoop
+    x0: State
+    T: float
+    dt: float
+
+    def run(self, dtype=None) -> Trajectory:
+        s = self.system
+        return simulate(
+            s.plant, s.controller, s.reference, s.beta, self.x0, T=self.T, dt=self.dt, dtype=dtype
+        )
+
+
+def paper_scenario(
+    name: str = "fixed_point",
+    *,
+    beta_deg: float = PAPER_BETA_DEG,
+    plant_overrides: dict | None = None,
+    plant_scale: float = PAPER_PLANT_SCALE,
+    actuator: str = "pendulum",
+    gains: Gains | None = None,
+    T: float = PAPER_T,
+    dt: float = PAPER_DT,
+    x0: State = PAPER_INITIAL_STATE,
+) -> Scenario:
+    """One of the paper's scenarios, with any of its settings changed.
+
+    The true plant is the preset with ``plant_overrides`` applied, then masses
+    and inertias multiplied by ``plant_scale``.
+    """
+    if name not in SCENARIO_REFERENCES:
+        raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {name!r}")
+    nominal = preset(actuator)
+    overrides = dict(plant_overrides or {})
+    unknown = sorted(set(overrides) - set(PARAM_FIELDS))
+    if unknown:
+        raise ValueError(f"unknown plant parameter {unknown[0]!r}; known: {', '.join(PARAM_FIELDS)}")
+    if not math.isfinite(plant_scale) or plant_scale <= 0:
+        raise ValueError(f"plant scale must be positive and finite, got {plant_scale:g}")
+    if not math.isfinite(beta_deg) or abs(beta_deg) >= 90:
+        raise ValueError(f"|beta| must be below 90 degrees, got {beta_deg:g}")
+    plant = nominal.replace(**overrides).scaled(plant_scale)
+    system = ClosedLoop(
+        plant=plant,
+        controller=Controller(gains=gains or Gains(), nominal=nominal),
+        reference=SCENARIO_REFERENCES[name](),
+        beta=math.radians(beta_deg),
+    )
+    return Scenario(name=name, system=system, x0=x0, T=T, dt=dt)
+
+
+def omega_error(system: ClosedLoop, trajectory: Trajectory):
+    """omega_e(t) = omega - omega_ref with omega_ref = -o_ref_dot / r_nominal."""
+    _, o_ref_dot, _ = jax.vmap(system.reference.derivatives)(trajectory.t)
+    return trajectory.states.omega + o_ref_dot / system.controller.nominal.r
+
+
+def summarize(trajectory: Trajectory, T: float) -> dict:
+    """The figures of merit written to summary.json (plain floats; None if never settled)."""
+    m = jax.tree_util.tree_map(np.asarray, trajectory.metrics)
+    settling = float(m.settling_time)
+    return {
+        "peak_position": float(m.peak_position),
+        "peak_time": float(m.peak_time),
+        "settling_time_2pct": settling if math.isfinite(settling) else None,
+        "final_abs_error": float(m.final_abs_error),
+        "rms_error": float(np.sqrt(m.ise / T)),
+        "max_abs_omega_a": float(m.max_abs_omega_a),
+        "max_abs_tau": float(m.max_abs_tau),
+        "status": int(m.status),
+    }
+
+
+def to_npz_dict(trajectory: Trajectory) -> dict:
+    """The 1-D arrays written by ``hoopjax simulate --out FILE.npz``."""
+    out = {"t": trajectory.t}
+    out.update(trajectory.states._asdict())
+    out.update(o_ref=trajectory.o_ref, tau=trajectory.tau, tau_u=trajectory.tau_u)
+    return {key: np.asarray(jnp.asarray(value)) for key, value in out.items()}

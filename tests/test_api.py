@@ -1,0 +1,142 @@
+"""The public API: jit, vmap, grad, no recompilation, dtypes, failure isolation."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import hoopjax as hj
+from hoopjax._pytree import stack
+from hoopjax.simulation import STATUS_NONFINITE, STATUS_OK, STATUS_SPEED, ClosedLoop, State, rollout
+from hoopjax.simulation import trajectory as rollout_module
+
+F64 = jnp.float64
+X0 = State(*(jnp.asarray(v, F64) for v in hj.PAPER_INITIAL_STATE))
+
+
+def system(kp=16.0, kd=7.0, ki=4.0, scale=1.5, beta_deg=20.0, reference=None):
+    nominal = hj.pendulum()
+    return jax.tree_util.tree_map(
+        lambda x: jnp.asarray(x, F64),
+        ClosedLoop(
+            plant=nominal.scaled(scale),
+            controller=hj.Controller(hj.Gains(kp, kd, ki), nominal),
+            reference=reference or hj.fixed_point(),
+            beta=np.radians(beta_deg),
+        ),
+    )
+
+
+run_metrics = jax.jit(
+    lambda s, dt, limit: rollout(s, X0, dt, n_steps=300, record=False, omega_a_limit=limit)[1]
+)
+
+
+def test_make_step_is_pure_jittable_and_compiles_once():
+    nominal = hj.pendulum()
+    step = jax.jit(
+        hj.make_step(nominal.scaled(1.5), hj.Controller(hj.Gains(), nominal), hj.fixed_point(), 0.3, 1e-3)
+    )
+    s1 = step(X0, 0.0)
+    s2 = step(s1, 1e-3)
+    assert step._cache_size() == 1
+    assert isinstance(s2, State) and float(s2.o) != float(X0.o)
+    # Pure: the same input gives the same output.
+    np.testing.assert_array_equal(np.asarray(step(X0, 0.0).omega_a), np.asarray(s1.omega_a))
+
+
+def test_make_step_vmaps_over_gains_and_differentiates():
+    nominal = hj.pendulum()
+
+    def one_step(kp):
+        controller = hj.Controller(hj.Gains(kp, 7.0, 4.0), nominal)
+        return hj.make_step(nominal, controller, hj.fixed_point(), 0.0, 1e-2)(X0, 0.0).omega
+
+    kps = jnp.array([8.0, 16.0, 32.0], F64)
+    batched = jax.vmap(one_step)(kps)
+    looped = jnp.stack([one_step(k) for k in kps])
+    np.testing.assert_allclose(batched, looped, rtol=1e-14)
+    h = 1e-5
+    fd = (one_step(16.0 + h) - one_step(16.0 - h)) / (2 * h)
+    assert float(jax.grad(one_step)(16.0)) == pytest.approx(float(fd), rel=1e-7)
+
+
+def test_vmap_equals_python_loop():
+    betas = np.radians([-20.0, -5.0, 0.0, 10.0, 20.0])
+    scales = np.array([0.6, 0.9, 1.0, 1.2, 1.5])
+    batch = stack([system(scale=s, beta_deg=np.degrees(b)) for s, b in zip(scales, betas, strict=True)])
+    batched = jax.vmap(run_metrics, in_axes=(0, None, None))(batch, 0.01, 100.0)
+    for i, (s, b) in enumerate(zip(scales, betas, strict=True)):
+        single = run_metrics(system(scale=s, beta_deg=np.degrees(b)), 0.01, 100.0)
+        for name, value in single._asdict().items():
+            np.testing.assert_allclose(getattr(batched, name)[i], value, rtol=1e-12, err_msg=name)
+
+
+def test_simulate_does_not_recompile_for_new_values():
+    nominal = hj.pendulum()
+    ref = hj.fixed_point()
+    kwargs = dict(T=0.5, dt=0.01, dtype="float64")
+    hj.simulate(nominal, hj.Controller(hj.Gains(), nominal), ref, 0.1, **kwargs)
+    before = rollout_module._rollout_jit._cache_size()
+    tr = hj.simulate(
+        nominal.scaled(1.3),
+        hj.Controller(hj.Gains(10.0, 5.0, 1.0), nominal),
+        ref,
+        -0.2,
+        X0._replace(o=0.5),
+        **kwargs,
+    )
+    assert rollout_module._rollout_jit._cache_size() == before
+    assert tr.t.shape == (51,) and float(tr.t[0]) == 0.0 and float(tr.t[-1]) == pytest.approx(0.5)
+
+
+def test_float32_by_default_and_float64_on_request():
+    nominal = hj.pendulum()
+    args = (nominal, hj.Controller(hj.Gains(), nominal), hj.fixed_point(), 0.0)
+    assert hj.simulate(*args, T=0.05, dt=0.01).states.o.dtype == jnp.float32
+    assert hj.simulate(*args, T=0.05, dt=0.01, dtype="float64").states.o.dtype == jnp.float64
+    with pytest.raises(ValueError, match="floating"):
+        hj.simulate(*args, T=0.05, dt=0.01, dtype="int32")
+
+
+def test_gradient_of_rollout_cost_matches_finite_differences():
+    def cost(gains):
+        s = system(*gains, scale=1.5, beta_deg=20.0, reference=hj.sinusoidal())
+        return rollout(s, X0, 0.01, n_steps=300, record=False)[1].ise
+
+    gains = jnp.array([16.0, 7.0, 4.0], F64)
+    grad = np.asarray(jax.jit(jax.grad(cost))(gains))
+    fd = []
+    for i in range(3):
+        h = 1e-5 * float(gains[i])
+        e = jnp.zeros(3, F64).at[i].set(h)
+        fd.append((float(cost(gains + e)) - float(cost(gains - e))) / (2 * h))
+    np.testing.assert_allclose(grad, fd, rtol=1e-6)
+    assert np.all(np.abs(grad) > 1e-6)
+
+
+def test_failed_rollouts_are_frozen_and_isolated():
+    """One rollout beyond the equilibrium incline, one with a NaN gain: neither touches the others."""
+    members = [
+        system(),
+        system(beta_deg=60.0),  # above the 36 deg limit: the hoop cannot be held, omega_a runs away
+        system(kd=float("nan")),
+        system(scale=1.0),
+    ]
+    batch = stack(members)
+    limit = 100.0
+    batched = jax.vmap(lambda s: rollout(s, X0, 0.01, n_steps=1500, record=True, omega_a_limit=limit))(batch)
+    trajectory, metrics = batched
+    assert list(np.asarray(metrics.status)) == [STATUS_OK, STATUS_SPEED, STATUS_NONFINITE, STATUS_OK]
+    for leaf in jax.tree_util.tree_leaves(trajectory.states):
+        assert np.all(np.isfinite(np.asarray(leaf)))
+    assert np.all(np.abs(np.asarray(trajectory.states.omega_a)) <= limit)
+    # Frozen: after the failure time the diverged rollout's state does not move.
+    i_fail = round(float(metrics.failure_time[1]) / 0.01)
+    assert 0 < i_fail < 1500
+    np.testing.assert_array_equal(
+        np.asarray(trajectory.states.o[1, i_fail:]), float(trajectory.states.o[1, -1])
+    )
+    for i in (0, 3):
+        single = rollout(members[i], X0, 0.01, n_steps=1500, record=False, omega_a_limit=limit)[1]
+        np.testing.assert_allclose(metrics.ise[i], single.ise, rtol=1e-12)

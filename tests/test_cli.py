@@ -1,0 +1,137 @@
+"""The command line: outputs, and one-line errors with exit status 2 for every bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hoopjax.cli import main
+
+NPZ_KEYS = {"t", "o", "omega", "theta_a", "omega_a", "o_int", "o_ref", "tau", "tau_u"}
+SUMMARY_KEYS = {
+    "peak_position",
+    "peak_time",
+    "settling_time_2pct",
+    "final_abs_error",
+    "rms_error",
+    "max_abs_omega_a",
+    "max_abs_tau",
+}
+
+
+def test_simulate_writes_npz(tmp_path, capsys):
+    out = tmp_path / "run.npz"
+    assert (
+        main(["simulate", "--scenario", "sinusoidal", "--T", "0.5", "--dt", "0.01", "--out", str(out)]) == 0
+    )
+    data = np.load(out)
+    assert set(data.files) == NPZ_KEYS
+    for key in NPZ_KEYS:
+        assert data[key].shape == (51,), key
+    assert data["t"][0] == 0.0 and data["t"][-1] == pytest.approx(0.5)
+    assert data["o"][0] == pytest.approx(-2.0) and data["omega_a"][0] == pytest.approx(0.1)
+    np.testing.assert_allclose(data["o_ref"], np.sin(0.2 * data["t"]), atol=1e-6)
+    assert data["o"].dtype == np.float32
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_simulate_x64_and_overrides(tmp_path):
+    out = tmp_path / "run.npz"
+    argv = [
+        "simulate",
+        "--x64",
+        "--T",
+        "0.2",
+        "--dt",
+        "0.01",
+        "--plant",
+        "m_h=2,l=0.12",
+        "--plant-scale",
+        "1",
+    ]
+    assert (
+        main([*argv, "--actuator", "cart", "--gains", "10,5,1", "--beta-deg", "-10", "--out", str(out)]) == 0
+    )
+    assert np.load(out)["o"].dtype == np.float64
+
+
+def test_reproduce_writes_figures_and_summary(tmp_path):
+    assert main(["reproduce", "--T", "1", "--dt", "0.01", "--out", str(tmp_path)]) == 0
+    for name in ("position", "position_error", "omega_error", "omega_a"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary) == {"fixed_point", "linear_velocity", "sinusoidal"}
+    for row in summary.values():
+        assert SUMMARY_KEYS <= set(row)
+        assert row["max_abs_tau"] > 0
+
+
+BAD = [
+    (["--plant", "m_h=-1"], "m_h must be positive"),
+    (["--plant", "m_h=nan"], "m_h must be finite"),
+    (["--plant", "I_h=0"], "I_h must be positive"),
+    (["--plant", "I_a=inf"], "I_a must be finite"),
+    (["--plant", "r=-0.1"], "r must be positive"),
+    (["--plant", "l=0"], "l must be positive"),
+    (["--plant", "m_a=0"], "m_a must be positive"),
+    (["--actuator", "cart", "--plant", "l=0.18"], "l < r"),
+    (["--dt", "0"], "dt must be positive"),
+    (["--dt", "-0.01"], "dt must be positive"),
+    (["--T", "0"], "T must be positive"),
+    (["--T", "nan"], "T must be finite"),
+    (["--beta-deg", "90"], "below 90 degrees"),
+    (["--beta-deg", "-120"], "below 90 degrees"),
+    (["--plant", "m_h"], "name=value"),
+    (["--plant", "mass=2"], "unknown parameter"),
+    (["--plant", "m_h=heavy"], "needs a number"),
+    (["--plant-scale", "0"], "plant scale must be positive"),
+    (["--gains", "1,2"], "3 comma-separated"),
+    (["--gains", "a,b,c"], "3 comma-separated"),
+    (["--gains", "1,2,nan"], "finite"),
+    (["--gains=-1,7,4"], "kp must be positive"),
+    (["--beta-deg", "abc"], "invalid float"),
+    (["--actuator", "wheel"], "invalid choice"),
+]
+
+
+@pytest.mark.parametrize("extra,message", BAD, ids=[" ".join(b[0]) for b in BAD])
+def test_bad_input_is_one_line_exit_2(tmp_path, capsys, extra, message):
+    out = tmp_path / "x.npz"
+    code = main(["simulate", "--T", "0.05", "--dt", "0.01", *extra, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("hoopjax simulate: error:"), err
+    assert message in err
+    assert not out.exists()
+
+
+def test_bad_output_path_and_missing_command(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path / "x.csv")]) == 2
+    assert main([]) == 2
+    assert main(["simulate"]) == 2  # --out is required
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all("error:" in line for line in err)
+
+
+@pytest.mark.parametrize(
+    "extra,message",
+    [(["--beta-deg", "40"], "no equilibrium"), (["--plant", "I_a=0.001,l=0.17"], "changes sign")],
+)
+def test_warnings_are_one_line_and_not_errors(tmp_path, capsys, extra, message):
+    out = tmp_path / "x.npz"
+    assert main(["simulate", "--T", "0.05", "--dt", "0.01", *extra, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert message in err and err.startswith("hoopjax: warning:")
+    assert out.exists()
+
+
+def test_console_script_reports_without_traceback(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "hoopjax", "simulate", "--dt", "0", "--out", str(tmp_path / "x.npz")],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1

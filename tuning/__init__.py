@@ -1,0 +1,1 @@
+"""Gradient-based gain tuning for hoopjax (builds on hoopjax; see issue 4)."""
