@@ -74,7 +74,8 @@ def test_unforced_plant_conserves_energy(beta):
     def body(y, _):
         y, _ = rk4_step(field, y, 0.0, dt)
         o, omega, theta_a, omega_a = y
-        kinetic = lagrangian.kinetic_energy(plant, jnp.stack([-o / plant.r, theta_a]), jnp.stack([omega, omega_a]))
+        q, qdot = jnp.stack([-o / plant.r, theta_a]), jnp.stack([omega, omega_a])
+        kinetic = lagrangian.kinetic_energy(plant, q, qdot)
         return y, (lagrangian.energy(plant, beta, *y), kinetic, theta_a)
 
     _, (energies, kinetic, theta_a) = jax.lax.scan(body, y0, None, length=n)
