@@ -35,7 +35,7 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
 from hoopjax._validate import require_positive
-from hoopjax.model import dynamics
+from hoopjax.model import dynamics, trig
 from hoopjax.model.params import PlantParams, pendulum
 
 
@@ -70,7 +70,7 @@ def control(controller: Controller, o, omega, theta_a, omega_a, o_int, o_ref, o_
     o_int_dot = -o_e - dynamics.christoffel(p, theta_a) * omega_a * o_int
     tau_u = (
         -0.5 * dynamics.hoop_inertia_derivative(p, theta_a) * omega_a * omega_e
-        + dynamics.coupling(p) * jnp.sin(theta_a) * omega_a**2
+        + dynamics.coupling(p) * trig.sin(theta_a) * omega_a**2
         - dynamics.gravity_torque_hoop(p, theta_a, 0.0)
         + pid_torque(controller, theta_a, o_e, omega_e, o_int)
     )

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass, static_field
+from hoopjax.model import trig
 
 
 @pytree_dataclass
@@ -48,7 +49,7 @@ def _ramp(t, params):
 
 
 def _sine(t, params):
-    return params["offset"] + params["amplitude"] * jnp.sin(params["frequency"] * t)
+    return params["offset"] + params["amplitude"] * trig.sin(params["frequency"] * t)
 
 
 def fixed_point(position=1.0) -> Reference:

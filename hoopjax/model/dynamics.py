@@ -30,8 +30,7 @@ parameters and states.
 
 from __future__ import annotations
 
-import jax.numpy as jnp
-
+from hoopjax.model import trig
 from hoopjax.model.params import PlantParams
 
 
@@ -52,13 +51,13 @@ def coupling(p: PlantParams):
 
 def hoop_inertia(p: PlantParams, theta_a):
     """The reduced hoop inertia I(theta_a) of Section III."""
-    c = jnp.cos(theta_a)
+    c = trig.cos(theta_a)
     return p.I_h + total_mass(p) * p.r**2 - coupling(p) ** 2 / actuator_inertia(p) * c**2
 
 
 def hoop_inertia_derivative(p: PlantParams, theta_a):
     """dI/dtheta_a = (m_a r l)^2 sin(2 theta_a) / J."""
-    return coupling(p) ** 2 / actuator_inertia(p) * jnp.sin(2.0 * theta_a)
+    return coupling(p) ** 2 / actuator_inertia(p) * trig.sin(2.0 * theta_a)
 
 
 def christoffel(p: PlantParams, theta_a):
@@ -68,30 +67,30 @@ def christoffel(p: PlantParams, theta_a):
 
 def gravity_torque_hoop(p: PlantParams, theta_a, beta):
     """tau_g^omega = r M g sin(beta) - m_a^2 r l^2 g cos(theta_a) sin(theta_a + beta) / J."""
-    return p.r * total_mass(p) * p.g * jnp.sin(beta) - (
+    return p.r * total_mass(p) * p.g * trig.sin(beta) - (
         p.m_a**2 * p.r * p.l**2 * p.g / actuator_inertia(p)
-    ) * jnp.cos(theta_a) * jnp.sin(theta_a + beta)
+    ) * trig.cos(theta_a) * trig.sin(theta_a + beta)
 
 
 def gravity_torque_actuator(p: PlantParams, theta_a, beta):
     """tau_g^{omega_a} = (m_a r l cos(theta_a)/J) tau_g^omega - I(theta_a) m_a g l sin(theta_a + beta)/J."""
     J = actuator_inertia(p)
     return (
-        coupling(p) * jnp.cos(theta_a) / J * gravity_torque_hoop(p, theta_a, beta)
-        - hoop_inertia(p, theta_a) * p.m_a * p.g * p.l * jnp.sin(theta_a + beta) / J
+        coupling(p) * trig.cos(theta_a) / J * gravity_torque_hoop(p, theta_a, beta)
+        - hoop_inertia(p, theta_a) * p.m_a * p.g * p.l * trig.sin(theta_a + beta) / J
     )
 
 
 def input_map(p: PlantParams, theta_a):
     """tau_u / tau = (J - m_a r l cos(theta_a)) / J: motor torque to hoop-equation input."""
     J = actuator_inertia(p)
-    return (J - coupling(p) * jnp.cos(theta_a)) / J
+    return (J - coupling(p) * trig.cos(theta_a)) / J
 
 
 def input_gain(p: PlantParams, theta_a):
     """B(theta_a) = m_a r l cos(theta_a)/J - I(theta_a)/(J - m_a r l cos(theta_a))."""
     J = actuator_inertia(p)
-    k = coupling(p) * jnp.cos(theta_a)
+    k = coupling(p) * trig.cos(theta_a)
     return k / J - hoop_inertia(p, theta_a) / (J - k)
 
 
@@ -104,7 +103,7 @@ def accelerations(p: PlantParams, beta, theta_a, omega_a, tau):
     """
     inertia = hoop_inertia(p, theta_a)
     tau_u = input_map(p, theta_a) * tau
-    s, c = jnp.sin(theta_a), jnp.cos(theta_a)
+    s, c = trig.sin(theta_a), trig.cos(theta_a)
     k = coupling(p)
     omega_dot = (-k * s * omega_a**2 + gravity_torque_hoop(p, theta_a, beta) + tau_u) / inertia
     omega_a_dot = (
