@@ -96,7 +96,61 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_options(p)
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(run=cmd_reproduce)
+
+    p = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over the parameter/incline box")
+    p.add_argument("--gains", default="16,7,4", help="kp,kd,ki (default 16,7,4)")
+    p.add_argument("--n", type=int, default=4096, help="number of rollouts (default 4096)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--spread", type=float, default=0.5, help="m_h, I_h, m_a, I_a x U[1-s, 1+s] (default 0.5)")
+    p.add_argument("--beta-deg", type=float, default=20.0, help="beta ~ U[-B, B] degrees (default 20)")
+    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum")
+    p.add_argument("--T", type=float, default=40.0, help="horizon in seconds (default 40)")
+    p.add_argument("--dt", type=float, default=0.0025, help="RK4 step in seconds (default 0.0025)")
+    p.add_argument("--chunk", type=int, default=None, help="rollouts per chunk (default 8192 per device)")
+    p.add_argument("--x64", action="store_true", help="compute in float64")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_device_options(p)
+    p.add_argument("--out", required=True, help="output directory (summary.json, results.npz)")
+    p.set_defaults(run=cmd_sweep)
+
+    p = sub.add_parser("bench", help="time the standard 10,000-rollout workload")
+    p.add_argument("--n", type=int, default=10_000)
+    p.add_argument("--steps", type=int, default=4_000)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--json", default=None, help="also write the result to this file")
+    _add_device_options(p)
+    p.set_defaults(run=cmd_bench)
     return parser
+
+
+def _add_device_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--cpu-devices",
+        type=int,
+        default=None,
+        help="on CPU, split the host into this many JAX devices (default: one per core)",
+    )
+    p.add_argument("--coordinator", default=None, help="host:port of process 0, for a multi-process run")
+    p.add_argument("--num-processes", type=int, default=1)
+    p.add_argument("--process-id", type=int, default=0)
+
+
+def configure_devices(args) -> None:
+    """Before JAX starts: one CPU device per core (XLA otherwise runs one), and jax.distributed."""
+    import os
+
+    count = args.cpu_devices if args.cpu_devices is not None else (os.cpu_count() or 1)
+    if count < 1:
+        raise UsageError(f"--cpu-devices must be at least 1, got {count}")
+    flags = os.environ.get("XLA_FLAGS", "")
+    if not _backends_started() and "xla_force_host_platform_device_count" not in flags:
+        os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
+    if args.coordinator is not None or args.num_processes != 1:
+        from hoopjax.sweeps import initialize_distributed
+
+        if args.coordinator is None:
+            raise UsageError("--num-processes > 1 needs --coordinator host:port")
+        initialize_distributed(args.coordinator, args.num_processes, args.process_id)
 
 
 def _scenario_kwargs(args) -> dict:
@@ -155,6 +209,86 @@ def cmd_reproduce(args) -> int:
     print(json.dumps(summary, indent=2))
     print(f"wrote figures and summary.json to {args.out}")
     return 0
+
+
+def _backends_started() -> bool:
+    """True once JAX has created its backends (XLA_FLAGS is read then, not at import)."""
+    try:
+        from jax._src import xla_bridge
+
+        return bool(xla_bridge.backends_are_initialized())
+    except (ImportError, AttributeError):
+        return "jax" in sys.modules
+
+
+def cmd_sweep(args) -> int:
+    import json
+
+    import numpy as np
+
+    configure_devices(args)
+    import jax
+
+    from hoopjax.model.params import preset
+    from hoopjax.sweeps import box, sweep
+
+    if args.n < 1:
+        raise UsageError(f"--n must be a positive integer, got {args.n}")
+    if args.chunk is not None and args.chunk < 1:
+        raise UsageError(f"--chunk must be a positive integer, got {args.chunk}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be non-negative, got {args.seed}")
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out must be a directory, got the file {args.out!r}")
+    dtype = _dtype(args)
+    distribution = box(args.spread, args.beta_deg, nominal=preset(args.actuator))
+    result = sweep(
+        distribution,
+        n=args.n,
+        seed=args.seed,
+        gains=parse_gains(args.gains),
+        T=args.T,
+        dt=args.dt,
+        chunk=args.chunk,
+        dtype=dtype,
+        progress=not args.no_progress,
+    )
+    if jax.process_index() != 0:
+        return 0
+    summary = dict(result.summary)
+    k = parse_gains(args.gains)
+    summary.update(gains={"kp": k.kp, "kd": k.kd, "ki": k.ki}, spread=args.spread, beta_deg=args.beta_deg)
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    arrays = {**result.metrics, **result.samples}
+    tmp = out / "results.tmp.npz"
+    np.savez(tmp, **arrays)
+    tmp.replace(out / "results.npz")
+    print(json.dumps(summary, indent=2))
+    print(f"wrote {out / 'summary.json'} and {out / 'results.npz'}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    import json
+
+    configure_devices(args)
+    from hoopjax.bench import run_benchmark
+
+    result = run_benchmark(n=args.n, steps=args.steps, repeats=args.repeats)
+    text = json.dumps(result, indent=2)
+    print(text)
+    if args.json:
+        _atomic_write(pathlib.Path(args.json), (text + "\n").encode())
+    return 0
+
+
+def _atomic_write(path: pathlib.Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data)
+    tmp.replace(path)
 
 
 def _warn(message: str) -> None:

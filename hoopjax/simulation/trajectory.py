@@ -153,8 +153,7 @@ def rollout(
             status=jnp.where(failed_now, code, mon.status),
             failure_time=jnp.where(failed_now, t + dt, mon.failure_time),
         )
-        # Materialize the flag once; otherwise XLA re-derives it inside every select's fusion.
-        advance = jax.lax.optimization_barrier(alive & ~failed_now)
+        advance = alive & ~failed_now
         next_state = jax.tree_util.tree_map(lambda new, old: jnp.where(advance, new, old), candidate, state)
         return (next_state, mon), ((state, info) if record else None)
 

@@ -1,0 +1,86 @@
+"""The standard throughput benchmark (``hoopjax bench``).
+
+Workload: 10,000 closed-loop rollouts, plants x U[0.9, 1.1] of nominal (m_h,
+I_h, m_a, I_a), beta ~ U[-0.1, 0.1] rad, the paper's gains and initial state,
+fixed-point reference, 4,000 RK4 steps of dt = 0.01 s, float32, every visible
+device. Compile time is measured apart from the timed runs.
+"""
+
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+
+import jax
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from hoopjax.control.pid import Controller, Gains
+from hoopjax.control.references import fixed_point
+from hoopjax.model.params import SCALED_FIELDS, pendulum
+from hoopjax.sweeps.distributions import Box
+from hoopjax.sweeps.sweep import AXIS, COMPILER_OPTIONS, Criteria, chunk_inputs, make_chunk_runner
+
+STANDARD = dict(n=10_000, steps=4_000, dt=0.01, spread=0.1, beta=0.1)
+
+
+def standard_distribution(spread: float = 0.1, beta: float = 0.1) -> Box:
+    return Box(factors=tuple((name, (1 - spread, 1 + spread)) for name in SCALED_FIELDS), beta=(-beta, beta))
+
+
+def run_benchmark(
+    *, n: int = 10_000, steps: int = 4_000, dt: float = 0.01, repeats: int = 3, seed: int = 0
+) -> dict:
+    """Time the standard workload; returns a JSON-ready dict."""
+    if n < 1 or steps < 1 or repeats < 1:
+        raise ValueError("n, steps and repeats must be positive")
+    devices = jax.devices()
+    mesh = Mesh(np.array(devices), (AXIS,))
+    n_pad = len(devices) * -(-n // len(devices))
+    nominal = pendulum()
+    criteria = Criteria()
+    run = make_chunk_runner(
+        standard_distribution(), n_steps=steps, criteria=criteria, dtype=np.float32, mesh=mesh
+    )
+    inputs = chunk_inputs(
+        Controller(Gains(), nominal),
+        fixed_point(),
+        seed=seed,
+        dt=dt,
+        n_steps=steps,
+        criteria=criteria,
+        dtype=np.float32,
+    )
+    indices = np.minimum(np.arange(n_pad), n - 1).astype(np.int32)
+    x = jax.device_put(indices, NamedSharding(mesh, PartitionSpec(AXIS)))
+    t0 = time.perf_counter()
+    compiled = run.lower(x, inputs).compile(compiler_options=COMPILER_OPTIONS)
+    compile_time = time.perf_counter() - t0
+    jax.block_until_ready(compiled(x, inputs))  # warm-up: first-touch allocations
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = compiled(x, inputs)
+        jax.block_until_ready(out)
+        times.append(time.perf_counter() - t0)
+    best = min(times)
+    success = np.asarray(out[1][0])[:n]
+    return {
+        "rollout_steps_per_s": n * steps / best,
+        "rollouts_per_s": n / best,
+        "run_time_s": best,
+        "run_times_s": times,
+        "median_run_time_s": statistics.median(times),
+        "compile_time_s": compile_time,
+        "n": n,
+        "steps": steps,
+        "dt": dt,
+        "dtype": "float32",
+        "success_rate": float(success.mean()),
+        "devices": len(devices),
+        "platform": devices[0].platform,
+        "device_kind": devices[0].device_kind,
+        "jax_version": jax.__version__,
+        "machine": platform.machine(),
+    }

@@ -1,0 +1,189 @@
+"""Distributions of plants, inclines and initial states for Monte-Carlo sweeps.
+
+A distribution maps a rollout's global index to its sample, deterministically:
+:class:`Box` folds the index into the seed key (so a rollout's sample does not
+depend on chunking, device count or process count), :class:`Grid` unravels it
+over a Cartesian product. Both are static (hashable) configuration; ``draw``
+is pure and vmaps over indices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax.model.params import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
+from hoopjax.simulation.state import PAPER_INITIAL_STATE, State
+
+STATE_FIELDS = State._fields
+
+
+class Sample(NamedTuple):
+    """One rollout's true plant, incline (rad) and initial state (batched under vmap)."""
+
+    plant: PlantParams
+    beta: jnp.ndarray
+    x0: State
+
+
+def _pairs(mapping: Mapping | None, allowed: Sequence[str], what: str) -> tuple:
+    items = tuple(sorted((mapping or {}).items()))
+    for name, _ in items:
+        if name not in allowed:
+            raise ValueError(f"unknown {what} {name!r}; known: {', '.join(allowed)}")
+    return items
+
+
+def _check_range(name: str, bounds, *, positive: bool = False) -> tuple[float, float]:
+    lo, hi = (float(b) for b in bounds)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise ValueError(f"{name}: a range needs finite low <= high, got ({lo:g}, {hi:g})")
+    if positive and lo <= 0:
+        raise ValueError(f"{name}: factors must be positive, got ({lo:g}, {hi:g})")
+    return lo, hi
+
+
+@dataclasses.dataclass(frozen=True)
+class Box:
+    """Independent uniform draws (the project's default "box").
+
+    ``factors``: name -> (low, high) multiplying the nominal value of a plant
+    parameter; parameters not listed stay exact. ``beta``: (low, high) in rad.
+    ``x0_ranges``: state component -> (low, high), absolute; components not
+    listed take their value from ``x0``.
+    """
+
+    nominal: PlantParams = pendulum()
+    factors: tuple = tuple((name, (0.5, 1.5)) for name in SCALED_FIELDS)
+    beta: tuple = (-math.radians(20.0), math.radians(20.0))
+    x0: State = PAPER_INITIAL_STATE
+    x0_ranges: tuple = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "factors", _pairs(dict(self.factors), PARAM_FIELDS, "plant parameter"))
+        object.__setattr__(self, "x0_ranges", _pairs(dict(self.x0_ranges), STATE_FIELDS, "state component"))
+        for name, bounds in self.factors:
+            _check_range(name, bounds, positive=True)
+        for name, bounds in self.x0_ranges:
+            _check_range(name, bounds)
+        lo, hi = _check_range("beta", self.beta)
+        if max(abs(lo), abs(hi)) >= math.pi / 2:
+            raise ValueError(f"|beta| must be below 90 degrees, got range ({lo:g}, {hi:g}) rad")
+        object.__setattr__(self, "x0", State(*(float(v) for v in self.x0)))
+
+    size = None  #: unbounded: any number of draws
+
+    def draw(self, key, index, dtype=jnp.float32) -> Sample:
+        keys = jax.random.split(jax.random.fold_in(key, index), len(PARAM_FIELDS) + 1 + len(STATE_FIELDS))
+        uniform = lambda k, lo, hi: jax.random.uniform(k, (), dtype, lo, hi)  # noqa: E731
+        factors = dict(self.factors)
+        plant = {
+            name: jnp.asarray(getattr(self.nominal, name), dtype)
+            * (uniform(keys[i], *factors[name]) if name in factors else 1.0)
+            for i, name in enumerate(PARAM_FIELDS)
+        }
+        beta = uniform(keys[len(PARAM_FIELDS)], *self.beta)
+        ranges = dict(self.x0_ranges)
+        offset = len(PARAM_FIELDS) + 1
+        x0 = State(
+            *(
+                uniform(keys[offset + i], *ranges[name])
+                if name in ranges
+                else jnp.asarray(getattr(self.x0, name), dtype)
+                for i, name in enumerate(STATE_FIELDS)
+            )
+        )
+        return Sample(plant=self.nominal.replace(**plant), beta=beta, x0=x0)
+
+
+def box(
+    spread: float = 0.5,
+    beta_deg: float = 20.0,
+    *,
+    nominal: PlantParams | None = None,
+    x0: State = PAPER_INITIAL_STATE,
+    r_spread: float = 0.0,
+    l_spread: float = 0.0,
+    x0_ranges: Mapping | None = None,
+) -> Box:
+    """m_h, I_h, m_a, I_a each x U[1 - spread, 1 + spread]; beta ~ U[-beta_deg, beta_deg] deg.
+
+    ``r_spread``/``l_spread`` add ranges on r and l (0: exact, the default).
+    """
+    if not math.isfinite(spread) or not 0 <= spread < 1:
+        raise ValueError(f"spread must be in [0, 1), got {spread:g}")
+    if not math.isfinite(beta_deg) or not 0 <= beta_deg < 90:
+        raise ValueError(f"beta range must be in [0, 90) degrees, got {beta_deg:g}")
+    factors = {name: (1 - spread, 1 + spread) for name in SCALED_FIELDS}
+    for name, s in (("r", r_spread), ("l", l_spread)):
+        if s:
+            if not 0 < s < 1:
+                raise ValueError(f"{name}_spread must be in [0, 1), got {s:g}")
+            factors[name] = (1 - s, 1 + s)
+    b = math.radians(beta_deg)
+    return Box(
+        nominal=nominal or pendulum(),
+        factors=tuple(factors.items()),
+        beta=(-b, b),
+        x0=x0,
+        x0_ranges=tuple((x0_ranges or {}).items()),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    """The Cartesian product of fixed values (row-major in the order plant, beta, x0).
+
+    ``factors``: name -> values multiplying the nominal parameter; ``beta``:
+    values in rad; ``x0_values``: state component -> absolute values.
+    """
+
+    nominal: PlantParams = pendulum()
+    factors: tuple = ()
+    beta: tuple = (0.0,)
+    x0: State = PAPER_INITIAL_STATE
+    x0_values: tuple = ()
+
+    def __post_init__(self):
+        factors = _pairs(dict(self.factors), PARAM_FIELDS, "plant parameter")
+        x0_values = _pairs(dict(self.x0_values), STATE_FIELDS, "state component")
+        clean = lambda values: tuple(float(v) for v in np.atleast_1d(values))  # noqa: E731
+        object.__setattr__(self, "factors", tuple((k, clean(v)) for k, v in factors))
+        object.__setattr__(self, "x0_values", tuple((k, clean(v)) for k, v in x0_values))
+        object.__setattr__(self, "beta", clean(self.beta))
+        object.__setattr__(self, "x0", State(*(float(v) for v in self.x0)))
+        for name, values in self.axes:
+            if not values or not all(math.isfinite(v) for v in values):
+                raise ValueError(f"grid axis {name} needs finite values")
+        if any(v <= 0 for _, values in self.factors for v in values):
+            raise ValueError("grid factors must be positive")
+        if any(abs(b) >= math.pi / 2 for b in self.beta):
+            raise ValueError("|beta| must be below 90 degrees")
+
+    @property
+    def axes(self) -> tuple:
+        return (*self.factors, ("beta", self.beta), *self.x0_values)
+
+    @property
+    def size(self) -> int:
+        return math.prod(len(values) for _, values in self.axes)
+
+    def draw(self, key, index, dtype=jnp.float32) -> Sample:
+        del key
+        picked = {}
+        rest = jnp.asarray(index)
+        for name, values in reversed(self.axes):
+            picked[name] = jnp.asarray(values, dtype)[rest % len(values)]
+            rest = rest // len(values)
+        plant = {
+            name: jnp.asarray(getattr(self.nominal, name), dtype) * picked.get(name, 1.0)
+            for name in PARAM_FIELDS
+        }
+        x0 = State(*(picked.get(name, jnp.asarray(getattr(self.x0, name), dtype)) for name in STATE_FIELDS))
+        return Sample(plant=self.nominal.replace(**plant), beta=picked["beta"], x0=x0)

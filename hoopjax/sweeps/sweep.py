@@ -1,0 +1,287 @@
+"""Monte-Carlo sweeps: many closed-loop rollouts in one jitted, vmapped, sharded program.
+
+Work is split into chunks of a fixed size (one compile per sweep; memory flat
+in the number of rollouts). Each chunk's global indices are sharded over every
+device of a 1-D ``jax.sharding.Mesh`` -- all processes' devices after
+``jax.distributed.initialize`` -- and each device runs ``vmap(rollout)`` on its
+shard under ``jax.shard_map`` (no communication: rollouts are independent).
+Results are gathered to every process with ``process_allgather``.
+A rollout's sample and result depend only on the seed and its global index.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from hoopjax._pytree import cast_floats, resolve_dtype
+from hoopjax._validate import require_positive
+from hoopjax.control.pid import Controller, Gains, validate_gains
+from hoopjax.control.references import Reference, fixed_point
+from hoopjax.model.params import PARAM_FIELDS, validate_plant
+from hoopjax.simulation.state import ClosedLoop
+from hoopjax.simulation.trajectory import STATUS_OK, Metrics, num_steps, rollout
+from hoopjax.sweeps.distributions import STATE_FIELDS, Box, Grid, Sample, box
+
+DEFAULT_CHUNK_PER_DEVICE = 8192
+LANES = 64
+#: XLA hoists loop invariants differently in one- and multi-device programs and then
+#: reassociates around them, which changes rounding; without the hoisting the per-device
+#: program, and so every result, is the same whatever the device count (tests/test_sweeps.py).
+COMPILER_OPTIONS = {"xla_disable_hlo_passes": "while-loop-invariant-code-motion"}
+#: RK4 step of a sweep: success agrees with dt = 1 ms on 99.9 % of box rollouts (docs/sweeps.md).
+DEFAULT_DT = 0.0025
+AXIS = "rollouts"
+
+
+class Criteria(NamedTuple):
+    """What counts as success (paper's fixed-point task, project defaults)."""
+
+    omega_a_max: float = 100.0  #: rad/s, bound on |omega_a| throughout (also the freeze bound)
+    tail_window: float = 5.0  #: s, the final window in which the error is judged
+    tolerance: float = 0.01  #: m, max |o_e| allowed over the final window
+    ise_cap: float = 20.0  #: m^2 s, cap on ISE (a diverged rollout counts the cap)
+
+
+def outcome(metrics: Metrics, criteria: Criteria):
+    """(success, diverged, capped ISE) per rollout from its metrics (jittable)."""
+    diverged = metrics.status != STATUS_OK
+    success = (
+        ~diverged
+        & jnp.isfinite(metrics.ise)
+        & (metrics.max_abs_omega_a <= criteria.omega_a_max)
+        & (metrics.tail_max_abs_error <= criteria.tolerance)
+    )
+    capped = jnp.where(diverged, criteria.ise_cap, jnp.minimum(metrics.ise, criteria.ise_cap))
+    return success, diverged, capped
+
+
+class SweepResult(NamedTuple):
+    """Per-rollout arrays (numpy, length n) and a JSON-ready summary."""
+
+    metrics: dict
+    samples: dict
+    summary: dict
+
+
+def _summarize(metrics: dict, n: int, devices: int, processes: int, wall: float, steps: int) -> dict:
+    success, diverged = metrics["success"], metrics["diverged"]
+    ok_ise = metrics["ise"][~diverged]
+    settled = metrics["settling_time"][success]
+    return {
+        "n": n,
+        "devices": devices,
+        "processes": processes,
+        "success_rate": float(success.mean()),
+        "diverged_rate": float(diverged.mean()),
+        "median_ise": float(np.median(ok_ise)) if ok_ise.size else None,
+        "mean_capped_ise": float(metrics["capped_ise"].mean()),
+        "median_settling_time": float(np.median(settled)) if settled.size else None,
+        "max_abs_omega_a_p99": float(np.percentile(metrics["max_abs_omega_a"], 99)),
+        "wall_time_s": wall,  # excluding compilation
+        "rollouts_per_s": n / wall if wall > 0 else None,
+        "rollout_steps_per_s": n * steps / wall if wall > 0 else None,
+    }
+
+
+class ChunkInputs(NamedTuple):
+    """Everything numeric a chunk needs besides its indices (replicated on every device).
+
+    Passed as arguments, not closed over, so that XLA constant-folds nothing
+    that depends on them: the per-device program is then the same whatever
+    the device count, and so are its floating-point results.
+    """
+
+    key: jax.Array
+    controller: Controller
+    reference: Reference
+    dt: jax.Array
+    omega_a_limit: jax.Array
+    tail_start: jax.Array
+
+
+def chunk_inputs(controller, reference, *, seed, dt, n_steps, criteria: Criteria, dtype) -> ChunkInputs:
+    return ChunkInputs(
+        key=jax.random.key(seed),
+        controller=cast_floats(controller, dtype),
+        reference=cast_floats(reference, dtype),
+        dt=jnp.asarray(dt, dtype),
+        omega_a_limit=jnp.asarray(criteria.omega_a_max, dtype),
+        # The final window, or the whole run if that is shorter.
+        tail_start=jnp.asarray(max(n_steps * dt - criteria.tail_window, 0.0), dtype),
+    )
+
+
+def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, mesh: Mesh):
+    """A jitted ``(indices, ChunkInputs) -> (metrics, outcome, samples)`` sharded over ``mesh``."""
+
+    def one(index, inputs: ChunkInputs):
+        sample = distribution.draw(inputs.key, index, dtype)
+        system = ClosedLoop(
+            plant=sample.plant, controller=inputs.controller, reference=inputs.reference, beta=sample.beta
+        )
+        _, metrics = rollout(
+            system,
+            sample.x0,
+            inputs.dt,
+            n_steps,
+            record=False,
+            omega_a_limit=inputs.omega_a_limit,
+            tail_start=inputs.tail_start,
+        )
+        return metrics, outcome(metrics, criteria), sample
+
+    spec = PartitionSpec(AXIS)
+    # check_vma=False: constant initial states are not "varying"; rollouts never communicate.
+    shard = jax.shard_map(
+        jax.vmap(one, in_axes=(0, None)),
+        mesh=mesh,
+        in_specs=(spec, PartitionSpec()),
+        out_specs=spec,
+        check_vma=False,
+    )
+    return jax.jit(shard)
+
+
+def _progress(total: int, enabled: bool, desc: str):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, disable=not enabled, desc=desc, unit="rollout", unit_scale=True, leave=False)
+
+
+def sweep(
+    distribution: Box | Grid | None = None,
+    *,
+    n: int | None = None,
+    seed: int = 0,
+    gains: Gains | None = None,
+    controller: Controller | None = None,
+    reference: Reference | None = None,
+    T: float = 40.0,
+    dt: float = DEFAULT_DT,
+    chunk: int | None = None,
+    criteria: Criteria = Criteria(),
+    dtype=None,
+    devices=None,
+    progress: bool = True,
+) -> SweepResult:
+    """Run ``n`` closed-loop rollouts drawn from ``distribution`` and summarize them.
+
+    Defaults: the box (m_h, I_h, m_a, I_a x U[0.5, 1.5], beta ~ U[-20, 20] deg),
+    the paper's initial state and gains (16, 7, 4), fixed-point reference
+    o_ref = 1 m, T = 40 s, dt = 2.5 ms, float32, every visible device.
+    ``controller`` (with its nominal model) overrides ``gains``. A ``Grid``
+    runs each grid point once (``n`` defaults to the grid size).
+    """
+    distribution = box() if distribution is None else distribution
+    if not isinstance(distribution, (Box, Grid)):
+        raise ValueError(f"distribution must be a Box or a Grid, got {type(distribution).__name__}")
+    if n is None:
+        n = distribution.size or 4096
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    if isinstance(distribution, Grid) and n != distribution.size:
+        raise ValueError(f"a grid of {distribution.size} points runs n = {distribution.size}, got n = {n}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    dtype = resolve_dtype(dtype)
+    n_steps = num_steps(T, dt)
+    require_positive("criteria.omega_a_max", criteria.omega_a_max)
+    require_positive("criteria.tolerance", criteria.tolerance)
+    require_positive("criteria.ise_cap", criteria.ise_cap)
+    require_positive("criteria.tail_window", criteria.tail_window)
+    if controller is None:
+        controller = Controller(gains=gains or Gains(), nominal=distribution.nominal)
+    validate_gains(controller.gains)
+    validate_plant(controller.nominal, name="controller nominal plant", warn=False)
+    reference = reference or fixed_point()
+
+    devices = list(jax.devices() if devices is None else devices)
+    mesh = Mesh(np.array(devices), (AXIS,))
+    n_dev = len(devices)
+    if chunk is None:
+        chunk = DEFAULT_CHUNK_PER_DEVICE * n_dev
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    # Balance the chunks (the last one is not mostly padding) and give every device an equal shard.
+    # Shards are whole multiples of LANES so that XLA's vectorized loops have no scalar
+    # remainder: every rollout then runs the same instructions, and results are bitwise
+    # independent of chunk size and device count.
+    n_chunks = math.ceil(n / chunk)
+    chunk = n_dev * LANES * math.ceil(math.ceil(n / n_chunks) / (n_dev * LANES))
+    run = make_chunk_runner(distribution, n_steps=n_steps, criteria=criteria, dtype=dtype, mesh=mesh)
+    inputs = chunk_inputs(
+        controller, reference, seed=seed, dt=dt, n_steps=n_steps, criteria=criteria, dtype=dtype
+    )
+    sharding = NamedSharding(mesh, PartitionSpec(AXIS))
+    gather = _gatherer()
+
+    def launch(start):
+        # Padding repeats the last index; padded results are dropped.
+        indices = np.minimum(np.arange(start, start + chunk), n - 1).astype(np.int32)
+        return jax.make_array_from_callback((chunk,), sharding, lambda where: indices[where])
+
+    starts = list(range(0, n, chunk))
+    t_compile = time.perf_counter()
+    run = run.lower(launch(0), inputs).compile(compiler_options=COMPILER_OPTIONS)
+    compile_time = time.perf_counter() - t_compile
+    parts = []
+    t0 = time.perf_counter()
+    with _progress(n, progress and jax.process_index() == 0, "sweep") as bar:
+        pending = (starts[0], run(launch(starts[0]), inputs))
+        for i in range(len(starts)):
+            start, out = pending
+            if i + 1 < len(starts):  # dispatch the next chunk before waiting on this one
+                pending = (starts[i + 1], run(launch(starts[i + 1]), inputs))
+            host = jax.tree_util.tree_map(gather, out)
+            parts.append(jax.tree_util.tree_map(lambda x, m=min(chunk, n - start): x[:m], host))
+            bar.update(min(chunk, n - start))
+    wall = time.perf_counter() - t0
+    metrics, (success, diverged, capped), sample = jax.tree_util.tree_map(
+        lambda *xs: np.concatenate(xs), *parts
+    )
+    per_rollout = {name: np.asarray(value) for name, value in metrics._asdict().items()}
+    per_rollout.update(success=success, diverged=diverged, capped_ise=capped)
+    samples = _sample_dict(sample)
+    summary = _summarize(per_rollout, n, n_dev, jax.process_count(), wall, n_steps)
+    summary.update(
+        compile_time_s=compile_time, seed=seed, T=T, dt=dt, chunk=chunk, dtype=str(np.dtype(dtype))
+    )
+    return SweepResult(metrics=per_rollout, samples=samples, summary=summary)
+
+
+def _sample_dict(sample: Sample) -> dict:
+    out = {name: np.asarray(getattr(sample.plant, name)) for name in PARAM_FIELDS}
+    out["beta"] = np.asarray(sample.beta)
+    out.update({f"x0_{name}": np.asarray(getattr(sample.x0, name)) for name in STATE_FIELDS})
+    return out
+
+
+def _gatherer():
+    if jax.process_count() == 1:
+        return np.asarray
+    from jax.experimental import multihost_utils
+
+    return lambda x: np.asarray(multihost_utils.process_allgather(x, tiled=True))
+
+
+def initialize_distributed(coordinator: str, num_processes: int, process_id: int) -> None:
+    """Join a multi-process run with ``jax.distributed`` (CPU collectives over gloo)."""
+    if num_processes < 1 or not 0 <= process_id < num_processes:
+        raise ValueError(f"process id must be in [0, {num_processes}), got {process_id}")
+    host, sep, port = coordinator.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ValueError(f"coordinator must be host:port, got {coordinator!r}")
+    try:
+        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    except (AttributeError, ValueError):  # newer JAX: gloo is the default
+        pass
+    jax.distributed.initialize(
+        coordinator_address=coordinator, num_processes=num_processes, process_id=process_id
+    )

@@ -1,0 +1,193 @@
+"""Monte-Carlo sweeps: sampling, outcomes, and invariance to chunking, devices and processes."""
+
+import json
+import os
+import socket
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import hoopjax as hj
+from hoopjax.cli import main
+from hoopjax.sweeps import Box, Criteria, Grid, box, sweep
+
+SMALL = dict(T=1.0, dt=0.01, progress=False)
+
+
+@pytest.fixture(scope="module")
+def reference_sweep():
+    return sweep(n=37, seed=3, **SMALL)
+
+
+def assert_same(a, b):
+    for group in ("metrics", "samples"):
+        x, y = getattr(a, group), getattr(b, group)
+        assert set(x) == set(y)
+        for key in x:
+            np.testing.assert_array_equal(x[key], y[key], err_msg=f"{group}.{key}")
+
+
+def test_box_samples_lie_in_their_ranges(reference_sweep):
+    s, nominal = reference_sweep.samples, hj.pendulum()
+    for name in ("m_h", "I_h", "m_a", "I_a"):
+        ratio = s[name] / getattr(nominal, name)
+        assert ratio.min() >= 0.5 - 1e-6 and ratio.max() <= 1.5 + 1e-6 and ratio.std() > 0.15
+    for name in ("r", "l", "g"):
+        np.testing.assert_allclose(s[name], getattr(nominal, name), rtol=1e-7)
+    assert np.abs(s["beta"]).max() <= np.radians(20) + 1e-7 and s["beta"].std() > 0.1
+    np.testing.assert_allclose(s["x0_o"], -2.0)
+    assert len(set(s["m_h"].tolist())) == 37  # independent draws
+
+
+def test_results_do_not_depend_on_chunking(reference_sweep):
+    assert_same(reference_sweep, sweep(n=37, seed=3, chunk=5, **SMALL))
+    other = sweep(n=37, seed=4, **SMALL)
+    assert not np.array_equal(other.samples["m_h"], reference_sweep.samples["m_h"])
+
+
+def test_outcomes_follow_their_definitions():
+    """Nominal plant at 20 deg succeeds; beyond the 36.6 deg limit the actuator runs away and is frozen."""
+    grid = Grid(factors={"m_h": (1.0,)}, beta=(np.radians(20.0), np.radians(60.0)))
+    result = sweep(grid, T=40.0, dt=0.01, progress=False)
+    m = result.metrics
+    assert result.summary["n"] == 2
+    assert list(m["success"]) == [True, False] and list(m["diverged"]) == [False, True]
+    assert m["max_abs_omega_a"][1] <= 100.0 and np.isfinite(m["failure_time"][1])
+    assert m["capped_ise"][1] == 20.0 and m["capped_ise"][0] == pytest.approx(min(m["ise"][0], 20.0))
+    assert m["tail_max_abs_error"][0] <= 0.01
+    assert result.summary["success_rate"] == 0.5 and result.summary["diverged_rate"] == 0.5
+    strict = sweep(grid, T=40.0, dt=0.01, progress=False, criteria=Criteria(tolerance=1e-9))
+    assert not strict.metrics["success"][0]
+
+
+def test_grid_covers_the_product():
+    grid = Grid(
+        factors={"m_a": (0.8, 1.2), "I_h": (0.5, 1.0, 1.5)}, beta=(-0.1, 0.1), x0_values={"o": (-1.0, 0.0)}
+    )
+    assert grid.size == 24
+    result = sweep(grid, T=0.05, dt=0.01, progress=False)
+    s = result.samples
+    combos = {
+        (round(a, 5), round(i, 6), round(b, 5), o)
+        for a, i, b, o in zip(s["m_a"], s["I_h"], s["beta"], s["x0_o"], strict=True)
+    }
+    assert len(combos) == 24
+    with pytest.raises(ValueError, match="grid of 24"):
+        sweep(grid, n=10, **SMALL)
+
+
+@pytest.mark.parametrize(
+    "call,message",
+    [
+        (lambda: sweep(n=0, **SMALL), "n must be a positive integer"),
+        (lambda: sweep(n=4, chunk=0, **SMALL), "chunk must be a positive integer"),
+        (lambda: sweep(n=4, seed=-1, **SMALL), "seed"),
+        (lambda: sweep(n=4, T=-1.0, dt=0.01, progress=False), "T must be positive"),
+        (lambda: box(spread=1.2), "spread"),
+        (lambda: box(beta_deg=95.0), "beta range"),
+        (lambda: Box(factors={"mass": (1, 2)}), "unknown plant parameter"),
+        (lambda: Box(factors={"m_h": (2, 1)}), "low <= high"),
+        (lambda: Box(x0_ranges={"speed": (0, 1)}), "unknown state component"),
+        (lambda: sweep(n=4, gains=hj.Gains(kp=-1.0), **SMALL), "kp must be positive"),
+        (lambda: sweep("box", n=4, **SMALL), "Box or a Grid"),
+    ],
+)
+def test_bad_sweep_arguments(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def _run(args, env_extra=None, **kw):
+    env = dict(os.environ, **(env_extra or {}))
+    return subprocess.run(
+        [sys.executable, "-m", "hoopjax", *args], capture_output=True, text=True, env=env, **kw
+    )
+
+
+SWEEP_ARGS = ["sweep", "--n", "37", "--seed", "3", "--T", "1", "--dt", "0.01", "--no-progress"]
+
+
+def test_two_devices_equal_one_device_exactly(tmp_path, reference_sweep):
+    proc = _run([*SWEEP_ARGS, "--cpu-devices", "2", "--out", str(tmp_path)])
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["devices"] == 2
+    data = np.load(tmp_path / "results.npz")
+    for key, value in {**reference_sweep.metrics, **reference_sweep.samples}.items():
+        np.testing.assert_array_equal(data[key], value, err_msg=key)
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_two_processes_with_jax_distributed_equal_one(tmp_path, reference_sweep):
+    port = _free_port()
+    common = [*SWEEP_ARGS, "--cpu-devices", "1", "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2"]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "hoopjax",
+                *common,
+                "--process-id",
+                str(i),
+                "--out",
+                str(tmp_path / f"p{i}"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
+    for p in procs:
+        _, err = p.communicate(timeout=240)
+        assert p.returncode == 0, err
+    summary = json.loads((tmp_path / "p0" / "summary.json").read_text())
+    assert summary["processes"] == 2 and summary["devices"] == 2
+    assert not (tmp_path / "p1").exists()  # only process 0 writes
+    data = np.load(tmp_path / "p0" / "results.npz")
+    for key, value in {**reference_sweep.metrics, **reference_sweep.samples}.items():
+        np.testing.assert_array_equal(data[key], value, err_msg=key)
+
+
+def test_sweep_cli_outputs(tmp_path, capsys):
+    assert (
+        main(["sweep", "--n", "8", "--T", "0.5", "--dt", "0.01", "--no-progress", "--out", str(tmp_path)])
+        == 0
+    )
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("n", "devices", "success_rate", "diverged_rate", "median_ise", "mean_capped_ise"):
+        assert key in summary
+    assert summary["n"] == 8
+    data = np.load(tmp_path / "results.npz")
+    for key in ("success", "diverged", "ise", "m_h", "I_h", "m_a", "I_a", "r", "l", "beta"):
+        assert data[key].shape == (8,), key
+    assert 0.0 <= summary["mean_capped_ise"] <= 20.0
+
+
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (["--n", "0"], "--n must be a positive integer"),
+        (["--chunk", "0"], "--chunk must be a positive integer"),
+        (["--seed", "-2"], "--seed must be non-negative"),
+        (["--spread", "1.5"], "spread"),
+        (["--beta-deg", "95"], "beta range"),
+        (["--dt", "0"], "dt must be positive"),
+        (["--T", "-3"], "T must be positive"),
+        (["--gains", "1,2"], "3 comma-separated"),
+        (["--n", "many"], "invalid int"),
+        (["--num-processes", "2"], "needs --coordinator"),
+    ],
+)
+def test_sweep_cli_bad_options(tmp_path, capsys, extra, message):
+    code = main(["sweep", "--no-progress", *extra, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and message in err, err
