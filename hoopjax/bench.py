@@ -16,6 +16,7 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from hoopjax._pytree import resolve_dtype
 from hoopjax.control.pid import Controller, Gains
 from hoopjax.control.references import fixed_point
 from hoopjax.model.params import SCALED_FIELDS, pendulum
@@ -30,19 +31,18 @@ def standard_distribution(spread: float = 0.1, beta: float = 0.1) -> Box:
 
 
 def run_benchmark(
-    *, n: int = 10_000, steps: int = 4_000, dt: float = 0.01, repeats: int = 3, seed: int = 0
+    *, n: int = 10_000, steps: int = 4_000, dt: float = 0.01, repeats: int = 3, seed: int = 0, dtype=None
 ) -> dict:
-    """Time the standard workload; returns a JSON-ready dict."""
+    """Time the standard workload (float32 unless ``dtype`` says otherwise); returns a JSON-ready dict."""
     if n < 1 or steps < 1 or repeats < 1:
         raise ValueError("n, steps and repeats must be positive")
+    dtype = resolve_dtype(dtype)
     devices = jax.devices()
     mesh = Mesh(np.array(devices), (AXIS,))
     n_pad = len(devices) * -(-n // len(devices))
     nominal = pendulum()
     criteria = Criteria()
-    run = make_chunk_runner(
-        standard_distribution(), n_steps=steps, criteria=criteria, dtype=np.float32, mesh=mesh
-    )
+    run = make_chunk_runner(standard_distribution(), n_steps=steps, criteria=criteria, dtype=dtype, mesh=mesh)
     inputs = chunk_inputs(
         Controller(Gains(), nominal),
         fixed_point(),
@@ -50,7 +50,7 @@ def run_benchmark(
         dt=dt,
         n_steps=steps,
         criteria=criteria,
-        dtype=np.float32,
+        dtype=dtype,
     )
     indices = np.minimum(np.arange(n_pad), n - 1).astype(np.int32)
     x = jax.device_put(indices, NamedSharding(mesh, PartitionSpec(AXIS)))
@@ -76,7 +76,7 @@ def run_benchmark(
         "n": n,
         "steps": steps,
         "dt": dt,
-        "dtype": "float32",
+        "dtype": str(np.dtype(dtype)),
         "success_rate": float(success.mean()),
         "devices": len(devices),
         "platform": devices[0].platform,

@@ -91,7 +91,7 @@ def test_grid_covers_the_product():
         (lambda: Box(factors={"m_h": (2, 1)}), "low <= high"),
         (lambda: Box(x0_ranges={"speed": (0, 1)}), "unknown state component"),
         (lambda: sweep(n=4, gains=hj.Gains(kp=-1.0), **SMALL), "kp must be positive"),
-        (lambda: sweep("box", n=4, **SMALL), "Box or a Grid"),
+        (lambda: sweep("box", n=4, **SMALL), "Box, a Grid"),
     ],
 )
 def test_bad_sweep_arguments(call, message):

@@ -27,7 +27,7 @@ from hoopjax.control.references import Reference, fixed_point
 from hoopjax.model.params import PARAM_FIELDS, validate_plant
 from hoopjax.simulation.state import ClosedLoop
 from hoopjax.simulation.trajectory import STATUS_OK, Metrics, num_steps, rollout
-from hoopjax.sweeps.distributions import STATE_FIELDS, Box, Grid, Sample, box
+from hoopjax.sweeps.distributions import STATE_FIELDS, Sample, box
 
 DEFAULT_CHUNK_PER_DEVICE = 8192
 LANES = 64
@@ -156,7 +156,7 @@ def _progress(total: int, enabled: bool, desc: str):
 
 
 def sweep(
-    distribution: Box | Grid | None = None,
+    distribution=None,
     *,
     n: int | None = None,
     seed: int = 0,
@@ -173,6 +173,10 @@ def sweep(
 ) -> SweepResult:
     """Run ``n`` closed-loop rollouts drawn from ``distribution`` and summarize them.
 
+    ``distribution``: a :class:`Box`, a :class:`Grid`, or any frozen (hashable)
+    object with ``draw(key, index, dtype) -> Sample``, ``nominal`` and ``size``
+    (None if unbounded).
+
     Defaults: the box (m_h, I_h, m_a, I_a x U[0.5, 1.5], beta ~ U[-20, 20] deg),
     the paper's initial state and gains (16, 7, 4), fixed-point reference
     o_ref = 1 m, T = 40 s, dt = 2.5 ms, float32, every visible device.
@@ -180,13 +184,16 @@ def sweep(
     runs each grid point once (``n`` defaults to the grid size).
     """
     distribution = box() if distribution is None else distribution
-    if not isinstance(distribution, (Box, Grid)):
-        raise ValueError(f"distribution must be a Box or a Grid, got {type(distribution).__name__}")
+    if not all(hasattr(distribution, a) for a in ("draw", "nominal", "size")):
+        raise ValueError(
+            "distribution must be a Box, a Grid, or hashable with draw(key, index, dtype), nominal and size; "
+            f"got {type(distribution).__name__}"
+        )
     if n is None:
         n = distribution.size or 4096
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be a positive integer, got {n!r}")
-    if isinstance(distribution, Grid) and n != distribution.size:
+    if distribution.size is not None and n != distribution.size:
         raise ValueError(f"a grid of {distribution.size} points runs n = {distribution.size}, got n = {n}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
