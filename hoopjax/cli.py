@@ -120,7 +120,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, help="also write the result to this file")
     _add_device_options(p)
     p.set_defaults(run=cmd_bench)
+
+    p = sub.add_parser("conditions", help="check gains against the paper's conditions (kICond), (kpCond)")
+    p.add_argument("--gains", required=True, help="kp,kd,ki")
+    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum")
+    p.add_argument("--delta", type=float, default=None, help="override delta (default 1 - I_min/I_max)")
+    p.add_argument("--mu", type=float, default=None, help="override mu (default from the Corollary)")
+    p.add_argument("--kappa", type=float, default=None, help="override kappa (default 1.5/mu)")
+    p.add_argument("--r", type=float, default=None, help="override the r in k1, k2 (default hoop radius)")
+    p.add_argument("--kx", type=float, default=100.0, help="actuator speed bound k_X in mu (default 100)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(run=cmd_conditions)
+
+    _register_plugins(sub)
     return parser
+
+
+class _Helpers:
+    """What a plugin subcommand may use from this module."""
+
+    UsageError = UsageError
+    parse_floats = staticmethod(parse_floats)
+    parse_gains = staticmethod(parse_gains)
+    add_device_options = staticmethod(lambda p: _add_device_options(p))
+    configure_devices = staticmethod(lambda args: configure_devices(args))
+    atomic_write = staticmethod(lambda path, data: _atomic_write(path, data))
+
+
+def _register_plugins(sub) -> None:
+    """Subcommands from other packages (entry-point group ``hoopjax.commands``), e.g. ``tune``."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="hoopjax.commands"):
+        ep.load()(sub, _Helpers)
 
 
 def _add_device_options(p: argparse.ArgumentParser) -> None:
@@ -281,6 +313,62 @@ def cmd_bench(args) -> int:
     print(text)
     if args.json:
         _atomic_write(pathlib.Path(args.json), (text + "\n").encode())
+    return 0
+
+
+def cmd_conditions(args) -> int:
+    import json
+
+    from hoopjax.conditions import bounds, default_constants
+    from hoopjax.model.params import preset
+
+    gains = parse_gains(args.gains)
+    for name in ("delta", "mu", "kappa", "r", "kx"):
+        value = getattr(args, name)
+        if value is not None and not math.isfinite(value):
+            raise UsageError(f"--{name} must be finite, got {value}")
+    if args.delta is not None and not 0 <= args.delta < 1:
+        raise UsageError(f"--delta must be in [0, 1), got {args.delta:g}")
+    for name in ("mu", "kappa", "r", "kx"):
+        value = getattr(args, name)
+        if value is not None and value <= 0:
+            raise UsageError(f"--{name} must be positive, got {value:g}")
+    import jax
+
+    with jax.enable_x64(True):  # report the bounds in double precision
+        c = default_constants(
+            preset(args.actuator), kx=args.kx, delta=args.delta, mu=args.mu, kappa=args.kappa, r=args.r
+        )
+        b = jax.tree_util.tree_map(float, bounds(gains, c))
+        c = jax.tree_util.tree_map(float, c)
+    result = {
+        "constants": {k: float(v) for k, v in c._asdict().items()},
+        "k1": float(b.k1),
+        "k2": float(b.k2),
+        "ki_max": float(b.ki_max),
+        "kp_min": float(b.kp_min),
+        "satisfied": bool(b.satisfied),
+    }
+    kappa = result["constants"]["kappa"]
+    mu = result["constants"]["mu"]
+    if not 1.0 / mu < kappa < 2.0 / mu:
+        _warn(
+            f"kappa = {kappa:g} is outside the Corollary's interval (1/mu, 2/mu) = ({1 / mu:g}, {2 / mu:g})"
+        )
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    ok = lambda flag: "holds" if flag else "FAILS"  # noqa: E731
+    print(
+        f"constants: delta = {result['constants']['delta']:.6g}, mu = {mu:.6g}, kappa = {kappa:.6g}, "
+        f"r = {result['constants']['r']:.6g}"
+    )
+    print(f"(kICond)  0 < k_I = {gains.ki:g} < k_d^3 (1 - delta^2)/mu = {result['ki_max']:.6g}: "
+          f"{ok(0 < gains.ki < result['ki_max'])}")  # fmt: skip
+    print(f"(kpCond)  k_p = {gains.kp:g} > max(k1 = {result['k1']:.6g}, k2 = {result['k2']:.6g}, "
+          f"2 kappa k_d^2 = {2 * kappa * gains.kd**2:.6g}) = {result['kp_min']:.6g}: "
+          f"{ok(gains.kp > result['kp_min'])}")  # fmt: skip
+    print(f"satisfied: {result['satisfied']}")
     return 0
 
 

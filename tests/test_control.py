@@ -33,6 +33,7 @@ def closed_form(plant, beta, theta_a, omega, omega_a, tau):
     return dynamics.accelerations(plant, beta, theta_a, omega_a, tau)[0]
 
 
+@jax.jit
 def from_lagrangian(plant, beta, theta_a, omega, omega_a, tau):
     return lagrangian.accelerations(plant, beta, 0.0, theta_a, omega, omega_a, tau)[0]
 

@@ -35,6 +35,9 @@ class Metrics(NamedTuple):
     """Per-rollout summary, accumulated on the fly (memory independent of n_steps).
 
     ise: integral of o_e^2 dt (trapezoidal, m^2 s) up to the end or the failure.
+    actuator_speed_integral: integral of omega_a^2 dt (rectangle rule, rad^2/s), a
+    smooth measure of the energy the actuator gains (used by gain tuning).
+    tail_ise: integral of o_e^2 dt over t >= tail_start (rectangle rule).
     settling_time: first time after which |o_e| stays within ``settle_band``
     (inf if it never does). tail_max_abs_error: max |o_e| over t >= tail_start.
     """
@@ -42,6 +45,8 @@ class Metrics(NamedTuple):
     status: jnp.ndarray
     failure_time: jnp.ndarray
     ise: jnp.ndarray
+    actuator_speed_integral: jnp.ndarray
+    tail_ise: jnp.ndarray
     settling_time: jnp.ndarray
     final_abs_error: jnp.ndarray
     tail_max_abs_error: jnp.ndarray
@@ -66,6 +71,8 @@ class _Monitor(NamedTuple):
     status: jnp.ndarray
     failure_time: jnp.ndarray
     sum_sq_error: jnp.ndarray
+    sum_sq_omega_a: jnp.ndarray
+    sum_sq_tail_error: jnp.ndarray
     first_sq_error: jnp.ndarray
     last_violation: jnp.ndarray
     tail_max_abs_error: jnp.ndarray
@@ -82,6 +89,11 @@ def _observe(mon: _Monitor, state: State, info: StepInfo, t, tail_start, settle_
     higher = state.o > mon.peak_position
     return mon._replace(
         sum_sq_error=keep(mon.sum_sq_error + abs_error**2, mon.sum_sq_error),
+        sum_sq_omega_a=keep(mon.sum_sq_omega_a + state.omega_a**2, mon.sum_sq_omega_a),
+        sum_sq_tail_error=keep(
+            jnp.where(t >= tail_start, mon.sum_sq_tail_error + abs_error**2, mon.sum_sq_tail_error),
+            mon.sum_sq_tail_error,
+        ),
         last_violation=keep(jnp.where(abs_error > settle_band, t, mon.last_violation), mon.last_violation),
         tail_max_abs_error=keep(
             jnp.where(
@@ -113,12 +125,15 @@ def rollout(
     settle_fraction=0.02,
     settle_floor=1e-3,
     unroll: int = 1,
+    remat: bool = False,
 ):
     """Run one closed-loop rollout; returns ``(Trajectory or None, Metrics)``.
 
     Pure and traceable: jit it with ``n_steps``, ``record`` and ``unroll``
     static, vmap it over any leaf of ``system`` or ``x0``, differentiate it.
     The settling band is ``max(settle_fraction |o_e(0)|, settle_floor)``.
+    ``remat=True`` wraps the step in ``jax.checkpoint``, so reverse-mode
+    gradients store only the carried state per step, not every intermediate.
     """
     dtype = jnp.result_type(x0.o)
     dt = jnp.asarray(dt, dtype)
@@ -130,6 +145,8 @@ def rollout(
         status=jnp.zeros(jnp.shape(x0.o), jnp.int32),
         failure_time=zero + jnp.inf,
         sum_sq_error=zero,
+        sum_sq_omega_a=zero,
+        sum_sq_tail_error=zero,
         first_sq_error=zero,
         last_violation=zero - 1.0,
         tail_max_abs_error=zero,
@@ -157,6 +174,8 @@ def rollout(
         next_state = jax.tree_util.tree_map(lambda new, old: jnp.where(advance, new, old), candidate, state)
         return (next_state, mon), ((state, info) if record else None)
 
+    if remat:
+        body = jax.checkpoint(body)
     (final, mon), recorded = jax.lax.scan(body, (x0, mon0), jnp.arange(n_steps), unroll=unroll)
     t_end = jnp.asarray(n_steps, dtype) * dt
     _, info_end = field(final, t_end)
@@ -169,6 +188,8 @@ def rollout(
         status=mon.status,
         failure_time=mon.failure_time,
         ise=ise,
+        actuator_speed_integral=dt * mon.sum_sq_omega_a,
+        tail_ise=dt * mon.sum_sq_tail_error,
         settling_time=jnp.where(
             mon.last_violation >= t_end, jnp.inf, jnp.maximum(mon.last_violation + dt, 0.0)
         ),
@@ -194,7 +215,7 @@ def rollout(
     return trajectory, metrics
 
 
-_rollout_jit = jax.jit(rollout, static_argnames=("n_steps", "record", "unroll"))
+_rollout_jit = jax.jit(rollout, static_argnames=("n_steps", "record", "unroll", "remat"))
 
 
 def num_steps(T, dt) -> int:

@@ -11,6 +11,7 @@ A rollout's sample and result depend only on the seed and its global index.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import NamedTuple
@@ -149,6 +150,22 @@ def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, 
     return jax.jit(shard)
 
 
+@functools.lru_cache(maxsize=16)
+def compiled_chunk_runner(distribution, n_steps, criteria, dtype_name, devices, chunk, treedef, avals):
+    """The compiled sweep program for one static configuration, reused by later sweeps.
+
+    Repeated sweeps that change only numbers (gains, seed, reference parameters)
+    skip the ~3 s compile: random search and CMA-ES evaluate hundreds of gains.
+    """
+    mesh = Mesh(np.array(devices), (AXIS,))
+    run = make_chunk_runner(
+        distribution, n_steps=n_steps, criteria=criteria, dtype=np.dtype(dtype_name), mesh=mesh
+    )
+    indices = jax.ShapeDtypeStruct((chunk,), np.int32, sharding=NamedSharding(mesh, PartitionSpec(AXIS)))
+    inputs = jax.tree_util.tree_unflatten(treedef, [jax.ShapeDtypeStruct(shape, dt) for shape, dt in avals])
+    return run.lower(indices, inputs).compile(compiler_options=COMPILER_OPTIONS)
+
+
 def _progress(total: int, enabled: bool, desc: str):
     from tqdm.auto import tqdm
 
@@ -222,7 +239,6 @@ def sweep(
     # independent of chunk size and device count.
     n_chunks = math.ceil(n / chunk)
     chunk = n_dev * LANES * math.ceil(math.ceil(n / n_chunks) / (n_dev * LANES))
-    run = make_chunk_runner(distribution, n_steps=n_steps, criteria=criteria, dtype=dtype, mesh=mesh)
     inputs = chunk_inputs(
         controller, reference, seed=seed, dt=dt, n_steps=n_steps, criteria=criteria, dtype=dtype
     )
@@ -236,7 +252,11 @@ def sweep(
 
     starts = list(range(0, n, chunk))
     t_compile = time.perf_counter()
-    run = run.lower(launch(0), inputs).compile(compiler_options=COMPILER_OPTIONS)
+    leaves, treedef = jax.tree_util.tree_flatten(inputs)
+    avals = tuple((leaf.shape, leaf.dtype) for leaf in leaves)
+    run = compiled_chunk_runner(
+        distribution, n_steps, criteria, np.dtype(dtype).name, tuple(devices), chunk, treedef, avals
+    )
     compile_time = time.perf_counter() - t_compile
     parts = []
     t0 = time.perf_counter()

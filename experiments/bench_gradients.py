@@ -1,0 +1,69 @@
+"""Cost of the batch-cost gradient (3 gains) relative to the forward batch rollout.
+
+Times, on the tuning batch (128 box rollouts, 40 s at dt = 5 ms, float32):
+the loss alone, its forward-mode gradient (jacfwd: 3 tangents through the
+scan) and its reverse-mode gradient (checkpointed scan). Target: gradient
+<= 3x forward. Writes docs/results/bench_gradients.json.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import sys
+import time
+
+os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count() or 1}")
+
+import jax
+
+import hoopjax as hj
+from hoopjax.conditions import default_constants
+from tuning.feasible import FeasibleGains
+from tuning.objective import Objective, default_training_distribution, draw_batch, loss, loss_and_grad
+
+OUT = pathlib.Path(__file__).resolve().parent.parent / "docs" / "results" / "bench_gradients.json"
+
+
+def timed(fn, *args, repeats=3):
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        times.append(time.perf_counter() - t0)
+    return min(times), first
+
+
+def main() -> int:
+    nominal = hj.pendulum()
+    param = FeasibleGains(default_constants(nominal))
+    objective = Objective(param, nominal, T=40.0, dt=0.005)
+    batch = draw_batch(default_training_distribution(nominal), 128, seed=0)
+    u = param.inverse(hj.Gains(16.0, 7.0, 4.0))
+    f = jax.jit(lambda v: loss(objective, v, batch))
+    fwd = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))
+    rev = jax.jit(lambda v: loss_and_grad(objective, v, batch, "reverse"))
+    (t_f, c_f), (t_fw, c_fw), (t_rv, c_rv) = timed(f, u), timed(fwd, u), timed(rev, u)
+    result = {
+        "batch": 128,
+        "steps": objective.n_steps,
+        "devices": jax.device_count(),
+        "forward_rollout_s": t_f,
+        "forward_mode_gradient_s": t_fw,
+        "reverse_mode_gradient_s": t_rv,
+        "forward_mode_over_rollout": t_fw / t_f,
+        "reverse_mode_over_rollout": t_rv / t_f,
+        "first_call_s_including_compile": {"rollout": c_f, "forward": c_fw, "reverse": c_rv},
+    }
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""Gain tuning: feasibility by construction, gradients, finiteness under divergence, resume."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import hoopjax as hj
+from hoopjax.cli import main
+from hoopjax.conditions import bounds, default_constants
+from hoopjax.sweeps import Grid
+from tuning.feasible import FeasibleGains
+from tuning.objective import Objective, draw_batch, loss, loss_and_grad
+from tuning.optimize import TuneConfig, tune
+
+CONSTANTS = default_constants(hj.pendulum())
+PARAM = FeasibleGains(CONSTANTS)
+to_gains = jax.jit(PARAM.__call__)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-30, 30), min_size=3, max_size=3))
+def test_every_unconstrained_point_maps_to_feasible_gains(u):
+    g = to_gains(jnp.asarray(u, jnp.float64))
+    b = bounds(g, CONSTANTS)
+    assert bool(b.satisfied)
+    # with the margin: strictly inside, not on the boundary
+    assert float(g.ki) <= (1 - PARAM.margin) * float(b.ki_max) * (1 + 1e-9)
+    assert float(g.kp) >= (1 + PARAM.margin) * float(b.kp_min) * (1 - 1e-9)
+
+
+def test_inverse_round_trip_and_outside_points():
+    for gains in (hj.Gains(4.0, 2.0, 0.5), hj.Gains(16.0, 7.0, 4.0)):
+        back = PARAM(PARAM.inverse(gains))
+        np.testing.assert_allclose(
+            [float(back.kp), float(back.kd), float(back.ki)], [gains.kp, gains.kd, gains.ki], rtol=1e-9
+        )
+    with pytest.raises(ValueError, match="outside the tuning region"):
+        PARAM.inverse(hj.Gains(10.0, 7.0, 4.0))  # kp below the (kpCond) bound
+
+
+def small_problem(betas=(0.1, -0.2), T=1.0, dtype="float64"):
+    grid = Grid(factors={"m_a": (0.9, 1.2)}, beta=betas)
+    batch = draw_batch(grid, grid.size, seed=0, dtype=dtype)
+    objective = Objective(parametrization=PARAM, nominal=hj.pendulum(), T=T, dt=0.01)
+    return objective, batch
+
+
+def test_forward_and_reverse_gradients_agree_and_match_finite_differences():
+    objective, batch = small_problem()
+    u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float64)
+    value_f, grad_f = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))(u)
+    value_r, grad_r = jax.jit(lambda v: loss_and_grad(objective, v, batch, "reverse"))(u)
+    assert float(value_f) == pytest.approx(float(value_r), rel=1e-12)
+    np.testing.assert_allclose(grad_f, grad_r, rtol=1e-6)
+    f = jax.jit(lambda v: loss(objective, v, batch))
+    h = 1e-5
+    fd = [(float(f(u.at[i].add(h))) - float(f(u.at[i].add(-h)))) / (2 * h) for i in range(3)]
+    np.testing.assert_allclose(grad_f, fd, rtol=1e-5, atol=1e-9)
+    assert np.all(np.abs(np.asarray(grad_f)) > 1e-6)
+
+
+def test_diverging_rollouts_give_finite_gradients():
+    """Beyond the 36.6 deg limit the actuator runs away; the gradient stays finite in both modes."""
+    objective, batch = small_problem(betas=(0.1, np.radians(60.0)), T=1.5, dtype="float32")
+    u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float32)
+    from tuning.objective import per_rollout_cost
+
+    _, diverged = jax.jit(lambda v: per_rollout_cost(objective, v, batch))(u)
+    assert int(jnp.sum(diverged)) == 2  # both 60 deg members diverge
+    for mode in ("forward", "reverse"):
+        # The plain mean gradient, no clipping or masking: finite because rollouts freeze first.
+        value, grad = jax.jit(lambda v, mode=mode: loss_and_grad(objective, v, batch, mode))(u)
+        assert np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad))), mode
+        assert np.any(np.asarray(grad) != 0.0)
+
+
+TINY = dict(iters=4, n_train=4, n_val=64, T_train=1.0, dt_train=0.01, validate_every=2, checkpoint_every=1)
+
+
+def test_resume_reaches_the_same_gains(tmp_path):
+    config = TuneConfig(**TINY)
+    full = tune(config, out_dir=tmp_path / "full", progress=False)
+    part = tune(config, out_dir=tmp_path / "part", progress=False, stop_after=2)
+    assert len(part.history) == 2
+    resumed = tune(config, out_dir=tmp_path / "part", resume=True, progress=False)
+    assert [h["loss"] for h in resumed.history] == [h["loss"] for h in full.history]
+    for key in ("kp", "kd", "ki"):
+        assert getattr(resumed.gains, key) == getattr(full.gains, key)
+    assert (
+        resumed.report["satisfied"] and full.report["val_success_rate"] == resumed.report["val_success_rate"]
+    )
+    with pytest.raises(ValueError, match="other settings"):
+        tune(TuneConfig(**{**TINY, "seed": 1}), out_dir=tmp_path / "part", resume=True, progress=False)
+
+
+def test_tune_cli_writes_outputs(tmp_path, capsys):
+    argv = ["tune", "--iters", "2", "--n-train", "4", "--n-val", "64", "--T-train", "1", "--dt-train", "0.01"]
+    assert main([*argv, "--validate-every", "1", "--no-progress", "--out", str(tmp_path)]) == 0
+    gains = json.loads((tmp_path / "gains.json").read_text())
+    for key in ("kp", "kd", "ki", "constants", "satisfied", "val_success_rate", "val_mean_capped_ise"):
+        assert key in gains
+    assert gains["satisfied"] is True
+    history = json.loads((tmp_path / "history.json").read_text())
+    assert len(history) == 2 and {"loss", "kp", "grad_norm", "wall_time_s"} <= set(history[0])
+    assert "val_success_rate" in history[-1]
+    assert (tmp_path / "tuning.png").stat().st_size > 10_000
+    capsys.readouterr()
+    assert (
+        main(["tune", "--init", "10,7,4", "--iters", "1", "--no-progress", "--out", str(tmp_path / "x")]) == 2
+    )
+    assert "outside the tuning region" in capsys.readouterr().err
+    assert main(["tune", "--resume", "--no-progress", "--out", str(tmp_path / "none")]) == 2
+
+
+def test_derivative_free_baselines_minimize_a_quadratic():
+    from tuning.search import cma_es, random_search
+
+    target = np.array([1.0, -2.0, 0.5])
+    f = lambda u: float(np.sum((np.asarray(u) - target) ** 2))  # noqa: E731
+    *_, (n, best_u, best) = random_search(f, np.zeros(3), evaluations=400, scale=2.0, report_every=100)
+    assert n == 400 and best < f(np.zeros(3)) * 0.2 and best == pytest.approx(f(best_u))
+    pytest.importorskip("cma")
+    *_, (n, best_u, best) = cma_es(f, np.zeros(3), evaluations=400)
+    assert n >= 400 - 8 and best < 1e-6 and np.allclose(best_u, target, atol=1e-3)

@@ -1,0 +1,77 @@
+"""``hoopjax tune``: registered into the hoopjax command line as a plugin (entry point
+``hoopjax.commands``), so that hoopjax never imports the tuning package."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+
+def register(sub, helpers) -> None:
+    """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
+    from tuning.optimize import TuneConfig
+
+    d = TuneConfig()
+    p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
+    init = ",".join(f"{x:g}" for x in d.init)
+    p.add_argument("--init", default=init, help=f"starting kp,kd,ki (default {init})")
+    p.add_argument("--iters", type=int, default=d.iters, help=f"optimizer iterations (default {d.iters})")
+    p.add_argument("--n-train", type=int, default=d.n_train, help="training rollouts (fixed batch)")
+    p.add_argument("--n-val", type=int, default=d.n_val, help="held-out rollouts for the score")
+    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--grad", choices=("forward", "reverse"), default=d.grad)
+    p.add_argument(
+        "--lr", type=float, default=d.learning_rate, help="Adam learning rate (unconstrained space)"
+    )
+    p.add_argument(
+        "--resample-every", type=int, default=d.resample_every, help="redraw the batch every N iters"
+    )
+    p.add_argument("--T-train", type=float, default=d.T_train, help="training horizon in seconds")
+    p.add_argument("--dt-train", type=float, default=d.dt_train, help="training RK4 step in seconds")
+    p.add_argument(
+        "--validate-every", type=int, default=d.validate_every, help="held-out score every N iters"
+    )
+    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
+    p.add_argument("--no-progress", action="store_true")
+    helpers.add_device_options(p)
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(run=lambda args: cmd_tune(args, helpers))
+
+
+def cmd_tune(args, helpers) -> int:
+    helpers.configure_devices(args)
+    from tuning.optimize import TuneConfig, held_out_score, tune
+    from tuning.plots import plot_history
+
+    init = helpers.parse_floats(args.init, 3, "--init kp,kd,ki")
+    config = TuneConfig(
+        init=tuple(init),
+        iters=args.iters,
+        n_train=args.n_train,
+        n_val=args.n_val,
+        seed=args.seed,
+        grad=args.grad,
+        learning_rate=args.lr,
+        resample_every=args.resample_every,
+        T_train=args.T_train,
+        dt_train=args.dt_train,
+        validate_every=args.validate_every,
+    )
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise helpers.UsageError(f"--out must be a directory, got the file {args.out!r}")
+    if args.resume and not (out / "checkpoint.npz").exists():
+        raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
+    result = tune(config, out_dir=out, resume=args.resume, progress=not args.no_progress)
+    from hoopjax.control.pid import Gains
+
+    paper = held_out_score(Gains(), config)
+    report = dict(result.report)
+    report["paper_gains"] = {"kp": 16.0, "kd": 7.0, "ki": 4.0, **paper}
+    helpers.atomic_write(out / "gains.json", (json.dumps(report, indent=2) + "\n").encode())
+    helpers.atomic_write(out / "history.json", (json.dumps(result.history, indent=1) + "\n").encode())
+    plot_history(result.history, out, paper)
+    brief = {k: report[k] for k in ("kp", "kd", "ki", "satisfied", "val_success_rate", "val_mean_capped_ise")}
+    print(json.dumps({**brief, "paper_gains": report["paper_gains"]}, indent=2))
+    print(f"wrote gains.json, history.json and plots to {out}")
+    return 0

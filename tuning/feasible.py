@@ -1,0 +1,86 @@
+r"""A smooth map from unconstrained R^3 onto gains that satisfy the paper's conditions.
+
+With ``u = (u_d, u_I, u_p)`` and ``sigma`` the logistic function:
+
+.. math::
+
+    k_d = k_{d,lo} + (k_{d,hi} - k_{d,lo})\,\sigma(u_d)
+
+    k_I = \bar k_I(k_d)\,(m + (1 - 2m)\,\sigma(u_I)), \qquad \bar k_I = k_d^3 (1 - \delta^2)/\mu
+
+    k_p = (1 + m)\,\mathrm{smax}(k_1, k_2, 2\kappa k_d^2) + s_p\,\sigma(u_p)
+
+``smax(a) = t log sum exp(a / t) >= max(a)`` (t a fraction of the mean bound)
+keeps the map smooth while never undercutting the true maximum, so every
+image satisfies (kICond) and (kpCond) with relative margin ``m``. The box on
+k_d and the span ``s_p`` on k_p keep the closed loop inside the range where
+the sweep's RK4 step stays accurate. :meth:`FeasibleGains.inverse` maps
+feasible gains back (for starting points).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+
+from hoopjax.conditions import Constants, bounds, ki_upper_bound, kp_lower_bounds
+from hoopjax.control.pid import Gains
+
+
+def _smooth_max(values, temperature):
+    stacked = jnp.stack(values)
+    return temperature * jax.nn.logsumexp(stacked / temperature, axis=0)
+
+
+@dataclasses.dataclass(frozen=True)
+class FeasibleGains:
+    """The parametrization; ``constants`` are those of :func:`hoopjax.conditions.default_constants`."""
+
+    constants: Constants
+    margin: float = 0.02
+    kd_range: tuple = (0.5, 25.0)
+    kp_span: float = 60.0
+    smoothing: float = 0.02
+
+    def __hash__(self):
+        return hash((tuple(float(x) for x in self.constants), self.margin, self.kd_range, self.kp_span))
+
+    def __eq__(self, other):
+        return isinstance(other, FeasibleGains) and hash(self) == hash(other)
+
+    def _kp_floor(self, kd, ki):
+        lows = kp_lower_bounds(kd, ki, self.constants)
+        temperature = self.smoothing * (lows[0] + lows[1] + lows[2]) / 3.0 + 1e-12
+        return (1.0 + self.margin) * _smooth_max(lows, temperature)
+
+    def __call__(self, u) -> Gains:
+        u = jnp.asarray(u)
+        lo, hi = self.kd_range
+        kd = lo + (hi - lo) * jax.nn.sigmoid(u[0])
+        m = self.margin
+        ki = ki_upper_bound(kd, self.constants) * (m + (1.0 - 2.0 * m) * jax.nn.sigmoid(u[1]))
+        kp = self._kp_floor(kd, ki) + self.kp_span * jax.nn.sigmoid(u[2])
+        return Gains(kp=kp, kd=kd, ki=ki)
+
+    def inverse(self, gains: Gains):
+        """u with ``self(u) == gains``; ValueError if the gains lie outside the image."""
+        logit = lambda p: jnp.log(p) - jnp.log1p(-p)  # noqa: E731
+        lo, hi = self.kd_range
+        kd, ki, kp = (jnp.asarray(float(x)) for x in (gains.kd, gains.ki, gains.kp))
+        m = self.margin
+        p_d = (kd - lo) / (hi - lo)
+        p_i = (ki / ki_upper_bound(kd, self.constants) - m) / (1.0 - 2.0 * m)
+        p_p = (kp - self._kp_floor(kd, ki)) / self.kp_span
+        for name, p in (("kd", p_d), ("ki", p_i), ("kp", p_p)):
+            if not 0.0 < float(p) < 1.0:
+                b = bounds(gains, self.constants)
+                raise ValueError(
+                    f"gains (kp={float(kp):g}, kd={float(kd):g}, ki={float(ki):g}) are outside "
+                    f"the tuning region ({name}): need {lo:g} < kd < {hi:g}, "
+                    f"{m:g} ki_max < ki < {1 - m:g} ki_max "
+                    f"(ki_max = {float(b.ki_max):.4g}), {1 + m:g} kp_min < kp < that + {self.kp_span:g} "
+                    f"(kp_min = {float(b.kp_min):.4g})"
+                )
+        return jnp.stack([logit(p_d), logit(p_i), logit(p_p)])

@@ -1,0 +1,211 @@
+r"""The tuning objective: a smooth tracking cost over a fixed batch of uncertain plants.
+
+For rollout i (a plant and incline from the sweep's distribution) with gains k:
+
+.. math:: J_i(k) = \min(\mathrm{ISE}_i, c) + \lambda \int_0^T \omega_a^2\,dt
+          + w_s\,\mathrm{softplus}\Big(\frac{\max_t|\omega_a| - 40}{5}\Big)
+          + w\,S\tanh\!\Big(\frac{1}{S}\,\frac{\int_{T-5}^T o_e^2\,dt}{\epsilon^2 \cdot 5\,\mathrm{s}}\Big)
+
+(the speed barrier grows as the actuator's peak speed nears the 100 rad/s
+bound; the last term, the tail error relative to the 1 cm success tolerance,
+saturating at ``S = 20``, rewards settling inside the success band; by
+default ``lambda = 0``: the speed integral is dominated by the persistent
+actuator swing of surviving rollouts and measured to steer tuning toward
+*more* divergence, see docs/tuning.md)
+
+and a rollout that diverged (frozen at the speed bound or at a non-finite
+state) costs the largest value a survivor could reach, ``c + lambda
+omega_max^2 T + w S``, as a constant: freezing early never looks cheaper than
+surviving, and a diverged rollout adds no gradient. The actuator-speed
+integral grows smoothly as the actuator gains energy, so the survivors'
+gradients steer away from divergence before it happens. The loss is the batch mean. Diverging rollouts
+are frozen *before* their state leaves the speed bound, so no NaN or inf ever
+enters the graph and the gradient stays finite (tested).
+
+Gradients: ``"forward"`` is ``jax.jacfwd`` (sensitivity propagation: three
+tangents carried through the scan, no trajectory tape); ``"reverse"`` is
+``jax.grad`` with ``jax.checkpoint`` on the scan body.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax._pytree import cast_floats, resolve_dtype
+from hoopjax.control.pid import Controller
+from hoopjax.control.references import fixed_point
+from hoopjax.simulation.state import ClosedLoop
+from hoopjax.simulation.trajectory import STATUS_OK, num_steps, rollout
+from hoopjax.sweeps import Criteria, Sample, box
+from tuning.feasible import FeasibleGains
+
+GRAD_MODES = ("forward", "reverse")
+
+
+class Batch(NamedTuple):
+    """Fixed training samples (common random numbers)."""
+
+    samples: Sample
+
+    @property
+    def size(self) -> int:
+        return int(jnp.shape(self.samples.beta)[0])
+
+
+def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
+    """``n`` samples drawn exactly as ``hoopjax.sweeps.sweep`` would with this seed."""
+    dtype = resolve_dtype(dtype)
+    key = jax.random.key(seed)
+    samples = jax.vmap(lambda i: distribution.draw(key, i, dtype))(jnp.arange(n))
+    return Batch(samples=samples)
+
+
+@dataclasses.dataclass(frozen=True)
+class Objective:
+    """Static description of the training cost (hashable: part of the jit key)."""
+
+    parametrization: FeasibleGains
+    nominal: object
+    T: float = 20.0
+    dt: float = 0.005
+    energy_weight: float = 0.0
+    speed_weight: float = 1.0
+    speed_onset: float = 40.0
+    speed_width: float = 5.0
+    tail_weight: float = 1.0
+    tail_saturation: float = 20.0
+    criteria: Criteria = Criteria()
+
+    @property
+    def n_steps(self) -> int:
+        return num_steps(self.T, self.dt)
+
+
+def rollout_cost(objective: Objective, u, sample: Sample, reference=None):
+    """(cost, diverged) of one training rollout under gains ``parametrization(u)``."""
+    dtype = jnp.result_type(sample.beta)
+    gains = cast_floats(objective.parametrization(u), dtype)
+    controller = Controller(gains=gains, nominal=cast_floats(objective.nominal, dtype))
+    reference = cast_floats(reference or fixed_point(), dtype)
+    crit = objective.criteria
+    tail_start = max(objective.n_steps * objective.dt - crit.tail_window, 0.0)
+    system = ClosedLoop(plant=sample.plant, controller=controller, reference=reference, beta=sample.beta)
+    _, m = rollout(
+        system,
+        sample.x0,
+        jnp.asarray(objective.dt, dtype),
+        objective.n_steps,
+        record=False,
+        omega_a_limit=jnp.asarray(crit.omega_a_max, dtype),
+        tail_start=jnp.asarray(tail_start, dtype),
+        remat=True,
+    )
+    diverged = m.status != STATUS_OK
+    T = objective.n_steps * objective.dt
+    window = min(crit.tail_window, T)
+    tail = m.tail_ise / (crit.tolerance**2 * window)
+    s = objective.tail_saturation
+
+    def barrier(peak):  # grows smoothly as the actuator's peak speed nears the bound
+        return objective.speed_weight * jax.nn.softplus(
+            (peak - objective.speed_onset) / objective.speed_width
+        )
+
+    survivor = (
+        jnp.minimum(m.ise, crit.ise_cap)
+        + objective.energy_weight * m.actuator_speed_integral
+        + barrier(m.max_abs_omega_a)
+        + objective.tail_weight * s * jnp.tanh(tail / s)
+    )
+    # A diverged rollout costs the most a survivor could (speed at the bound all along),
+    # with no gradient: freezing early must never look cheaper than surviving.
+    worst = (
+        crit.ise_cap
+        + objective.energy_weight * crit.omega_a_max**2 * T
+        + barrier(crit.omega_a_max)
+        + objective.tail_weight * s
+    )
+    return jnp.where(diverged, worst, survivor), diverged
+
+
+def per_rollout_cost(objective: Objective, u, batch: Batch):
+    """(cost_i, diverged_i) for every training rollout."""
+    return jax.vmap(lambda sample: rollout_cost(objective, u, sample))(batch.samples)
+
+
+def loss(objective: Objective, u, batch: Batch):
+    """The training loss: mean rollout cost over the batch."""
+    cost, _ = per_rollout_cost(objective, u, batch)
+    return jnp.mean(cost)
+
+
+def per_rollout_jacobian(objective: Objective, u, batch: Batch, mode: str = "forward"):
+    """(cost_i, d cost_i / d u) for every rollout, shape (n,) and (n, 3).
+
+    forward: ``jacfwd`` of the vector of costs (three tangents through the scan);
+    reverse: ``vmap`` over rollouts of ``value_and_grad`` (checkpointed scan).
+    """
+    if mode == "forward":
+        jac, cost = jax.jacfwd(lambda v: (per_rollout_cost(objective, v, batch)[0],) * 2, has_aux=True)(u)
+        return cost, jac
+    if mode == "reverse":
+        one = jax.value_and_grad(lambda v, sample: rollout_cost(objective, v, sample)[0])
+        return jax.vmap(one, in_axes=(None, 0))(u, batch.samples)
+    raise ValueError(f"grad mode must be one of {', '.join(GRAD_MODES)}, got {mode!r}")
+
+
+def loss_and_grad(objective: Objective, u, batch: Batch, mode: str = "forward"):
+    """(loss, d loss / d u), exactly, by forward- or reverse-mode autodiff."""
+    cost, jac = per_rollout_jacobian(objective, u, batch, mode)
+    return jnp.mean(cost), jnp.mean(jac, axis=0)
+
+
+class RobustGradient(NamedTuple):
+    loss: jnp.ndarray
+    grad: jnp.ndarray
+    masked: jnp.ndarray  #: rollouts whose gradient was not finite (dropped)
+    clipped: jnp.ndarray  #: rollouts whose gradient norm was clipped
+    median_norm: jnp.ndarray  #: median per-rollout gradient norm (the clipping scale)
+
+
+def robust_gradient(objective: Objective, u, batch: Batch, mode: str = "forward", clip_factor: float = 3.0):
+    """Training gradient: per-rollout gradients clipped to ``clip_factor`` x their median norm.
+
+    The closed loop is chaotic where the actuator keeps swinging: there the
+    sensitivity of a 10-s cost to the gains grows exponentially (measured on
+    the default box at the paper's gains: median per-rollout gradient norm 7,
+    90th percentile 350, the largest overflowing float32). Clipping each
+    rollout's gradient to a multiple of the batch median, and dropping any
+    non-finite one, keeps the step direction set by the well-conditioned
+    majority. The loss itself is not changed.
+    """
+    cost, jac = per_rollout_jacobian(objective, u, batch, mode)
+    finite = jnp.all(jnp.isfinite(jac), axis=1)
+    jac = jnp.where(finite[:, None], jac, 0.0)
+    norms = jnp.linalg.norm(jac, axis=1)
+    # Diverged rollouts carry exactly zero gradient; the scale comes from the others.
+    informative = finite & (norms > 0)
+    median = jnp.nan_to_num(jnp.nanmedian(jnp.where(informative, norms, jnp.nan)))
+    cap = clip_factor * median + 1e-12
+    scale = jnp.where(norms > cap, cap / jnp.maximum(norms, 1e-30), 1.0)
+    grad = jnp.sum(jac * scale[:, None], axis=0) / batch.size
+    return RobustGradient(
+        loss=jnp.mean(cost),
+        grad=grad,
+        masked=jnp.sum(~finite),
+        clipped=jnp.sum(norms > cap),
+        median_norm=median,
+    )
+
+
+def default_training_distribution(nominal=None):
+    return box(nominal=nominal)
+
+
+def as_numpy(tree):
+    return jax.tree_util.tree_map(np.asarray, tree)

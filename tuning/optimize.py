@@ -1,0 +1,257 @@
+"""Gradient-based gain tuning with optax, resumable from atomic checkpoints.
+
+Iterates in the unconstrained space of :class:`tuning.feasible.FeasibleGains`,
+so every iterate satisfies the paper's conditions. Training uses a fixed batch
+(common random numbers), optionally redrawn every ``resample_every``
+iterations; the held-out score is the sweep's metrics on a separate batch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import pathlib
+import time
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from hoopjax.conditions import bounds, default_constants
+from hoopjax.control.pid import Gains
+from hoopjax.model.params import pendulum
+from hoopjax.sweeps import sweep
+from tuning.feasible import FeasibleGains
+from tuning.objective import GRAD_MODES, Objective, default_training_distribution, draw_batch, robust_gradient
+
+CHECKPOINT = "checkpoint.npz"
+VALIDATION_SEED_OFFSET = 1_000_003  #: held-out rollouts come from another seed than any training batch
+
+
+@dataclasses.dataclass(frozen=True)
+class TuneConfig:
+    """Everything that defines a tuning run (stored in its checkpoint; resume checks it)."""
+
+    init: tuple = (4.0, 2.0, 0.5)
+    iters: int = 120
+    n_train: int = 128
+    n_val: int = 2048
+    seed: int = 0
+    grad: str = "forward"
+    learning_rate: float = 0.1
+    clip_norm: float = 1.0
+    clip_factor: float = 3.0
+    resample_every: int = 0
+    validate_every: int = 10
+    checkpoint_every: int = 5
+    T_train: float = 40.0
+    dt_train: float = 0.005
+    energy_weight: float = 0.0
+    speed_weight: float = 1.0
+    tail_weight: float = 1.0
+
+    def validate(self) -> None:
+        if self.grad not in GRAD_MODES:
+            raise ValueError(f"grad must be one of {', '.join(GRAD_MODES)}, got {self.grad!r}")
+        for name in ("iters", "n_train", "n_val", "validate_every", "checkpoint_every"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.seed < 0 or self.resample_every < 0:
+            raise ValueError("seed and resample_every must be non-negative")
+        for name in ("learning_rate", "clip_norm", "clip_factor", "T_train", "dt_train"):
+            if not np.isfinite(getattr(self, name)) or getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive and finite, got {getattr(self, name)!r}")
+        if min(self.energy_weight, self.speed_weight, self.tail_weight) < 0:
+            raise ValueError("energy_weight, speed_weight and tail_weight must be non-negative")
+
+
+class TuneResult(NamedTuple):
+    gains: Gains
+    history: list
+    report: dict
+
+
+def make_optimizer(config: TuneConfig) -> optax.GradientTransformation:
+    schedule = optax.cosine_decay_schedule(config.learning_rate, config.iters, alpha=0.1)
+    return optax.chain(optax.clip_by_global_norm(config.clip_norm), optax.adam(schedule))
+
+
+@functools.lru_cache(maxsize=8)
+def _train_step(objective: Objective, config: TuneConfig):
+    """The jitted optimizer step, shared by every run (and resume) with the same settings."""
+    optimizer = make_optimizer(config)
+
+    @jax.jit
+    def step(u, opt_state, batch):
+        g = robust_gradient(objective, u, batch, config.grad, config.clip_factor)
+        updates, opt_state = optimizer.update(g.grad, opt_state, u)
+        return optax.apply_updates(u, updates), opt_state, g
+
+    return step
+
+
+def held_out_score(gains: Gains, config: TuneConfig, nominal=None) -> dict:
+    """The sweep's metrics (40 s, dt 2.5 ms) on the held-out batch."""
+    s = sweep(
+        default_training_distribution(nominal),
+        n=config.n_val,
+        seed=config.seed + VALIDATION_SEED_OFFSET,
+        gains=gains,
+        progress=False,
+    ).summary
+    return {"val_success_rate": s["success_rate"], "val_mean_capped_ise": s["mean_capped_ise"],
+            "val_diverged_rate": s["diverged_rate"]}  # fmt: skip
+
+
+def _gains_dict(g: Gains) -> dict:
+    return {"kp": float(g.kp), "kd": float(g.kd), "ki": float(g.ki)}
+
+
+def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, history, best) -> None:
+    leaves = jax.tree_util.tree_leaves(opt_state)
+    arrays = {f"opt_{i}": np.asarray(leaf) for i, leaf in enumerate(leaves)}
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(
+        tmp,
+        u=np.asarray(u),
+        best_u=np.asarray(best[0]),
+        best_loss=np.asarray(best[1]),
+        iteration=np.asarray(iteration),
+        config=np.asarray(json.dumps(dataclasses.asdict(config))),
+        history=np.asarray(json.dumps(history)),
+        **arrays,
+    )
+    tmp.replace(path)  # atomic: a crash leaves the previous checkpoint intact
+
+
+def _load_checkpoint(path: pathlib.Path, config: TuneConfig, template_state):
+    with np.load(path) as data:
+        saved = json.loads(str(data["config"]))
+        mine = json.loads(json.dumps(dataclasses.asdict(config)))
+        changed = sorted(k for k in mine if saved.get(k) != mine[k])
+        if changed:
+            raise ValueError(
+                f"cannot resume: the checkpoint was made with other settings ({', '.join(changed)})"
+            )
+        treedef = jax.tree_util.tree_structure(template_state)
+        leaves = [jnp.asarray(data[f"opt_{i}"]) for i in range(treedef.num_leaves)]
+        return (
+            jnp.asarray(data["u"]),
+            jax.tree_util.tree_unflatten(treedef, leaves),
+            int(data["iteration"]),
+            json.loads(str(data["history"])),
+            (jnp.asarray(data["best_u"]), float(data["best_loss"])),
+        )
+
+
+def tune(
+    config: TuneConfig = TuneConfig(),
+    *,
+    out_dir=None,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+    nominal=None,
+) -> TuneResult:
+    """Run (or resume) a tuning run; writes checkpoints into ``out_dir`` if given.
+
+    ``stop_after`` ends the run after that many iterations of this call (as an
+    interruption would), leaving a checkpoint to resume from.
+    """
+    from tqdm.auto import tqdm
+
+    config.validate()
+    nominal = nominal or pendulum()
+    constants = default_constants(nominal)
+    parametrization = FeasibleGains(constants)
+    objective = Objective(
+        parametrization=parametrization,
+        nominal=nominal,
+        T=config.T_train,
+        dt=config.dt_train,
+        energy_weight=config.energy_weight,
+        speed_weight=config.speed_weight,
+        tail_weight=config.tail_weight,
+    )
+    distribution = default_training_distribution(nominal)
+    optimizer = make_optimizer(config)
+    u = parametrization.inverse(Gains(*config.init))
+    opt_state = optimizer.init(u)
+    start, history = 0, []
+    best = (u, float("inf"))  # the iterate with the lowest training loss so far
+    checkpoint = pathlib.Path(out_dir) / CHECKPOINT if out_dir is not None else None
+    if resume:
+        if checkpoint is None or not checkpoint.exists():
+            raise ValueError(f"nothing to resume: no {CHECKPOINT} in {out_dir}")
+        u, opt_state, start, history, best = _load_checkpoint(checkpoint, config, opt_state)
+    if checkpoint is not None:
+        checkpoint.parent.mkdir(parents=True, exist_ok=True)
+
+    step = _train_step(objective, config)
+
+    def batch_for(iteration):
+        draw = iteration // config.resample_every if config.resample_every else 0
+        return draw_batch(distribution, config.n_train, seed=config.seed * 7919 + draw)
+
+    batch, batch_draw = None, None
+    t0 = time.perf_counter() - (history[-1]["wall_time_s"] if history else 0.0)
+    end = config.iters if stop_after is None else min(config.iters, start + stop_after)
+    with tqdm(
+        total=config.iters, initial=start, disable=not progress, desc="tune", unit="iter", leave=False
+    ) as bar:
+        for it in range(start, end):
+            draw = it // config.resample_every if config.resample_every else 0
+            if draw != batch_draw:
+                batch, batch_draw = batch_for(it), draw
+            gains = parametrization(u)
+            u_before = u
+            u, opt_state, g = step(u, opt_state, batch)
+            if float(g.loss) < best[1]:
+                best = (u_before, float(g.loss))
+            row = {
+                "iter": it,
+                "loss": float(g.loss),
+                **_gains_dict(gains),
+                "grad_norm": float(jnp.linalg.norm(g.grad)),
+                "median_rollout_grad_norm": float(g.median_norm),
+                "masked_rollouts": int(g.masked),
+                "clipped_rollouts": int(g.clipped),
+                "wall_time_s": time.perf_counter() - t0,
+            }
+            if (it + 1) % config.validate_every == 0 or it + 1 == config.iters:
+                row.update(held_out_score(parametrization(u), config, nominal))
+                row["val_gains"] = _gains_dict(parametrization(u))
+            history.append(row)
+            bar.set_postfix(loss=f"{row['loss']:.3f}")
+            bar.update(1)
+            if checkpoint is not None and ((it + 1) % config.checkpoint_every == 0 or it + 1 == end):
+                _save_checkpoint(checkpoint, config, u, opt_state, it + 1, history, best)
+    # The training loss is not monotone: where more rollouts cross into divergence the
+    # survivors' gradient cannot see it coming. Report the best iterate, not the last.
+    final = parametrization(best[0])
+    report = _report(final, constants, config, nominal, history)
+    return TuneResult(gains=final, history=history, report=report)
+
+
+def _report(gains: Gains, constants, config: TuneConfig, nominal, history) -> dict:
+    b = bounds(gains, constants)
+    score = held_out_score(gains, config, nominal)
+    best_iter = min(range(len(history)), key=lambda i: history[i]["loss"]) if history else None
+    return {
+        **_gains_dict(gains),
+        "constants": {k: float(v) for k, v in constants._asdict().items()},
+        "satisfied": bool(b.satisfied),
+        "ki_max": float(b.ki_max),
+        "kp_min": float(b.kp_min),
+        "val_success_rate": score["val_success_rate"],
+        "val_mean_capped_ise": score["val_mean_capped_ise"],
+        "val_diverged_rate": score.get("val_diverged_rate"),
+        "iterations_done": len(history),
+        "best_iteration": best_iter,
+        "best_training_loss": history[best_iter]["loss"] if history else None,
+        "config": dataclasses.asdict(config),
+    }
