@@ -34,7 +34,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax.control.pid import Controller
@@ -205,7 +204,3 @@ def robust_gradient(objective: Objective, u, batch: Batch, mode: str = "forward"
 
 def default_training_distribution(nominal=None):
     return box(nominal=nominal)
-
-
-def as_numpy(tree):
-    return jax.tree_util.tree_map(np.asarray, tree)
