@@ -21,7 +21,7 @@ from hoopjax.control.pid import Controller, Gains
 from hoopjax.control.references import fixed_point
 from hoopjax.model.params import SCALED_FIELDS, pendulum
 from hoopjax.sweeps.distributions import Box
-from hoopjax.sweeps.sweep import AXIS, COMPILER_OPTIONS, Criteria, chunk_inputs, make_chunk_runner
+from hoopjax.sweeps.sweep import AXIS, Criteria, chunk_inputs, compile_chunk_runner
 
 STANDARD = dict(n=10_000, steps=4_000, dt=0.01, spread=0.1, beta=0.1)
 
@@ -42,7 +42,6 @@ def run_benchmark(
     n_pad = len(devices) * -(-n // len(devices))
     nominal = pendulum()
     criteria = Criteria()
-    run = make_chunk_runner(standard_distribution(), n_steps=steps, criteria=criteria, dtype=dtype, mesh=mesh)
     inputs = chunk_inputs(
         Controller(Gains(), nominal),
         fixed_point(),
@@ -55,7 +54,9 @@ def run_benchmark(
     indices = np.minimum(np.arange(n_pad), n - 1).astype(np.int32)
     x = jax.device_put(indices, NamedSharding(mesh, PartitionSpec(AXIS)))
     t0 = time.perf_counter()
-    compiled = run.lower(x, inputs).compile(compiler_options=COMPILER_OPTIONS)
+    compiled = compile_chunk_runner(
+        standard_distribution(), inputs, n_steps=steps, criteria=criteria, devices=devices, chunk=n_pad
+    )
     compile_time = time.perf_counter() - t0
     jax.block_until_ready(compiled(x, inputs))  # warm-up: first-touch allocations
     times = []

@@ -71,8 +71,6 @@ def paper_scenario(
         raise ValueError(f"unknown plant parameter {unknown[0]!r}; known: {', '.join(PARAM_FIELDS)}")
     if not math.isfinite(plant_scale) or plant_scale <= 0:
         raise ValueError(f"plant scale must be positive and finite, got {plant_scale:g}")
-    if not math.isfinite(beta_deg) or abs(beta_deg) >= 90:
-        raise ValueError(f"|beta| must be below 90 degrees, got {beta_deg:g}")
     plant = nominal.replace(**overrides).scaled(plant_scale)
     system = ClosedLoop(
         plant=plant,

@@ -150,8 +150,18 @@ def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, 
     return jax.jit(shard)
 
 
+def compile_chunk_runner(distribution, inputs: ChunkInputs, *, n_steps, criteria, devices, chunk):
+    """The compiled program for chunks of ``chunk`` rollouts over ``devices`` (cached)."""
+    leaves, treedef = jax.tree_util.tree_flatten(inputs)
+    avals = tuple((leaf.shape, leaf.dtype) for leaf in leaves)
+    dtype_name = np.dtype(inputs.dt.dtype).name
+    return _compiled_chunk_runner(
+        distribution, n_steps, criteria, dtype_name, tuple(devices), chunk, treedef, avals
+    )
+
+
 @functools.lru_cache(maxsize=16)
-def compiled_chunk_runner(distribution, n_steps, criteria, dtype_name, devices, chunk, treedef, avals):
+def _compiled_chunk_runner(distribution, n_steps, criteria, dtype_name, devices, chunk, treedef, avals):
     """The compiled sweep program for one static configuration, reused by later sweeps.
 
     Repeated sweeps that change only numbers (gains, seed, reference parameters)
@@ -252,10 +262,8 @@ def sweep(
 
     starts = list(range(0, n, chunk))
     t_compile = time.perf_counter()
-    leaves, treedef = jax.tree_util.tree_flatten(inputs)
-    avals = tuple((leaf.shape, leaf.dtype) for leaf in leaves)
-    run = compiled_chunk_runner(
-        distribution, n_steps, criteria, np.dtype(dtype).name, tuple(devices), chunk, treedef, avals
+    run = compile_chunk_runner(
+        distribution, inputs, n_steps=n_steps, criteria=criteria, devices=devices, chunk=chunk
     )
     compile_time = time.perf_counter() - t_compile
     parts = []
