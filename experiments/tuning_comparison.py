@@ -30,8 +30,8 @@ import numpy as np
 import hoopjax as hj
 from hoopjax.conditions import default_constants
 from tuning.feasible import FeasibleGains
-from tuning.objective import Objective, default_training_distribution, draw_batch, loss, robust_gradient
-from tuning.optimize import TuneConfig, held_out_score, tune
+from tuning.objective import Objective, loss, robust_gradient
+from tuning.optimize import TuneConfig, held_out_score, training_batch, tune
 from tuning.search import cma_es, random_search
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     param = FeasibleGains(default_constants(nominal))
     objective = Objective(param, nominal, T=config.T_train, dt=config.dt_train,
                           energy_weight=config.energy_weight, tail_weight=config.tail_weight)  # fmt: skip
-    batch = draw_batch(default_training_distribution(nominal), config.n_train, seed=config.seed * 7919)
+    batch = training_batch(config, 0, nominal)
     u0 = np.asarray(param.inverse(hj.Gains(*config.init)))
 
     # Measured cost of one gradient relative to one loss evaluation on this batch.

@@ -256,11 +256,10 @@ def _backends_started() -> bool:
 def cmd_sweep(args) -> int:
     import json
 
-    import numpy as np
-
     configure_devices(args)
     import jax
 
+    from hoopjax._io import atomic_savez
     from hoopjax.model.params import preset
     from hoopjax.sweeps import box, sweep
 
@@ -293,10 +292,7 @@ def cmd_sweep(args) -> int:
     summary.update(gains={"kp": k.kp, "kd": k.kd, "ki": k.ki}, spread=args.spread, beta_deg=args.beta_deg)
     out.mkdir(parents=True, exist_ok=True)
     _atomic_write(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
-    arrays = {**result.metrics, **result.samples}
-    tmp = out / "results.tmp.npz"
-    np.savez(tmp, **arrays)
-    tmp.replace(out / "results.npz")
+    atomic_savez(out / "results.npz", **result.metrics, **result.samples)
     print(json.dumps(summary, indent=2))
     print(f"wrote {out / 'summary.json'} and {out / 'results.npz'}")
     return 0
@@ -373,10 +369,9 @@ def cmd_conditions(args) -> int:
 
 
 def _atomic_write(path: pathlib.Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)
+    from hoopjax._io import atomic_write_bytes
+
+    atomic_write_bytes(path, data)
 
 
 def _warn(message: str) -> None:

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from hoopjax._io import atomic_savez
 from hoopjax.conditions import bounds, default_constants
 from hoopjax.control.pid import Gains
 from hoopjax.model.params import pendulum
@@ -75,6 +76,11 @@ class TuneResult(NamedTuple):
     report: dict
 
 
+def training_batch(config: TuneConfig, draw: int = 0, nominal=None):
+    """The ``draw``-th fixed training batch of a run (redrawn every ``resample_every`` iterations)."""
+    return draw_batch(default_training_distribution(nominal), config.n_train, seed=config.seed * 7919 + draw)
+
+
 def make_optimizer(config: TuneConfig) -> optax.GradientTransformation:
     schedule = optax.cosine_decay_schedule(config.learning_rate, config.iters, alpha=0.1)
     return optax.chain(optax.clip_by_global_norm(config.clip_norm), optax.adam(schedule))
@@ -114,9 +120,8 @@ def _gains_dict(g: Gains) -> dict:
 def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, history, best) -> None:
     leaves = jax.tree_util.tree_leaves(opt_state)
     arrays = {f"opt_{i}": np.asarray(leaf) for i, leaf in enumerate(leaves)}
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(
-        tmp,
+    atomic_savez(  # a crash leaves the previous checkpoint intact
+        path,
         u=np.asarray(u),
         best_u=np.asarray(best[0]),
         best_loss=np.asarray(best[1]),
@@ -125,7 +130,6 @@ def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, histor
         history=np.asarray(json.dumps(history)),
         **arrays,
     )
-    tmp.replace(path)  # atomic: a crash leaves the previous checkpoint intact
 
 
 def _load_checkpoint(path: pathlib.Path, config: TuneConfig, template_state):
@@ -177,7 +181,6 @@ def tune(
         speed_weight=config.speed_weight,
         tail_weight=config.tail_weight,
     )
-    distribution = default_training_distribution(nominal)
     optimizer = make_optimizer(config)
     u = parametrization.inverse(Gains(*config.init))
     opt_state = optimizer.init(u)
@@ -193,10 +196,6 @@ def tune(
 
     step = _train_step(objective, config)
 
-    def batch_for(iteration):
-        draw = iteration // config.resample_every if config.resample_every else 0
-        return draw_batch(distribution, config.n_train, seed=config.seed * 7919 + draw)
-
     batch, batch_draw = None, None
     t0 = time.perf_counter() - (history[-1]["wall_time_s"] if history else 0.0)
     end = config.iters if stop_after is None else min(config.iters, start + stop_after)
@@ -206,7 +205,7 @@ def tune(
         for it in range(start, end):
             draw = it // config.resample_every if config.resample_every else 0
             if draw != batch_draw:
-                batch, batch_draw = batch_for(it), draw
+                batch, batch_draw = training_batch(config, draw, nominal), draw
             gains = parametrization(u)
             u_before = u
             u, opt_state, g = step(u, opt_state, batch)
