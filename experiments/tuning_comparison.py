@@ -46,7 +46,8 @@ def main(argv=None) -> int:
     nominal = hj.pendulum()
     param = FeasibleGains(default_constants(nominal))
     objective = Objective(param, nominal, T=config.T_train, dt=config.dt_train,
-                          energy_weight=config.energy_weight, tail_weight=config.tail_weight)  # fmt: skip
+                          energy_weight=config.energy_weight, tail_weight=config.tail_weight,
+                          failure_weight=config.failure_weight)  # fmt: skip
     batch = training_batch(config, 0, nominal)
     u0 = np.asarray(param.inverse(hj.Gains(*config.init)))
 

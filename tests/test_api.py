@@ -1,5 +1,7 @@
 """The public API: jit, vmap, grad, no recompilation, dtypes, failure isolation."""
 
+import math
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -132,7 +134,7 @@ def test_failed_rollouts_are_frozen_and_isolated():
         assert np.all(np.isfinite(np.asarray(leaf)))
     assert np.all(np.abs(np.asarray(trajectory.states.omega_a)) <= limit)
     # Frozen: after the failure time the diverged rollout's state does not move.
-    i_fail = round(float(metrics.failure_time[1]) / 0.01)
+    i_fail = math.ceil(float(metrics.failure_time[1]) / 0.01 - 1e-9)  # crossing inside a step
     assert 0 < i_fail < 1500
     np.testing.assert_array_equal(
         np.asarray(trajectory.states.o[1, i_fail:]), float(trajectory.states.o[1, -1])

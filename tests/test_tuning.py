@@ -79,6 +79,21 @@ def test_diverging_rollouts_give_finite_gradients():
         assert np.any(np.asarray(grad) != 0.0)
 
 
+def test_a_diverged_rollout_is_differentiable_through_its_crossing_time():
+    """Its cost falls as the speed bound is crossed later; that gradient matches central differences."""
+    objective, batch = small_problem(betas=(np.radians(60.0),), T=1.5)
+    u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float64)
+    from tuning.objective import per_rollout_cost
+
+    assert bool(jax.jit(lambda v: per_rollout_cost(objective, v, batch))(u)[1].all())
+    _, grad = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))(u)
+    f = jax.jit(lambda v: loss(objective, v, batch))
+    h = 1e-8  # the interpolated crossing time has kinks at step boundaries: stay inside one step
+    fd = [(float(f(u.at[i].add(h))) - float(f(u.at[i].add(-h)))) / (2 * h) for i in range(3)]
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-9)
+    assert np.all(np.abs(np.asarray(grad)) > 1e-6)
+
+
 TINY = dict(iters=4, n_train=4, n_val=64, T_train=1.0, dt_train=0.01, validate_every=2, checkpoint_every=1)
 
 

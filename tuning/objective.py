@@ -15,10 +15,13 @@ actuator swing of surviving rollouts and measured to steer tuning toward
 
 and a rollout that diverged (frozen at the speed bound or at a non-finite
 state) costs the largest value a survivor could reach, ``c + lambda
-omega_max^2 T + w S``, as a constant: freezing early never looks cheaper than
-surviving, and a diverged rollout adds no gradient. The actuator-speed
-integral grows smoothly as the actuator gains energy, so the survivors'
-gradients steer away from divergence before it happens. The loss is the batch mean. Diverging rollouts
+omega_max^2 T + w_s softplus(12) + w S``, plus ``w_f (1 - t_f / T)`` with
+``t_f`` the time the speed bound was crossed (interpolated inside the step,
+so differentiable in the gains): freezing early never looks cheaper than
+surviving, and a diverged rollout's gradient asks for a later divergence
+(without that term the gradient is blind to the third of the box that
+diverges; with it the default run's held-out success rose from 0.519 to
+0.534, docs/tuning.md). The loss is the batch mean. Diverging rollouts
 are frozen *before* their state leaves the speed bound, so no NaN or inf ever
 enters the graph and the gradient stays finite (tested).
 
@@ -34,6 +37,8 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax.control.pid import Controller
@@ -41,6 +46,7 @@ from hoopjax.control.references import fixed_point
 from hoopjax.simulation.state import ClosedLoop
 from hoopjax.simulation.trajectory import STATUS_OK, num_steps, rollout
 from hoopjax.sweeps import Criteria, Sample, box
+from hoopjax.sweeps.sweep import DEFAULT_DT
 from tuning.feasible import FeasibleGains
 
 GRAD_MODES = ("forward", "reverse")
@@ -57,10 +63,19 @@ class Batch(NamedTuple):
 
 
 def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
-    """``n`` samples drawn exactly as ``hoopjax.sweeps.sweep`` would with this seed."""
+    """``n`` samples drawn exactly as ``hoopjax.sweeps.sweep`` would with this seed.
+
+    The rollouts are split over every device of this (single-process) run when
+    ``n`` divides evenly, so the jitted loss and gradient run on all of them
+    (XLA partitions the vmapped rollouts; only the batch means communicate).
+    """
     dtype = resolve_dtype(dtype)
     key = jax.random.key(seed)
     samples = jax.vmap(lambda i: distribution.draw(key, i, dtype))(jnp.arange(n))
+    devices = jax.devices()
+    if jax.process_count() == 1 and len(devices) > 1 and n % len(devices) == 0:
+        mesh = Mesh(np.array(devices), ("rollouts",))
+        samples = jax.device_put(samples, NamedSharding(mesh, PartitionSpec("rollouts")))
     return Batch(samples=samples)
 
 
@@ -70,14 +85,15 @@ class Objective:
 
     parametrization: FeasibleGains
     nominal: object
-    T: float = 20.0
-    dt: float = 0.005
+    T: float = 40.0
+    dt: float = DEFAULT_DT
     energy_weight: float = 0.0
     speed_weight: float = 1.0
     speed_onset: float = 40.0
     speed_width: float = 5.0
     tail_weight: float = 1.0
     tail_saturation: float = 20.0
+    failure_weight: float = 20.0
     criteria: Criteria = Criteria()
 
     @property
@@ -129,7 +145,11 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None):
         + barrier(crit.omega_a_max)
         + objective.tail_weight * s
     )
-    return jnp.where(diverged, worst, survivor), diverged
+    # ... plus a term that falls as the divergence comes later (the interpolated crossing
+    # time of the speed bound is differentiable), so diverged rollouts steer the gradient too.
+    lateness = jnp.clip(m.failure_time / T, 0.0, 1.0)
+    failed = worst + objective.failure_weight * (1.0 - jnp.where(diverged, lateness, 1.0))
+    return jnp.where(diverged, failed, survivor), diverged
 
 
 def per_rollout_cost(objective: Objective, u, batch: Batch):

@@ -25,6 +25,7 @@ from hoopjax.conditions import bounds, default_constants
 from hoopjax.control.pid import Gains
 from hoopjax.model.params import pendulum
 from hoopjax.sweeps import sweep
+from hoopjax.sweeps.sweep import DEFAULT_DT
 from tuning.feasible import FeasibleGains
 from tuning.objective import GRAD_MODES, Objective, default_training_distribution, draw_batch, robust_gradient
 
@@ -38,7 +39,7 @@ class TuneConfig:
 
     init: tuple = (4.0, 2.0, 0.5)
     iters: int = 120
-    n_train: int = 128
+    n_train: int = 256
     n_val: int = 2048
     seed: int = 0
     grad: str = "forward"
@@ -49,10 +50,11 @@ class TuneConfig:
     validate_every: int = 10
     checkpoint_every: int = 5
     T_train: float = 40.0
-    dt_train: float = 0.005
+    dt_train: float = DEFAULT_DT  # the score's step: a coarser one under-counts divergence
     energy_weight: float = 0.0
     speed_weight: float = 1.0
     tail_weight: float = 1.0
+    failure_weight: float = 20.0
 
     def validate(self) -> None:
         if self.grad not in GRAD_MODES:
@@ -66,8 +68,10 @@ class TuneConfig:
         for name in ("learning_rate", "clip_norm", "clip_factor", "T_train", "dt_train"):
             if not np.isfinite(getattr(self, name)) or getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive and finite, got {getattr(self, name)!r}")
-        if min(self.energy_weight, self.speed_weight, self.tail_weight) < 0:
-            raise ValueError("energy_weight, speed_weight and tail_weight must be non-negative")
+        if min(self.energy_weight, self.speed_weight, self.tail_weight, self.failure_weight) < 0:
+            raise ValueError(
+                "energy_weight, speed_weight, tail_weight and failure_weight must be non-negative"
+            )
 
 
 class TuneResult(NamedTuple):
@@ -180,6 +184,7 @@ def tune(
         energy_weight=config.energy_weight,
         speed_weight=config.speed_weight,
         tail_weight=config.tail_weight,
+        failure_weight=config.failure_weight,
     )
     optimizer = make_optimizer(config)
     u = parametrization.inverse(Gains(*config.init))

@@ -40,6 +40,9 @@ class Metrics(NamedTuple):
     tail_ise: integral of o_e^2 dt over t >= tail_start (rectangle rule).
     settling_time: first time after which |o_e| stays within ``settle_band``
     (inf if it never does). tail_max_abs_error: max |o_e| over t >= tail_start.
+    failure_time: when |omega_a| crossed ``omega_a_limit`` (linear interpolation inside
+    the failing step, so it is differentiable), or the end of the step that went
+    non-finite; inf for a rollout that ran to the end.
     """
 
     status: jnp.ndarray
@@ -166,9 +169,16 @@ def rollout(
         finite, bounded = _is_healthy(candidate, omega_a_limit)
         failed_now = alive & ~(finite & bounded)
         code = jnp.where(finite, STATUS_SPEED, STATUS_NONFINITE).astype(jnp.int32)
+        # Where |omega_a| crosses the bound, by linear interpolation inside the step:
+        # differentiable in the gains, so tuning sees a divergence come earlier or later.
+        speed_before = jnp.abs(state.omega_a)
+        speed_after = jnp.abs(jnp.where(finite, candidate.omega_a, 0.0))
+        rise = jnp.where(finite & ~bounded, speed_after - speed_before, 1.0)
+        fraction = jnp.clip((omega_a_limit - speed_before) / jnp.maximum(rise, 1e-30), 0.0, 1.0)
+        crossing = t + jnp.where(finite & ~bounded, fraction, 1.0) * dt
         mon = mon._replace(
             status=jnp.where(failed_now, code, mon.status),
-            failure_time=jnp.where(failed_now, t + dt, mon.failure_time),
+            failure_time=jnp.where(failed_now, crossing, mon.failure_time),
         )
         advance = alive & ~failed_now
         next_state = jax.tree_util.tree_map(lambda new, old: jnp.where(advance, new, old), candidate, state)
