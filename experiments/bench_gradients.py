@@ -1,6 +1,7 @@
 """Cost of the batch-cost gradient (3 gains) relative to the forward batch rollout.
 
-Times, on the tuning batch (128 box rollouts, 40 s at dt = 5 ms, float32):
+Times, on the default tuning batch (TuneConfig: 256 box rollouts, 40 s at
+dt = 2.5 ms, float32, split over every device):
 the loss alone, its forward-mode gradient (jacfwd: 3 tangents through the
 scan) and its reverse-mode gradient (checkpointed scan). Target: gradient
 <= 3x forward. Writes docs/results/bench_gradients.json.
@@ -21,7 +22,8 @@ import jax
 import hoopjax as hj
 from hoopjax.conditions import default_constants
 from tuning.feasible import FeasibleGains
-from tuning.objective import Objective, default_training_distribution, draw_batch, loss, loss_and_grad
+from tuning.objective import Objective, loss, loss_and_grad
+from tuning.optimize import TuneConfig, training_batch
 
 OUT = pathlib.Path(__file__).resolve().parent.parent / "docs" / "results" / "bench_gradients.json"
 
@@ -41,15 +43,16 @@ def timed(fn, *args, repeats=3):
 def main() -> int:
     nominal = hj.pendulum()
     param = FeasibleGains(default_constants(nominal))
-    objective = Objective(param, nominal, T=40.0, dt=0.005)
-    batch = draw_batch(default_training_distribution(nominal), 128, seed=0)
+    config = TuneConfig()
+    objective = Objective(param, nominal, T=config.T_train, dt=config.dt_train)
+    batch = training_batch(config, 0, nominal)
     u = param.inverse(hj.Gains(16.0, 7.0, 4.0))
     f = jax.jit(lambda v: loss(objective, v, batch))
     fwd = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))
     rev = jax.jit(lambda v: loss_and_grad(objective, v, batch, "reverse"))
     (t_f, c_f), (t_fw, c_fw), (t_rv, c_rv) = timed(f, u), timed(fwd, u), timed(rev, u)
     result = {
-        "batch": 128,
+        "batch": batch.size,
         "steps": objective.n_steps,
         "devices": jax.device_count(),
         "forward_rollout_s": t_f,

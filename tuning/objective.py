@@ -21,9 +21,9 @@ so differentiable in the gains): freezing early never looks cheaper than
 surviving, and a diverged rollout's gradient asks for a later divergence
 (without that term the gradient is blind to the third of the box that
 diverges; with it the default run's held-out success rose from 0.519 to
-0.534, docs/tuning.md). The loss is the batch mean. Diverging rollouts
-are frozen *before* their state leaves the speed bound, so no NaN or inf ever
-enters the graph and the gradient stays finite (tested).
+0.534 while its capped ISE rose from 14.50 to 15.03, docs/tuning.md).
+The loss is the batch mean. Diverging rollouts are frozen *before* their
+state leaves the speed bound, so no NaN or inf ever enters the graph and the gradient stays finite (tested).
 
 Gradients: ``"forward"`` is ``jax.jacfwd`` (sensitivity propagation: three
 tangents carried through the scan, no trajectory tape); ``"reverse"`` is
