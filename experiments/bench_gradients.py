@@ -47,10 +47,12 @@ def main() -> int:
     objective = Objective(param, nominal, T=config.T_train, dt=config.dt_train)
     batch = training_batch(config, 0, nominal)
     u = param.inverse(hj.Gains(16.0, 7.0, 4.0))
-    f = jax.jit(lambda v: loss(objective, v, batch))
-    fwd = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))
-    rev = jax.jit(lambda v: loss_and_grad(objective, v, batch, "reverse"))
-    (t_f, c_f), (t_fw, c_fw), (t_rv, c_rv) = timed(f, u), timed(fwd, u), timed(rev, u)
+    # The batch is an argument, as in the tuning step: closed over, it would be a constant
+    # that XLA neither shards nor runs at the same speed (measured 4x slower per step).
+    f = jax.jit(lambda v, b: loss(objective, v, b))
+    fwd = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "forward"))
+    rev = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "reverse"))
+    (t_f, c_f), (t_fw, c_fw), (t_rv, c_rv) = (timed(fn, u, batch) for fn in (f, fwd, rev))
     result = {
         "batch": batch.size,
         "steps": objective.n_steps,

@@ -52,8 +52,12 @@ def main(argv=None) -> int:
     u0 = np.asarray(param.inverse(hj.Gains(*config.init)))
 
     # Measured cost of one gradient relative to one loss evaluation on this batch.
-    f = jax.jit(lambda u: loss(objective, u, batch))
-    g = jax.jit(lambda u: robust_gradient(objective, u, batch, config.grad).grad)
+    # The batch is an argument, as in the tuning step (closed over, XLA neither shards it
+    # nor runs it at the same speed).
+    f_b = jax.jit(lambda u, b: loss(objective, u, b))
+    g_b = jax.jit(lambda u, b: robust_gradient(objective, u, b, config.grad).grad)
+    f = lambda u: f_b(u, batch)  # noqa: E731
+    g = lambda u: g_b(u, batch)  # noqa: E731
     f(u0).block_until_ready(), g(u0).block_until_ready()
     t0 = time.perf_counter()
     for _ in range(3):

@@ -109,6 +109,14 @@ def test_resume_reaches_the_same_gains(tmp_path):
     assert (
         resumed.report["satisfied"] and full.report["val_success_rate"] == resumed.report["val_success_rate"]
     )
+    # Patience: with none to spare, the run stops one iteration after its best and says so;
+    # resuming that stopped run does nothing more.
+    eager = TuneConfig(**{**TINY, "iters": 6, "learning_rate": 1.0, "patience": 1})  # overshoots at once
+    stopped = tune(eager, out_dir=tmp_path / "stop", progress=False)
+    best = stopped.report["best_iteration"]
+    assert stopped.report["stopped_early"] and len(stopped.history) == best + 2
+    again = tune(eager, out_dir=tmp_path / "stop", resume=True, progress=False)
+    assert len(again.history) == len(stopped.history)
     with pytest.raises(ValueError, match="other settings"):
         tune(TuneConfig(**{**TINY, "seed": 1}), out_dir=tmp_path / "part", resume=True, progress=False)
 

@@ -31,6 +31,12 @@ def register(sub, helpers) -> None:
     p.add_argument(
         "--validate-every", type=int, default=d.validate_every, help="held-out score every N iters"
     )
+    p.add_argument(
+        "--patience",
+        type=int,
+        default=d.patience,
+        help=f"stop after N iterations without a better training loss, 0 never (default {d.patience})",
+    )
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
     p.add_argument("--no-progress", action="store_true")
     helpers.add_device_options(p)
@@ -56,6 +62,7 @@ def cmd_tune(args, helpers) -> int:
         T_train=args.T_train,
         dt_train=args.dt_train,
         validate_every=args.validate_every,
+        patience=args.patience,
     )
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():

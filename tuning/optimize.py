@@ -55,10 +55,13 @@ class TuneConfig:
     speed_weight: float = 1.0
     tail_weight: float = 1.0
     failure_weight: float = 20.0
+    patience: int = 30  #: stop after this many iterations without a new best loss (0: never)
 
     def validate(self) -> None:
         if self.grad not in GRAD_MODES:
             raise ValueError(f"grad must be one of {', '.join(GRAD_MODES)}, got {self.grad!r}")
+        if isinstance(self.patience, bool) or not isinstance(self.patience, int) or self.patience < 0:
+            raise ValueError(f"patience must be a non-negative integer, got {self.patience!r}")
         for name in ("iters", "n_train", "n_val", "validate_every", "checkpoint_every"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -208,6 +211,12 @@ def tune(
         total=config.iters, initial=start, disable=not progress, desc="tune", unit="iter", leave=False
     ) as bar:
         for it in range(start, end):
+            if config.patience and it - _best_iteration(history) > config.patience:
+                # The loss has not improved for `patience` iterations: past the cliff
+                # the survivors' gradient keeps climbing (docs/tuning.md); stop here.
+                if checkpoint is not None:
+                    _save_checkpoint(checkpoint, config, u, opt_state, it, history, best)
+                break
             draw = it // config.resample_every if config.resample_every else 0
             if draw != batch_draw:
                 batch, batch_draw = training_batch(config, draw, nominal), draw
@@ -241,10 +250,15 @@ def tune(
     return TuneResult(gains=final, history=history, report=report)
 
 
+def _best_iteration(history) -> int:
+    """Index of the lowest training loss so far (-1 before the first iteration)."""
+    return min(range(len(history)), key=lambda i: history[i]["loss"]) if history else -1
+
+
 def _report(gains: Gains, constants, config: TuneConfig, nominal, history) -> dict:
     b = bounds(gains, constants)
     score = held_out_score(gains, config, nominal)
-    best_iter = min(range(len(history)), key=lambda i: history[i]["loss"]) if history else None
+    best_iter = _best_iteration(history) if history else None
     return {
         **_gains_dict(gains),
         "constants": {k: float(v) for k, v in constants._asdict().items()},
@@ -255,6 +269,7 @@ def _report(gains: Gains, constants, config: TuneConfig, nominal, history) -> di
         "val_mean_capped_ise": score["val_mean_capped_ise"],
         "val_diverged_rate": score.get("val_diverged_rate"),
         "iterations_done": len(history),
+        "stopped_early": len(history) < config.iters,
         "best_iteration": best_iter,
         "best_training_loss": history[best_iter]["loss"] if history else None,
         "config": dataclasses.asdict(config),
