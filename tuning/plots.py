@@ -14,10 +14,16 @@ def plot_history(history: list, out_dir, paper: dict | None = None) -> None:
     out = pathlib.Path(out_dir)
     it = [h["iter"] for h in history]
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    axes[0].plot(it, [h["loss"] for h in history])
+    losses = [h["loss"] for h in history]
+    axes[0].plot(it, losses)
+    best = min(range(len(losses)), key=losses.__getitem__)
+    axes[0].plot([it[best]], [losses[best]], "k*", ms=10, label=f"reported: iteration {it[best]}")
+    axes[0].legend(fontsize=8)
     axes[0].set_title("training loss (mean cost)")
     for key in ("kp", "kd", "ki"):
         axes[1].plot(it, [h[key] for h in history], label=key)
+    for ax in axes[:2]:
+        ax.axvline(it[best], color="0.5", lw=0.8, ls="--")
     axes[1].set_yscale("log")
     axes[1].legend()
     axes[1].set_title("gains (every iterate feasible)")
