@@ -1,6 +1,8 @@
 """Gain tuning: feasibility by construction, gradients, finiteness under divergence, resume."""
 
 import json
+import subprocess
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -132,6 +134,18 @@ def test_tune_cli_writes_outputs(tmp_path, capsys):
     assert len(history) == 2 and {"loss", "kp", "grad_norm", "wall_time_s"} <= set(history[0])
     assert "val_success_rate" in history[-1]
     assert (tmp_path / "tuning.png").stat().st_size > 10_000
+    # The same run with the training batch split over two devices: the same losses.
+    two = tmp_path / "two"
+    options = ["--validate-every", "1", "--no-progress", "--cpu-devices", "2", "--out", str(two)]
+    proc = subprocess.run(
+        [sys.executable, "-m", "hoopjax", *argv, *options],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((two / "gains.json").read_text())["devices"] == 2
+    sharded = json.loads((two / "history.json").read_text())
+    np.testing.assert_allclose([h["loss"] for h in sharded], [h["loss"] for h in history], rtol=1e-5)
     capsys.readouterr()
     assert (
         main(["tune", "--init", "10,7,4", "--iters", "1", "--no-progress", "--out", str(tmp_path / "x")]) == 2

@@ -270,6 +270,7 @@ def _report(gains: Gains, constants, config: TuneConfig, nominal, history) -> di
         "val_diverged_rate": score.get("val_diverged_rate"),
         "iterations_done": len(history),
         "stopped_early": len(history) < config.iters,
+        "devices": jax.device_count(),  # the training batch is split over all of them
         "best_iteration": best_iter,
         "best_training_loss": history[best_iter]["loss"] if history else None,
         "config": dataclasses.asdict(config),
