@@ -46,7 +46,7 @@ from hoopjax.control.references import fixed_point
 from hoopjax.simulation.state import ClosedLoop
 from hoopjax.simulation.trajectory import STATUS_OK, num_steps, rollout
 from hoopjax.sweeps import Criteria, Sample, box
-from hoopjax.sweeps.sweep import DEFAULT_DT
+from hoopjax.sweeps.sweep import AXIS, DEFAULT_DT
 from tuning.feasible import FeasibleGains
 
 GRAD_MODES = ("forward", "reverse")
@@ -74,8 +74,8 @@ def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
     samples = jax.vmap(lambda i: distribution.draw(key, i, dtype))(jnp.arange(n))
     devices = jax.devices()
     if jax.process_count() == 1 and len(devices) > 1 and n % len(devices) == 0:
-        mesh = Mesh(np.array(devices), ("rollouts",))
-        samples = jax.device_put(samples, NamedSharding(mesh, PartitionSpec("rollouts")))
+        mesh = Mesh(np.array(devices), (AXIS,))
+        samples = jax.device_put(samples, NamedSharding(mesh, PartitionSpec(AXIS)))
     return Batch(samples=samples)
 
 
