@@ -20,10 +20,8 @@ os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.
 import jax
 
 import hoopjax as hj
-from hoopjax.conditions import default_constants
-from tuning.feasible import FeasibleGains
-from tuning.objective import Objective, loss, loss_and_grad
-from tuning.optimize import TuneConfig, training_batch
+from tuning.objective import loss, loss_and_grad
+from tuning.optimize import TuneConfig, make_objective, training_batch
 
 OUT = pathlib.Path(__file__).resolve().parent.parent / "docs" / "results" / "bench_gradients.json"
 
@@ -42,9 +40,9 @@ def timed(fn, *args, repeats=3):
 
 def main() -> int:
     nominal = hj.pendulum()
-    param = FeasibleGains(default_constants(nominal))
     config = TuneConfig()
-    objective = Objective(param, nominal, T=config.T_train, dt=config.dt_train)
+    objective = make_objective(config, nominal)
+    param = objective.parametrization
     batch = training_batch(config, 0, nominal)
     u = param.inverse(hj.Gains(16.0, 7.0, 4.0))
     # The batch is an argument, as in the tuning step: closed over, it would be a constant

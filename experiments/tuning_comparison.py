@@ -28,10 +28,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import hoopjax as hj
-from hoopjax.conditions import default_constants
-from tuning.feasible import FeasibleGains
-from tuning.objective import Objective, loss, robust_gradient
-from tuning.optimize import TuneConfig, held_out_score, training_batch, tune
+from tuning.objective import loss, robust_gradient
+from tuning.optimize import TuneConfig, held_out_score, make_objective, training_batch, tune
 from tuning.search import cma_es, random_search
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -44,10 +42,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     config = TuneConfig(iters=args.iters, seed=args.seed, validate_every=max(1, args.iters // 8))
     nominal = hj.pendulum()
-    param = FeasibleGains(default_constants(nominal))
-    objective = Objective(param, nominal, T=config.T_train, dt=config.dt_train,
-                          energy_weight=config.energy_weight, tail_weight=config.tail_weight,
-                          failure_weight=config.failure_weight)  # fmt: skip
+    objective = make_objective(config, nominal)
+    param = objective.parametrization
     batch = training_batch(config, 0, nominal)
     u0 = np.asarray(param.inverse(hj.Gains(*config.init)))
 

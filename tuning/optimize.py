@@ -88,6 +88,21 @@ def training_batch(config: TuneConfig, draw: int = 0, nominal=None):
     return draw_batch(default_training_distribution(nominal), config.n_train, seed=config.seed * 7919 + draw)
 
 
+def make_objective(config: TuneConfig, nominal=None) -> Objective:
+    """The training objective a run with ``config`` minimizes (also used by the experiments)."""
+    nominal = nominal or pendulum()
+    return Objective(
+        parametrization=FeasibleGains(default_constants(nominal)),
+        nominal=nominal,
+        T=config.T_train,
+        dt=config.dt_train,
+        energy_weight=config.energy_weight,
+        speed_weight=config.speed_weight,
+        tail_weight=config.tail_weight,
+        failure_weight=config.failure_weight,
+    )
+
+
 def make_optimizer(config: TuneConfig) -> optax.GradientTransformation:
     schedule = optax.cosine_decay_schedule(config.learning_rate, config.iters, alpha=0.1)
     return optax.chain(optax.clip_by_global_norm(config.clip_norm), optax.adam(schedule))
@@ -177,18 +192,9 @@ def tune(
 
     config.validate()
     nominal = nominal or pendulum()
-    constants = default_constants(nominal)
-    parametrization = FeasibleGains(constants)
-    objective = Objective(
-        parametrization=parametrization,
-        nominal=nominal,
-        T=config.T_train,
-        dt=config.dt_train,
-        energy_weight=config.energy_weight,
-        speed_weight=config.speed_weight,
-        tail_weight=config.tail_weight,
-        failure_weight=config.failure_weight,
-    )
+    objective = make_objective(config, nominal)
+    parametrization = objective.parametrization
+    constants = parametrization.constants
     optimizer = make_optimizer(config)
     u = parametrization.inverse(Gains(*config.init))
     opt_state = optimizer.init(u)
