@@ -70,7 +70,7 @@ def test_vmap_equals_python_loop():
     batched = jax.vmap(run_metrics, in_axes=(0, None, None))(batch, 0.01, 100.0)
     for i, (s, b) in enumerate(zip(scales, betas, strict=True)):
         single = run_metrics(system(scale=s, beta_deg=np.degrees(b)), 0.01, 100.0)
-        for name, value in single._asdict().items():
+        for name, value in single.arrays().items():
             np.testing.assert_allclose(getattr(batched, name)[i], value, rtol=1e-12, err_msg=name)
 
 

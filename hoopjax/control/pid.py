@@ -48,12 +48,36 @@ class Gains:
     ki: float = 4.0
 
 
+class PIDState(NamedTuple):
+    """The controller's own state: the integral o_I of eq. (IntegratorError)."""
+
+    o_int: jnp.ndarray
+
+
 @pytree_dataclass
-class Controller:
-    """Regularized geometric PID: gains plus the controller's nominal plant model."""
+class GeometricPID:
+    """Regularized geometric PID: gains plus the controller's nominal plant model.
+
+    Implements the controller interface (``hoopjax/control/__init__.py``):
+    ``init(x0) -> PIDState`` and ``evaluate(state, y, ref) -> (tau, state_dot)``.
+    """
 
     gains: Gains = Gains()
     nominal: PlantParams = pendulum()
+
+    def init(self, x0) -> PIDState:
+        """The integral state at t = 0: ``x0.o_int`` of the initial :class:`State`."""
+        return PIDState(o_int=x0.o_int)
+
+    def evaluate(self, state: PIDState, y, ref):
+        """Motor torque command (N m) and d o_I/dt from the measured state ``y``
+        (o, omega, theta_a, omega_a) and ``ref = (o_ref, o_ref_dot, o_ref_ddot)``."""
+        u = control(self, y.o, y.omega, y.theta_a, y.omega_a, state.o_int, ref[0], ref[1])
+        return u.tau, PIDState(o_int=u.o_int_dot)
+
+
+#: The name this controller has always had in hoopjax.
+Controller = GeometricPID
 
 
 class ControlOutput(NamedTuple):

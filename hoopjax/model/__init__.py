@@ -1,6 +1,7 @@
 """Plant model: parameters and equations of motion (paper, Section III)."""
 
 from hoopjax.model import dynamics, lagrangian
+from hoopjax.model.friction import Friction
 from hoopjax.model.params import (
     ACTUATORS,
     PARAM_FIELDS,
@@ -19,6 +20,7 @@ __all__ = [
     "ACTUATORS",
     "PARAM_FIELDS",
     "SCALED_FIELDS",
+    "Friction",
     "PlantParams",
     "PlantWarning",
     "cart",

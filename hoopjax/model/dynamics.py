@@ -112,3 +112,41 @@ def accelerations(p: PlantParams, beta, theta_a, omega_a, tau):
         + input_gain(p, theta_a) * tau_u
     ) / inertia
     return omega_dot, omega_a_dot
+
+
+def loaded_accelerations(p: PlantParams, beta, theta_a, omega_a, tau, hoop_torque=None, rotor_inertia=None):
+    r"""(omega_dot, omega_a_dot) with an external torque on the hoop and a geared rotor.
+
+    ``hoop_torque`` is a generalized force on the hoop angle only (rolling
+    resistance). With the mass matrix
+    ``M_0 = [[A, -k c], [-k c, J]]`` (``A = I_h + M r^2``, ``c = cos(theta_a)``,
+    ``det M_0 = J I(theta_a)``) it adds
+
+    .. math:: \Delta\dot\omega = Q/\mathbb{I}, \qquad \Delta\dot\omega_a = \frac{k c}{J}\,Q/\mathbb{I}.
+
+    ``rotor_inertia`` ``j_r = N^2 J_m`` is a motor rotor geared to the joint: it
+    adds ``1/2 j_r (omega - omega_a)^2`` to the kinetic energy, a constant
+    ``R = j_r [[1, -1], [-1, 1]]`` to the mass matrix and no Coriolis terms. If
+    ``M_0 qdd_0 = F`` is the motion without it, ``(M_0 + R) qdd = F`` gives
+
+    .. math:: \ddot q = \ddot q_0 - \frac{j_r\,(\dot\omega_0 - \dot\omega_{a0})}{D}\,(J - k c,\; k c - A),
+              \qquad D = (A + j_r)(J + j_r) - (k c + j_r)^2 .
+
+    Both derivations are checked against :func:`hoopjax.model.lagrangian.accelerations`.
+    With both arguments None this is :func:`accelerations`, operation for operation.
+    """
+    omega_dot, omega_a_dot = accelerations(p, beta, theta_a, omega_a, tau)
+    if hoop_torque is None and rotor_inertia is None:
+        return omega_dot, omega_a_dot
+    J = actuator_inertia(p)
+    kc = coupling(p) * trig.cos(theta_a)
+    if hoop_torque is not None:
+        per_inertia = hoop_torque / hoop_inertia(p, theta_a)
+        omega_dot = omega_dot + per_inertia
+        omega_a_dot = omega_a_dot + kc / J * per_inertia
+    if rotor_inertia is not None:
+        A = p.I_h + total_mass(p) * p.r**2
+        det = (A + rotor_inertia) * (J + rotor_inertia) - (kc + rotor_inertia) ** 2
+        scale = rotor_inertia * (omega_dot - omega_a_dot) / det
+        omega_dot, omega_a_dot = omega_dot - scale * (J - kc), omega_a_dot - scale * (kc - A)
+    return omega_dot, omega_a_dot

@@ -1,8 +1,29 @@
-"""Simulation: RK4 integrator, the closed-loop step, and rollouts."""
+"""Simulation: RK4, the composed closed loop, monitors, step functions and rollouts."""
 
 from hoopjax.simulation.integrators import rk4_step
-from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, State, as_state
-from hoopjax.simulation.step import StepInfo, make_step, step, validate_system, vector_field
+from hoopjax.simulation.loop import Signals, init_loop_state, legacy_state, loop_step
+from hoopjax.simulation.monitors import (
+    Effort,
+    Observation,
+    RolloutError,
+    Speed,
+    Status,
+    Tracking,
+    raise_on_failure,
+)
+from hoopjax.simulation.state import (
+    PAPER_INITIAL_STATE,
+    ClosedLoop,
+    Hardware,
+    LoopState,
+    PlantState,
+    State,
+    Timing,
+    as_state,
+    sampled,
+    step_for_rate,
+)
+from hoopjax.simulation.step import StepInfo, make_loop_step, make_step, step, validate_system, vector_field
 from hoopjax.simulation.trajectory import (
     STATUS_NAMES,
     STATUS_NONFINITE,
@@ -22,17 +43,35 @@ __all__ = [
     "STATUS_OK",
     "STATUS_SPEED",
     "ClosedLoop",
+    "Effort",
+    "Hardware",
+    "LoopState",
     "Metrics",
+    "Observation",
+    "PlantState",
+    "RolloutError",
+    "Signals",
+    "Speed",
     "State",
+    "Status",
     "StepInfo",
+    "Timing",
+    "Tracking",
     "Trajectory",
     "as_state",
+    "init_loop_state",
+    "legacy_state",
+    "loop_step",
+    "make_loop_step",
     "make_step",
     "num_steps",
+    "raise_on_failure",
     "rk4_step",
     "rollout",
+    "sampled",
     "simulate",
     "step",
+    "step_for_rate",
     "validate_system",
     "vector_field",
 ]

@@ -1,48 +1,61 @@
 """Closed-loop rollouts with ``lax.scan``: trajectories, running metrics, failure isolation.
 
-A rollout advances the closed loop ``n_steps`` RK4 steps of size ``dt``. Each
-rollout carries a status code instead of raising (jit-safe): when a step
-would produce a non-finite state, or an actuator speed above
-``omega_a_limit``, the state is frozen at the last good value and the status
-records why. A frozen rollout keeps bounded angles, so it never slows or
-poisons the rest of a vmapped batch, and its metrics stop accumulating.
+A rollout advances the closed loop ``n_steps`` plant steps of size ``dt``
+(:func:`hoopjax.simulation.loop.loop_step`). Each rollout carries a status code
+instead of raising (jit-safe): when a step would produce a non-finite state,
+or an actuator speed above ``omega_a_limit``, the state is frozen at the last
+good value and the status records why. A frozen rollout keeps bounded angles,
+so it never slows or poisons the rest of a vmapped batch, and its metrics stop
+accumulating.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_positive
-from hoopjax.control.pid import Controller
-from hoopjax.control.references import Reference
-from hoopjax.model.params import PlantParams
-from hoopjax.simulation.integrators import rk4_step
-from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, State, as_state
-from hoopjax.simulation.step import StepInfo, validate_system, vector_field
+from hoopjax.model import dynamics
+from hoopjax.simulation.loop import init_loop_state, legacy_state, loop_step
+from hoopjax.simulation.monitors import (
+    Effort,
+    Observation,
+    Speed,
+    Status,
+    Tracking,
+    raise_on_failure,
+)
+from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, Hardware, LoopState, State, as_state
+from hoopjax.simulation.step import validate_system
 
-STATUS_OK = 0  #: ran to the end
-STATUS_NONFINITE = 1  #: a step produced NaN or inf; frozen before it
-STATUS_SPEED = 2  #: |omega_a| exceeded omega_a_limit; frozen before it
-STATUS_NAMES = {STATUS_OK: "ok", STATUS_NONFINITE: "non-finite state", STATUS_SPEED: "actuator speed bound"}
+STATUS_OK = Status.OK
+STATUS_NONFINITE = Status.NONFINITE
+STATUS_SPEED = Status.SPEED
+STATUS_NAMES = {status.value: status.message for status in Status}
 
 
 class Metrics(NamedTuple):
     """Per-rollout summary, accumulated on the fly (memory independent of n_steps).
 
+    status: a :class:`Status` code. failure_time: when |omega_a| crossed
+    ``omega_a_limit`` (linear interpolation inside the failing step, so it is
+    differentiable), or the end of the step that went non-finite; inf for a
+    rollout that ran to the end.
     ise: integral of o_e^2 dt (trapezoidal, m^2 s) up to the end or the failure.
-    actuator_speed_integral: integral of omega_a^2 dt (rectangle rule, rad^2/s), a
-    smooth measure of the energy the actuator gains (used by gain tuning).
-    tail_ise: integral of o_e^2 dt over t >= tail_start (rectangle rule).
+    actuator_speed_integral: dt times the sum of omega_a^2 over the samples
+    (rad^2/s), a smooth measure of the energy the actuator gains.
+    tail_ise: dt times the sum of o_e^2 over t >= tail_start (m^2 s).
     settling_time: first time after which |o_e| stays within ``settle_band``
-    (inf if it never does). tail_max_abs_error: max |o_e| over t >= tail_start.
-    failure_time: when |omega_a| crossed ``omega_a_limit`` (linear interpolation inside
-    the failing step, so it is differentiable), or the end of the step that went
-    non-finite; inf for a rollout that ran to the end.
+    (inf if it never does). tail_max_abs_error: max |o_e| over t >= tail_start (m).
+    max_abs_tau: peak |torque the actuator applied| (N m); max_abs_command:
+    peak |limited torque command| (N m); effort: integral of tau^2 dt
+    (N^2 m^2 s); max_abs_power: peak |tau (omega - omega_a)| (W); energy_in:
+    energy drawn from the supply (J; for an ideal source, the work done).
+    extra: the results of the monitors passed to :func:`rollout`, in order.
     """
 
     status: jnp.ndarray
@@ -57,10 +70,26 @@ class Metrics(NamedTuple):
     max_abs_tau: jnp.ndarray
     peak_position: jnp.ndarray
     peak_time: jnp.ndarray
+    max_abs_command: jnp.ndarray = None
+    effort: jnp.ndarray = None
+    max_abs_power: jnp.ndarray = None
+    energy_in: jnp.ndarray = None
+    extra: Any = ()
+
+    def arrays(self) -> dict:
+        """The numeric metrics by name (``extra`` left out)."""
+        return {k: v for k, v in self._asdict().items() if k != "extra"}
 
 
 class Trajectory(NamedTuple):
-    """A recorded rollout: n_steps + 1 samples from t = 0 to t = n_steps dt."""
+    """A recorded rollout: n_steps + 1 samples from t = 0 to t = n_steps dt.
+
+    states: (o, omega, theta_a, omega_a, o_int) (:func:`~hoopjax.simulation.loop.legacy_state`);
+    o_ref (m); tau: torque applied by the actuator (N m); tau_u: the hoop-equation
+    input it makes, ``input_map(plant, theta_a) tau``; command: the limited torque
+    command in effect (N m); current (A); power_in (W); loop: the full
+    :class:`LoopState` at each sample; metrics.
+    """
 
     t: jnp.ndarray
     states: State
@@ -68,57 +97,21 @@ class Trajectory(NamedTuple):
     tau: jnp.ndarray
     tau_u: jnp.ndarray
     metrics: Metrics
+    command: jnp.ndarray = None
+    current: jnp.ndarray = None
+    power_in: jnp.ndarray = None
+    loop: LoopState = None
 
 
-class _Monitor(NamedTuple):
-    status: jnp.ndarray
-    failure_time: jnp.ndarray
-    sum_sq_error: jnp.ndarray
-    sum_sq_omega_a: jnp.ndarray
-    sum_sq_tail_error: jnp.ndarray
-    first_sq_error: jnp.ndarray
-    last_violation: jnp.ndarray
-    tail_max_abs_error: jnp.ndarray
-    max_abs_omega_a: jnp.ndarray
-    max_abs_tau: jnp.ndarray
-    peak_position: jnp.ndarray
-    peak_time: jnp.ndarray
-
-
-def _observe(mon: _Monitor, state: State, info: StepInfo, t, tail_start, settle_band, alive) -> _Monitor:
-    """Fold the sample at time ``t`` into the running metrics (only while ``alive``)."""
-    abs_error = jnp.abs(state.o - info.o_ref)
-    keep = lambda new, old: jnp.where(alive, new, old)  # noqa: E731
-    higher = state.o > mon.peak_position
-    return mon._replace(
-        sum_sq_error=keep(mon.sum_sq_error + abs_error**2, mon.sum_sq_error),
-        sum_sq_omega_a=keep(mon.sum_sq_omega_a + state.omega_a**2, mon.sum_sq_omega_a),
-        sum_sq_tail_error=keep(
-            jnp.where(t >= tail_start, mon.sum_sq_tail_error + abs_error**2, mon.sum_sq_tail_error),
-            mon.sum_sq_tail_error,
-        ),
-        last_violation=keep(jnp.where(abs_error > settle_band, t, mon.last_violation), mon.last_violation),
-        tail_max_abs_error=keep(
-            jnp.where(
-                t >= tail_start, jnp.maximum(mon.tail_max_abs_error, abs_error), mon.tail_max_abs_error
-            ),
-            mon.tail_max_abs_error,
-        ),
-        max_abs_omega_a=keep(jnp.maximum(mon.max_abs_omega_a, jnp.abs(state.omega_a)), mon.max_abs_omega_a),
-        max_abs_tau=keep(jnp.maximum(mon.max_abs_tau, jnp.abs(info.tau)), mon.max_abs_tau),
-        peak_position=keep(jnp.where(higher, state.o, mon.peak_position), mon.peak_position),
-        peak_time=keep(jnp.where(higher, t, mon.peak_time), mon.peak_time),
-    )
-
-
-def _is_healthy(state: State, omega_a_limit):
-    finite = functools.reduce(jnp.logical_and, [jnp.isfinite(x) for x in state])
-    return finite, jnp.abs(state.omega_a) <= omega_a_limit
+def _is_healthy(s: LoopState, omega_a_limit):
+    leaves = jax.tree_util.tree_leaves((s.plant, s.controller, s.actuator, s.sensors, s.queue, s.energy))
+    finite = functools.reduce(jnp.logical_and, [jnp.all(jnp.isfinite(x)) for x in leaves])
+    return finite, jnp.abs(s.plant.omega_a) <= omega_a_limit
 
 
 def rollout(
     system: ClosedLoop,
-    x0: State,
+    x0,
     dt,
     n_steps: int,
     *,
@@ -129,103 +122,98 @@ def rollout(
     settle_floor=1e-3,
     unroll: int = 1,
     remat: bool = False,
+    key=None,
+    monitors: tuple = (),
 ):
     """Run one closed-loop rollout; returns ``(Trajectory or None, Metrics)``.
 
+    system: the :class:`ClosedLoop`. x0: the initial :class:`State` (or a
+    :class:`LoopState`). dt: plant step (s). n_steps: number of steps (static).
+    omega_a_limit: |omega_a| bound (rad/s) above which the rollout is frozen and
+    flagged. tail_start: start of the tail window (s). The settling band is
+    ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
+    sensor noise (default ``jax.random.key(0)``). monitors: extra monitors
+    (``hoopjax.simulation.monitors``) whose results go to ``Metrics.extra``.
+
     Pure and traceable: jit it with ``n_steps``, ``record`` and ``unroll``
     static, vmap it over any leaf of ``system`` or ``x0``, differentiate it.
-    The settling band is ``max(settle_fraction |o_e(0)|, settle_floor)``.
     ``remat=True`` wraps the step in ``jax.checkpoint``, so reverse-mode
     gradients store only the carried state per step, not every intermediate.
     """
-    dtype = jnp.result_type(x0.o)
+    s0 = init_loop_state(system, x0, key)
+    dtype = jnp.result_type(s0.plant.o)
     dt = jnp.asarray(dt, dtype)
-    field = lambda y, s: vector_field(system, y, s)  # noqa: E731
-    o_e0 = jnp.abs(x0.o - system.reference(jnp.zeros((), dtype)))
-    settle_band = jnp.maximum(settle_fraction * o_e0, settle_floor)
-    zero = jnp.zeros_like(x0.o)
-    mon0 = _Monitor(
-        status=jnp.zeros(jnp.shape(x0.o), jnp.int32),
-        failure_time=zero + jnp.inf,
-        sum_sq_error=zero,
-        sum_sq_omega_a=zero,
-        sum_sq_tail_error=zero,
-        first_sq_error=zero,
-        last_violation=zero - 1.0,
-        tail_max_abs_error=zero,
-        max_abs_omega_a=zero,
-        max_abs_tau=zero,
-        peak_position=zero - jnp.inf,
-        peak_time=zero,
-    )
+    o_e0 = jnp.abs(s0.plant.o - system.reference(jnp.zeros((), dtype)))
+    tracking = Tracking(tail_start=tail_start, settle_band=jnp.maximum(settle_fraction * o_e0, settle_floor))
+    all_monitors = (tracking, Speed(), Effort(), *monitors)
+    acc0 = tuple(m.init(s0.plant) for m in all_monitors)
+    zero = jnp.zeros_like(s0.plant.o)
+    status0 = jnp.zeros(jnp.shape(s0.plant.o), jnp.int32)
 
     def body(carry, k):
-        state, mon = carry
+        s, acc, status, failure_time = carry
+        s = s._replace(k=k)
         t = k.astype(dtype) * dt
-        candidate, info = rk4_step(field, state, t, dt)
-        alive = mon.status == STATUS_OK
-        mon = _observe(mon, state, info, t, tail_start, settle_band, alive)
-        mon = mon._replace(first_sq_error=jnp.where(k == 0, mon.sum_sq_error, mon.first_sq_error))
+        candidate, signals = loop_step(system, s, dt)
+        alive = status == STATUS_OK
+        obs = Observation(k=k, t=t, plant=s.plant, signals=signals)
+        acc = tuple(m.update(a, obs, alive) for m, a in zip(all_monitors, acc, strict=True))
         finite, bounded = _is_healthy(candidate, omega_a_limit)
         failed_now = alive & ~(finite & bounded)
         code = jnp.where(finite, STATUS_SPEED, STATUS_NONFINITE).astype(jnp.int32)
         # Where |omega_a| crosses the bound, by linear interpolation inside the step:
         # differentiable in the gains, so tuning sees a divergence come earlier or later.
-        speed_before = jnp.abs(state.omega_a)
-        speed_after = jnp.abs(jnp.where(finite, candidate.omega_a, 0.0))
+        speed_before = jnp.abs(s.plant.omega_a)
+        speed_after = jnp.abs(jnp.where(finite, candidate.plant.omega_a, 0.0))
         rise = jnp.where(finite & ~bounded, speed_after - speed_before, 1.0)
         fraction = jnp.clip((omega_a_limit - speed_before) / jnp.maximum(rise, 1e-30), 0.0, 1.0)
         crossing = t + jnp.where(finite & ~bounded, fraction, 1.0) * dt
-        mon = mon._replace(
-            status=jnp.where(failed_now, code, mon.status),
-            failure_time=jnp.where(failed_now, crossing, mon.failure_time),
-        )
+        status = jnp.where(failed_now, code, status)
+        failure_time = jnp.where(failed_now, crossing, failure_time)
         advance = alive & ~failed_now
-        next_state = jax.tree_util.tree_map(lambda new, old: jnp.where(advance, new, old), candidate, state)
-        return (next_state, mon), ((state, info) if record else None)
+        next_state = jax.tree_util.tree_map(lambda new, old: jnp.where(advance, new, old), candidate, s)
+        return (next_state, acc, status, failure_time), ((s, signals) if record else None)
 
     if remat:
         body = jax.checkpoint(body)
-    (final, mon), recorded = jax.lax.scan(body, (x0, mon0), jnp.arange(n_steps), unroll=unroll)
+    carry0 = (s0, acc0, status0, zero + jnp.inf)
+    (final, acc, status, failure_time), recorded = jax.lax.scan(
+        body, carry0, jnp.arange(n_steps, dtype=jnp.int32), unroll=unroll
+    )
+    final = final._replace(k=jnp.asarray(n_steps, jnp.int32))
     t_end = jnp.asarray(n_steps, dtype) * dt
-    _, info_end = field(final, t_end)
-    alive = mon.status == STATUS_OK
-    mon = _observe(mon, final, info_end, t_end, tail_start, settle_band, alive)
-    last_sq = (final.o - info_end.o_ref) ** 2
-    # Trapezoid: sum of all samples minus half of the two end samples.
-    ise = dt * (mon.sum_sq_error - 0.5 * mon.first_sq_error - 0.5 * jnp.where(alive, last_sq, 0.0))
+    _, signals_end = loop_step(system, final, dt)
+    alive = status == STATUS_OK
+    last = Observation(k=final.k, t=t_end, plant=final.plant, signals=signals_end)
+    results = [m.finish(a, last, alive, dt) for m, a in zip(all_monitors, acc, strict=True)]
+    named = {}
+    for r in results[:3]:
+        named.update(r)
     metrics = Metrics(
-        status=mon.status,
-        failure_time=mon.failure_time,
-        ise=ise,
-        actuator_speed_integral=dt * mon.sum_sq_omega_a,
-        tail_ise=dt * mon.sum_sq_tail_error,
-        settling_time=jnp.where(
-            mon.last_violation >= t_end, jnp.inf, jnp.maximum(mon.last_violation + dt, 0.0)
-        ),
-        final_abs_error=jnp.abs(final.o - info_end.o_ref),
-        tail_max_abs_error=mon.tail_max_abs_error,
-        max_abs_omega_a=mon.max_abs_omega_a,
-        max_abs_tau=mon.max_abs_tau,
-        peak_position=mon.peak_position,
-        peak_time=mon.peak_time,
+        status=status, failure_time=failure_time, energy_in=final.energy, extra=tuple(results[3:]), **named
     )
     if not record:
         return None, metrics
-    states, infos = recorded
-    append = lambda seq, last: jnp.concatenate([seq, last[None]])  # noqa: E731
+    loops, signals = recorded
+    append = lambda seq, last_: jnp.concatenate([seq, jnp.asarray(last_)[None]])  # noqa: E731
+    loops = jax.tree_util.tree_map(append, loops, final)
+    signals = jax.tree_util.tree_map(append, signals, signals_end)
     trajectory = Trajectory(
         t=jnp.arange(n_steps + 1, dtype=dtype) * dt,
-        states=jax.tree_util.tree_map(append, states, final),
-        o_ref=append(infos.o_ref, info_end.o_ref),
-        tau=append(infos.tau, info_end.tau),
-        tau_u=append(infos.tau_u, info_end.tau_u),
+        states=legacy_state(loops),
+        o_ref=signals.o_ref,
+        tau=signals.tau,
+        tau_u=dynamics.input_map(system.plant, loops.plant.theta_a) * signals.tau,
         metrics=metrics,
+        command=signals.command,
+        current=signals.current,
+        power_in=signals.power_in,
+        loop=loops,
     )
     return trajectory, metrics
 
 
-_rollout_jit = jax.jit(rollout, static_argnames=("n_steps", "record", "unroll", "remat"))
+_rollout_jit = jax.jit(rollout, static_argnames=("n_steps", "record", "unroll", "remat", "monitors"))
 
 
 def num_steps(T, dt) -> int:
@@ -239,9 +227,9 @@ def num_steps(T, dt) -> int:
 
 
 def simulate(
-    plant: PlantParams,
-    controller: Controller,
-    reference: Reference,
+    plant,
+    controller=None,
+    reference=None,
     beta=0.0,
     x0=PAPER_INITIAL_STATE,
     *,
@@ -250,17 +238,41 @@ def simulate(
     dtype=None,
     omega_a_limit=jnp.inf,
     tail_window: float = 5.0,
+    hardware: Hardware | None = None,
+    seed: int = 0,
+    throw: bool = False,
 ) -> Trajectory:
-    """Simulate the closed loop from ``x0`` for ``T`` seconds (RK4, step ``dt``).
+    """Simulate the closed loop from ``x0`` for ``T`` seconds (RK4, step ``dt`` in s).
+
+    ``plant`` is the true :class:`~hoopjax.model.PlantParams` (with ``controller``,
+    ``reference`` and the incline ``beta`` in rad), or a whole :class:`ClosedLoop`
+    (then ``controller``, ``reference``, ``beta`` are not given). ``hardware``:
+    the actuator, sensors, friction and timing (default: the paper's ideal loop).
+    ``seed``: the sensor-noise seed. ``omega_a_limit`` (rad/s): freeze and flag
+    the rollout above it. ``throw=True`` raises :class:`RolloutError` if the
+    rollout failed instead of returning it flagged.
 
     float32 by default; ``dtype=jnp.float64`` after enabling x64. Validates its
     inputs (ValueError) and compiles once per static configuration: a second
-    call with other gains, parameters, incline or initial state reuses it.
+    call with other gains, parameters, incline, limits or initial state reuses it.
     """
     dtype = resolve_dtype(dtype)
-    system = ClosedLoop(plant=plant, controller=controller, reference=reference, beta=beta)
-    validate_system(system)
+    if isinstance(plant, ClosedLoop):
+        if controller is not None or reference is not None:
+            raise ValueError(
+                "simulate(system, ...) takes a ClosedLoop alone, not a controller or reference too"
+            )
+        system = plant
+    else:
+        if controller is None or reference is None:
+            raise ValueError("simulate needs a controller and a reference (or a ClosedLoop)")
+        system = ClosedLoop(plant=plant, controller=controller, reference=reference, beta=beta)
+    if hardware is not None:
+        system = system.with_hardware(hardware)
     n_steps = num_steps(T, dt)
+    validate_system(system, dt=dt)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     system = cast_floats(system, dtype)
     x0 = as_state(x0, dtype)
     trajectory, _ = _rollout_jit(
@@ -271,5 +283,8 @@ def simulate(
         record=True,
         omega_a_limit=jnp.asarray(omega_a_limit, dtype),
         tail_start=jnp.asarray(n_steps * dt - tail_window, dtype),
+        key=jax.random.key(seed),
     )
+    if throw:
+        raise_on_failure(trajectory.metrics)
     return trajectory

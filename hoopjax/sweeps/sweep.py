@@ -23,10 +23,11 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_positive
-from hoopjax.control.pid import Controller, Gains, validate_gains
+from hoopjax.control.pid import Controller, Gains
 from hoopjax.control.references import Reference, fixed_point
-from hoopjax.model.params import PARAM_FIELDS, validate_plant
-from hoopjax.simulation.state import ClosedLoop
+from hoopjax.model.params import PARAM_FIELDS
+from hoopjax.simulation.state import ClosedLoop, Hardware
+from hoopjax.simulation.step import validate_system
 from hoopjax.simulation.trajectory import STATUS_OK, Metrics, num_steps, rollout
 from hoopjax.sweeps.distributions import STATE_FIELDS, Sample, box
 
@@ -39,6 +40,9 @@ COMPILER_OPTIONS = {"xla_disable_hlo_passes": "while-loop-invariant-code-motion"
 #: RK4 step of a sweep: success agrees with dt = 1 ms on 99.9 % of box rollouts (docs/sweeps.md).
 DEFAULT_DT = 0.0025
 AXIS = "rollouts"
+#: Sensor noise of rollout i comes from fold_in(fold_in(key(seed), SENSOR_STREAM), i): independent
+#: of the plant draw and of chunking, device and process counts.
+SENSOR_STREAM = 0x5E5
 
 
 class Criteria(NamedTuple):
@@ -85,6 +89,11 @@ def _summarize(metrics: dict, n: int, devices: int, processes: int, wall: float,
         "mean_capped_ise": float(metrics["capped_ise"].mean()),
         "median_settling_time": float(np.median(settled)) if settled.size else None,
         "max_abs_omega_a_p99": float(np.percentile(metrics["max_abs_omega_a"], 99)),
+        # Peak torque among the rollouts that did not diverge (a diverged one's peak is its runaway).
+        "max_abs_tau_p95": float(np.percentile(metrics["max_abs_tau"][~diverged], 95))
+        if ok_ise.size
+        else None,
+        "max_abs_tau_median": float(np.median(metrics["max_abs_tau"][~diverged])) if ok_ise.size else None,
         "wall_time_s": wall,  # excluding compilation
         "rollouts_per_s": n / wall if wall > 0 else None,
         "rollout_steps_per_s": n * steps / wall if wall > 0 else None,
@@ -102,16 +111,20 @@ class ChunkInputs(NamedTuple):
     key: jax.Array
     controller: Controller
     reference: Reference
+    hardware: Hardware
     dt: jax.Array
     omega_a_limit: jax.Array
     tail_start: jax.Array
 
 
-def chunk_inputs(controller, reference, *, seed, dt, n_steps, criteria: Criteria, dtype) -> ChunkInputs:
+def chunk_inputs(
+    controller, reference, *, seed, dt, n_steps, criteria: Criteria, dtype, hardware: Hardware | None = None
+) -> ChunkInputs:
     return ChunkInputs(
         key=jax.random.key(seed),
         controller=cast_floats(controller, dtype),
         reference=cast_floats(reference, dtype),
+        hardware=cast_floats(hardware or Hardware(), dtype),
         dt=jnp.asarray(dt, dtype),
         omega_a_limit=jnp.asarray(criteria.omega_a_max, dtype),
         # The final window, or the whole run if that is shorter.
@@ -126,7 +139,7 @@ def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, 
         sample = distribution.draw(inputs.key, index, dtype)
         system = ClosedLoop(
             plant=sample.plant, controller=inputs.controller, reference=inputs.reference, beta=sample.beta
-        )
+        ).with_hardware(inputs.hardware)
         _, metrics = rollout(
             system,
             sample.x0,
@@ -135,6 +148,7 @@ def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, 
             record=False,
             omega_a_limit=inputs.omega_a_limit,
             tail_start=inputs.tail_start,
+            key=jax.random.fold_in(jax.random.fold_in(inputs.key, SENSOR_STREAM), index),
         )
         return metrics, outcome(metrics, criteria), sample
 
@@ -197,6 +211,7 @@ def sweep(
     dtype=None,
     devices=None,
     progress: bool = True,
+    hardware: Hardware | None = None,
 ) -> SweepResult:
     """Run ``n`` closed-loop rollouts drawn from ``distribution`` and summarize them.
 
@@ -207,8 +222,11 @@ def sweep(
     Defaults: the box (m_h, I_h, m_a, I_a x U[0.5, 1.5], beta ~ U[-20, 20] deg),
     the paper's initial state and gains (16, 7, 4), fixed-point reference
     o_ref = 1 m, T = 40 s, dt = 2.5 ms, float32, every visible device.
-    ``controller`` (with its nominal model) overrides ``gains``. A ``Grid``
-    runs each grid point once (``n`` defaults to the grid size).
+    ``controller`` (with its nominal model, or any controller such as
+    :class:`~hoopjax.control.LQI`) overrides ``gains``. ``hardware``: the
+    actuator, sensors, friction and timing shared by every rollout (default:
+    the paper's ideal loop); the sensor noise of each rollout has its own key.
+    A ``Grid`` runs each grid point once (``n`` defaults to the grid size).
     """
     distribution = box() if distribution is None else distribution
     if not all(hasattr(distribution, a) for a in ("draw", "nominal", "size")):
@@ -232,9 +250,11 @@ def sweep(
     require_positive("criteria.tail_window", criteria.tail_window)
     if controller is None:
         controller = Controller(gains=gains or Gains(), nominal=distribution.nominal)
-    validate_gains(controller.gains)
-    validate_plant(controller.nominal, name="controller nominal plant", warn=False)
     reference = reference or fixed_point()
+    hardware = hardware or Hardware()
+    validate_system(
+        ClosedLoop(distribution.nominal, controller, reference, 0.0).with_hardware(hardware), dt=dt
+    )
 
     devices = list(jax.devices() if devices is None else devices)
     mesh = Mesh(np.array(devices), (AXIS,))
@@ -250,7 +270,14 @@ def sweep(
     n_chunks = math.ceil(n / chunk)
     chunk = n_dev * LANES * math.ceil(math.ceil(n / n_chunks) / (n_dev * LANES))
     inputs = chunk_inputs(
-        controller, reference, seed=seed, dt=dt, n_steps=n_steps, criteria=criteria, dtype=dtype
+        controller,
+        reference,
+        seed=seed,
+        dt=dt,
+        n_steps=n_steps,
+        criteria=criteria,
+        dtype=dtype,
+        hardware=hardware,
     )
     sharding = NamedSharding(mesh, PartitionSpec(AXIS))
     gather = _gatherer()
@@ -281,7 +308,7 @@ def sweep(
     metrics, (success, diverged, capped), sample = jax.tree_util.tree_map(
         lambda *xs: np.concatenate(xs), *parts
     )
-    per_rollout = {name: np.asarray(value) for name, value in metrics._asdict().items()}
+    per_rollout = {name: np.asarray(value) for name, value in metrics.arrays().items()}
     per_rollout.update(success=success, diverged=diverged, capped_ise=capped)
     samples = _sample_dict(sample)
     summary = _summarize(per_rollout, n, n_dev, jax.process_count(), wall, n_steps)

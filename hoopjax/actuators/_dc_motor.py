@@ -1,0 +1,137 @@
+r"""A brushed DC gear motor behind a torque-mode driver.
+
+Motor shaft speed ``omega_m = N w`` (``w = omega - omega_a``, the joint speed),
+armature current ``I``, terminal voltage ``V``:
+
+.. math::
+
+    L\,\dot I = V - R I - k_e\,\omega_m, \qquad \tau = \eta N k_t I
+
+(``L = 0``: quasi-static, ``I = (V - k_e \omega_m)/R``). The rotor adds
+``N^2 J_m`` to the joint inertia (:func:`hoopjax.model.dynamics.loaded_accelerations`).
+
+The driver turns the torque command ``tau_c`` into a voltage with back-EMF
+feed-forward, ``V = R\,\tau_c/(\eta N k_t) + k_e \omega_m``, limits it so that
+the quasi-static current stays within ``+-I_max``
+(``V \in [k_e\omega_m - R I_{max},\ k_e\omega_m + R I_{max}]``) and then to the
+supply, ``|V| <= V_max``. Unsaturated, with ``L = 0``, the motor delivers the
+command exactly; saturated, it follows the motor's torque-speed line
+``tau = eta N k_t (V_max - k_e N w) / R``. The driver acts continuously
+(a current loop far faster than the control rate), so a held command still
+sees the instantaneous back-EMF.
+
+Power: ``V I = R I^2 + d/dt(L I^2 / 2) + k_e omega_m I``; with ``k_e = k_t``
+(SI units) the last term is the electromagnetic power, of which ``eta``
+reaches the joint and ``1 - eta`` is lost in the gearbox (tested against the
+rate of change of the Lagrangian energy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
+from hoopjax._validate import require_positive
+from hoopjax.actuators._interface import Drive
+from hoopjax.actuators._saturation import limit_torque, saturate
+
+#: The parameters of a motor file, in SI units, with their meaning.
+MOTOR_FIELDS = {
+    "resistance": "armature resistance R (ohm)",
+    "inductance": "armature inductance L (H); 0: quasi-static current",
+    "torque_constant": "k_t (N m / A)",
+    "back_emf_constant": "k_e (V s / rad)",
+    "gear_ratio": "N (motor turns per joint turn)",
+    "efficiency": "gearbox efficiency eta, in (0, 1]",
+    "voltage_limit": "supply voltage V_max (V)",
+    "current_limit": "driver current limit I_max (A)",
+    "rotor_inertia": "rotor inertia J_m at the motor shaft (kg m^2)",
+}
+
+
+@pytree_dataclass
+class DCMotor:
+    """Brushed DC gear motor and driver (SI units; every numeric field a pytree leaf).
+
+    The defaults are representative of a 150 W, 24 V brushed DC motor with a
+    43:1 planetary gearhead, the class of drive a 4-kg hoop robot needs
+    (docs/realism.md): stall current limited by the driver to 10 A, so about
+    9.4 N m at the joint, and a no-load joint speed of 18.5 rad/s.
+    ``inductive`` (static) selects the current as a state (``L > 0``); the
+    quasi-static model (``L = 0``) is the default, since the electrical time
+    constant L/R (0.27 ms here) is far below any control period.
+    """
+
+    resistance: float = 0.299
+    inductance: float = 0.0
+    torque_constant: float = 0.0302
+    back_emf_constant: float = 0.0302
+    gear_ratio: float = 43.0
+    efficiency: float = 0.72
+    voltage_limit: float = 24.0
+    current_limit: float = 10.0
+    rotor_inertia: float = 1.42e-5
+    tau_max: float | None = None  #: optional limit on the torque command (N m)
+    smooth: bool = static_field(False)  #: smooth saturation of the voltage and command limits
+    inductive: bool = static_field(False)
+
+    @classmethod
+    def from_dict(cls, values: dict, **static) -> DCMotor:
+        """A motor from the fields of :data:`MOTOR_FIELDS` (the motor file's keys)."""
+        unknown = sorted(set(values) - set(MOTOR_FIELDS))
+        if unknown:
+            raise ValueError(f"motor: unknown parameter {unknown[0]!r}; known: {', '.join(MOTOR_FIELDS)}")
+        motor = cls(**{k: float(v) for k, v in values.items()}, **static)
+        return dataclasses.replace(motor, inductive=bool(motor.inductance > 0))
+
+    def limit(self, command):
+        return limit_torque(command, self.tau_max, self.smooth)
+
+    def init(self, dtype):
+        return jnp.zeros((), dtype) if self.inductive else ()
+
+    def _gain(self):
+        return self.efficiency * self.gear_ratio * self.torque_constant
+
+    def drive(self, state, command, w) -> Drive:
+        back_emf = self.back_emf_constant * self.gear_ratio * w
+        wanted = self.resistance * command / self._gain() + back_emf
+        window = self.resistance * self.current_limit
+        voltage = saturate(wanted, back_emf - window, back_emf + window, self.smooth)
+        voltage = saturate(voltage, -self.voltage_limit, self.voltage_limit, self.smooth)
+        if self.inductive:
+            current = state
+            state_dot = (voltage - self.resistance * current - back_emf) / self.inductance
+        else:
+            current = (voltage - back_emf) / self.resistance
+            state_dot = ()
+        return Drive(
+            tau=self._gain() * current, state_dot=state_dot, power_in=voltage * current, current=current
+        )
+
+    def reflected_inertia(self):
+        return self.gear_ratio**2 * self.rotor_inertia
+
+    def electrical_time_constant(self) -> float:
+        return float(np.max(np.asarray(self.inductance) / np.asarray(self.resistance)))
+
+    def validate(self, name: str = "motor") -> None:
+        if not is_concrete(self):
+            return
+        for field in ("resistance", "torque_constant", "back_emf_constant", "gear_ratio", "efficiency",
+                      "voltage_limit", "current_limit", "rotor_inertia"):  # fmt: skip
+            require_positive(f"{name}: {field}", getattr(self, field))
+        if np.any(np.asarray(self.efficiency) > 1):
+            raise ValueError(f"{name}: efficiency must be in (0, 1], got {float(np.max(self.efficiency)):g}")
+        inductance = np.asarray(self.inductance, dtype=float)
+        if not np.all(np.isfinite(inductance)) or np.any(inductance < 0):
+            raise ValueError(f"{name}: inductance must be finite and non-negative, got {inductance.min():g}")
+        if self.inductive and np.any(inductance == 0):
+            raise ValueError(
+                f"{name}: an inductive motor needs inductance > 0 (use inductive=False for L = 0)"
+            )
+        if self.tau_max is not None:
+            require_positive(f"{name}: torque limit", self.tau_max)

@@ -1,0 +1,40 @@
+"""An ideal torque source with an optional torque limit (the paper's actuator when unlimited)."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
+from hoopjax._validate import require_positive
+from hoopjax.actuators._interface import Drive
+from hoopjax.actuators._saturation import limit_torque
+
+
+@pytree_dataclass
+class TorqueSource:
+    """Applies the commanded torque exactly, limited to |tau| <= tau_max (N m).
+
+    ``tau_max=None`` (the default) is the paper's unlimited actuator.
+    ``smooth=True`` replaces the hard clip with ``tau_max tanh(tau / tau_max)``.
+    """
+
+    tau_max: float | None = None
+    smooth: bool = static_field(False)
+
+    def limit(self, command):
+        return limit_torque(command, self.tau_max, self.smooth)
+
+    def init(self, dtype):
+        del dtype
+        return ()
+
+    def drive(self, state, command, w) -> Drive:
+        del state
+        return Drive(tau=command, state_dot=(), power_in=command * w, current=jnp.zeros_like(command))
+
+    def reflected_inertia(self):
+        return None
+
+    def validate(self, name: str = "actuator") -> None:
+        if self.tau_max is not None and is_concrete(self):
+            require_positive(f"{name}: torque limit", self.tau_max)

@@ -1,0 +1,119 @@
+r"""Linear state feedback with integral action (LQI), designed by LQR on the nominal model.
+
+A second controller through the same interface as the geometric PID, as a
+linear baseline for sweeps. The nominal model is linearized about the
+level-ground equilibrium (``beta = 0``, actuator hanging, at rest); the
+controller does not know the incline either, and its integral state rejects
+it. With ``z = (o_e, omega_e, theta_a, omega_a, xi)``, ``xi_dot = o_e``:
+
+.. math::
+
+    \dot z = A z + B \tau,\quad
+    A = \begin{bmatrix} 0 & -r & 0 & 0 & 0\\ 0 & 0 & a_\omega & 0 & 0\\
+        0 & 0 & 0 & 1 & 0\\ 0 & 0 & a_a & 0 & 0\\ 1 & 0 & 0 & 0 & 0\end{bmatrix},\quad
+    B = (0, b_\omega, 0, b_a, 0)^T
+
+with ``a = d(omega_dot, omega_a_dot)/d theta_a`` and ``b = d(...)/d tau`` from
+autodiff of :func:`hoopjax.model.dynamics.accelerations`, and
+
+.. math:: \tau = -K z, \qquad K = R^{-1} B^T P, \qquad A^T P + P A - P B R^{-1} B^T P + Q = 0,
+
+the continuous algebraic Riccati equation, solved by the stable invariant
+subspace of the Hamiltonian matrix (checked against scipy in the tests).
+The default weights (``Q = diag(1/0.8^2, 1, 1/0.5^2, 1/20^2, 1)``,
+``R = 1/10^2``: 80 cm of error, 1 rad/s, half a radian, 20 rad/s and 1 m s of
+integral cost as much as 10 N m of torque) were chosen for a closed loop of
+about the geometric PID's speed on the paper's scenario (docs/realism.md).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax._pytree import pytree_dataclass
+from hoopjax.model import dynamics
+from hoopjax.model.params import PlantParams, pendulum, validate_plant
+
+DEFAULT_Q = (1 / 0.8**2, 1.0, 1 / 0.5**2, 1 / 20.0**2, 1.0)
+DEFAULT_R = 1 / 10.0**2
+
+
+class LQIState(NamedTuple):
+    """The integral of the position error, xi (m s)."""
+
+    xi: jnp.ndarray
+
+
+@pytree_dataclass
+class LQI:
+    """``tau = -K (o_e, omega_e, theta_a, omega_a, xi)``; build with :func:`lqi`.
+
+    ``K`` (a length-5 array, a pytree leaf) and ``r`` (the nominal hoop radius,
+    for ``omega_ref = -o_ref_dot / r``).
+    """
+
+    K: jnp.ndarray
+    r: float = 0.18
+
+    def init(self, x0) -> LQIState:
+        """Integral state at t = 0 (``x0.o_int`` of the initial :class:`State`)."""
+        return LQIState(xi=x0.o_int)
+
+    def evaluate(self, state: LQIState, y, ref):
+        o_e = y.o - ref[0]
+        omega_e = y.omega + ref[1] / self.r
+        K = self.K
+        tau = -(K[0] * o_e + K[1] * omega_e + K[2] * y.theta_a + K[3] * y.omega_a + K[4] * state.xi)
+        return tau, LQIState(xi=o_e)
+
+
+def linearization(nominal: PlantParams):
+    """(A, B) of the augmented error model above, as float64 numpy arrays."""
+    with jax.enable_x64(True):
+        p = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), nominal)
+        zero = jnp.float64(0.0)
+        jac = jax.jacfwd(
+            lambda th, tau: jnp.stack(dynamics.accelerations(p, zero, th, zero, tau)), argnums=(0, 1)
+        )
+        (a_omega, a_a), (b_omega, b_a) = (np.asarray(j) for j in jac(zero, zero))
+        r = float(p.r)
+    A = np.zeros((5, 5))
+    A[0, 1], A[1, 2], A[2, 3], A[3, 2], A[4, 0] = -r, a_omega, 1.0, a_a, 1.0
+    B = np.array([0.0, b_omega, 0.0, b_a, 0.0])[:, None]
+    return A, B
+
+
+def solve_care(A, B, Q, R) -> np.ndarray:
+    """P of the continuous algebraic Riccati equation (Hamiltonian eigenvector method)."""
+    n = A.shape[0]
+    R_inv = np.linalg.inv(np.atleast_2d(R))
+    H = np.block([[A, -B @ R_inv @ B.T], [-Q, -A.T]])
+    values, vectors = np.linalg.eig(H)
+    stable = vectors[:, values.real < 0]
+    if stable.shape[1] != n:
+        raise ValueError("LQR design failed: the linearized model is not stabilizable with these weights")
+    P = np.real(stable[n:] @ np.linalg.inv(stable[:n]))
+    return 0.5 * (P + P.T)
+
+
+def lqi(nominal: PlantParams | None = None, Q=DEFAULT_Q, R=DEFAULT_R) -> LQI:
+    """Design the LQI controller for ``nominal`` (default: the paper's robot).
+
+    ``Q``: five non-negative weights on (o_e, omega_e, theta_a, omega_a, xi);
+    ``R``: positive weight on the torque (N m)^-2.
+    """
+    nominal = nominal or pendulum()
+    validate_plant(nominal, name="LQI nominal plant", warn=False)
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape != (5,) or not np.all(np.isfinite(Q)) or np.any(Q < 0):
+        raise ValueError(f"LQI: Q must be 5 finite non-negative weights, got {Q.tolist()}")
+    if not np.isfinite(R) or R <= 0:
+        raise ValueError(f"LQI: R must be positive and finite, got {R!r}")
+    A, B = linearization(nominal)
+    P = solve_care(A, B, np.diag(Q), np.array([[R]]))
+    K = (B.T @ P / R).ravel()
+    return LQI(K=K, r=float(nominal.r))

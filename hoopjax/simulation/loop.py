@@ -1,0 +1,164 @@
+r"""One plant step of the composed closed loop: plant, sensors, controller, actuator.
+
+Continuous controller (``Timing.period_steps is None``, the paper's): the
+controller is evaluated at every RK4 stage and its state integrated with the
+plant's; sensors must be exact.
+
+Sampled controller with period ``T_c = m dt``: at each instant ``t_k`` (every
+``m``-th step) the sensors read the plant, the controller computes its
+command from that measurement and advances its state by forward Euler,
+``c_{k+1} = c_k + T_c \dot c_k`` (for the PID, eq. (IntegratorError)), the
+actuator's limit is applied, and the command enters a delay line of ``d``
+periods. The line's oldest entry is held (zero-order hold) and applied until
+the next instant; before the first command arrives the actuator is commanded
+zero. Between instants the plant and the actuator's own state (a motor
+current) are integrated by RK4 at ``dt``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from hoopjax.model import dynamics
+from hoopjax.model.friction import joint_friction_torque, joint_speed, rolling_resistance_torque
+from hoopjax.simulation.integrators import rk4_step
+from hoopjax.simulation.state import ClosedLoop, LoopState, PlantState, State
+
+
+class Signals(NamedTuple):
+    """The loop's signals at one instant (what monitors and trajectories record)."""
+
+    o_ref: jnp.ndarray  #: m, reference position
+    command: jnp.ndarray  #: N m, the (limited) torque command in effect at the actuator
+    tau: jnp.ndarray  #: N m, torque the actuator applies to the joint
+    power_in: jnp.ndarray  #: W, power the actuator draws from its supply
+    current: jnp.ndarray  #: A, motor current (0 for an ideal torque source)
+    joint_speed: jnp.ndarray  #: rad/s, w = omega - omega_a
+
+
+def plant_response(system: ClosedLoop, x: PlantState, actuator_state, command):
+    """(d x/dt, d actuator_state/dt, Signals without o_ref) under ``command`` (N m)."""
+    w = joint_speed(x.omega, x.omega_a)
+    drive = system.actuator.drive(actuator_state, command, w)
+    tau = drive.tau
+    hoop_torque = None
+    if system.friction is not None:
+        tau = tau + joint_friction_torque(system.friction, w)
+        hoop_torque = rolling_resistance_torque(system.friction, system.plant, system.beta, x.omega)
+    omega_dot, omega_a_dot = dynamics.loaded_accelerations(
+        system.plant, system.beta, x.theta_a, x.omega_a, tau, hoop_torque, system.actuator.reflected_inertia()
+    )
+    dx = PlantState(o=-system.plant.r * x.omega, omega=omega_dot, theta_a=x.omega_a, omega_a=omega_a_dot)
+    signals = Signals(
+        o_ref=None,
+        command=command,
+        tau=drive.tau,
+        power_in=drive.power_in,
+        current=drive.current,
+        joint_speed=w,
+    )
+    return dx, drive.state_dot, signals
+
+
+def continuous_field(system: ClosedLoop, y, t):
+    """RK4 right-hand side of the (plant, controller, actuator, supply energy) states of a
+    continuous controller."""
+    x, c, a, _ = y
+    ref = system.reference.derivatives(t)
+    command, c_dot = system.controller.evaluate(c, x, ref)
+    command = system.actuator.limit(command)
+    dx, a_dot, signals = plant_response(system, x, a, command)
+    return (dx, c_dot, a_dot, signals.power_in), signals._replace(o_ref=ref[0])
+
+
+def held_field(system: ClosedLoop, y, t, command):
+    """RK4 right-hand side of the (plant, actuator, supply energy) states under a held command."""
+    x, a, _ = y
+    dx, a_dot, signals = plant_response(system, x, a, command)
+    return (dx, a_dot, signals.power_in), signals._replace(o_ref=system.reference(t))
+
+
+def _select(flag, new, old):
+    return jax.tree_util.tree_map(lambda n, o: jnp.where(flag, n, o), new, old)
+
+
+def control_instant(system: ClosedLoop, s: LoopState, t, period):
+    """(controller state, sensor state, queue) after the control instant at ``t``."""
+    if system.sensors is None:
+        y, sensors = s.plant, s.sensors
+    else:
+        key = jax.random.fold_in(s.key, s.k)
+        y, sensors = system.sensors.measure(s.sensors, s.plant, system.plant.r, key, period)
+    command, c_dot = system.controller.evaluate(s.controller, y, system.reference.derivatives(t))
+    controller = jax.tree_util.tree_map(lambda c, d: c + period * d, s.controller, c_dot)
+    command = system.actuator.limit(command)
+    queue = jnp.concatenate([jnp.reshape(command, (1,)), s.queue[:-1]])
+    return controller, sensors, queue
+
+
+def loop_step(system: ClosedLoop, s: LoopState, dt):
+    """Advance the loop by one plant step: ``(new LoopState, Signals at the step's start)``.
+
+    Pure and traceable (jit, vmap, grad); the time is ``s.k dt``.
+    """
+    dtype = jnp.result_type(s.plant.o)
+    t = s.k.astype(dtype) * dt
+    m = system.timing.period_steps
+    if m is None:
+        field = lambda y, tt: continuous_field(system, y, tt)  # noqa: E731
+        (x, c, a, e), signals = rk4_step(field, (s.plant, s.controller, s.actuator, s.energy), t, dt)
+        return s._replace(plant=x, controller=c, actuator=a, energy=e, k=s.k + 1), signals
+    controller, sensors, queue = control_instant(system, s, t, m * dt)
+    instant = s.k % m == 0
+    s = s._replace(
+        controller=_select(instant, controller, s.controller),
+        sensors=_select(instant, sensors, s.sensors),
+        queue=_select(instant, queue, s.queue),
+    )
+    held = s.queue[-1]
+    field = lambda y, tt: held_field(system, y, tt, held)  # noqa: E731
+    (x, a, e), signals = rk4_step(field, (s.plant, s.actuator, s.energy), t, dt)
+    return s._replace(plant=x, actuator=a, energy=e, k=s.k + 1), signals
+
+
+def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
+    """The loop's state at t = 0 from an initial :class:`State` (or a LoopState, returned as is).
+
+    ``key``: PRNG key of the sensor noise (default ``jax.random.key(0)``).
+    """
+    if isinstance(x0, LoopState):
+        return x0
+    dtype = jnp.result_type(x0.o)
+    plant = PlantState(x0.o, x0.omega, x0.theta_a, x0.omega_a)
+    timing = system.timing
+    if timing.sampled:
+        queue = jnp.zeros((timing.delay + 1,), dtype)
+        sensors = () if system.sensors is None else system.sensors.init(plant, system.plant.r)
+    else:
+        queue, sensors = (), ()
+    return LoopState(
+        plant=plant,
+        controller=system.controller.init(x0),
+        actuator=system.actuator.init(dtype),
+        sensors=sensors,
+        queue=queue,
+        key=jax.random.key(0) if key is None else key,
+        energy=jnp.zeros_like(plant.o),
+        k=jnp.zeros((), jnp.int32),
+    )
+
+
+def legacy_state(s: LoopState) -> State:
+    """The :class:`State` view (o, omega, theta_a, omega_a, o_int) of a loop state.
+
+    ``o_int`` is the controller's integral state if it has one (``o_int`` of the
+    geometric PID, ``xi`` of the LQI), else zero.
+    """
+    c = s.controller
+    integral = getattr(c, "o_int", None)
+    if integral is None:
+        integral = getattr(c, "xi", jnp.zeros_like(s.plant.o))
+    return State(*s.plant, integral)

@@ -1,0 +1,204 @@
+"""Running metrics of a rollout, as composable monitors, and the rollout status codes.
+
+A monitor is a frozen pytree with three methods (no state of its own beyond
+the accumulator it returns):
+
+- ``init(x0: PlantState) -> acc``;
+- ``update(acc, obs: Observation, alive) -> acc``, called at every plant step
+  with the sample at the step's start; ``alive`` is False once the rollout has
+  failed (a monitor should then keep its value);
+- ``finish(acc, last: Observation, alive, dt) -> result``, with the sample at
+  the end time.
+
+The rollout's :class:`Metrics` come from :class:`Tracking`, :class:`Speed` and
+:class:`Effort`; ``rollout(..., monitors=(m1, m2))`` runs more and returns their
+results in ``Metrics.extra``, so tuning can add its own terms without the core
+knowing about them. Memory is independent of the number of steps.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Any, NamedTuple
+
+import jax.numpy as jnp
+
+from hoopjax._pytree import pytree_dataclass
+from hoopjax.simulation.loop import Signals
+from hoopjax.simulation.state import PlantState
+
+
+class Status(enum.IntEnum):
+    """Why a rollout stopped (carried per rollout as an int32, never raised inside jit)."""
+
+    OK = 0  #: ran to the end
+    NONFINITE = 1  #: a step produced NaN or inf; frozen before it
+    SPEED = 2  #: |omega_a| exceeded omega_a_limit; frozen before it
+
+    @property
+    def message(self) -> str:
+        return _MESSAGES[self]
+
+
+_MESSAGES = {
+    Status.OK: "ok",
+    Status.NONFINITE: "non-finite state",
+    Status.SPEED: "actuator speed bound",
+}
+
+
+class RolloutError(RuntimeError):
+    """Raised by ``simulate(..., throw=True)`` or :func:`raise_on_failure` for a failed rollout."""
+
+
+def raise_on_failure(metrics) -> None:
+    """RolloutError naming the first failed rollout of ``metrics`` (a concrete batch or single)."""
+    import numpy as np
+
+    status = np.atleast_1d(np.asarray(metrics.status))
+    failures = np.flatnonzero(status != Status.OK)
+    if failures.size:
+        i = int(failures[0])
+        when = float(np.atleast_1d(np.asarray(metrics.failure_time))[i])
+        where = f"rollout {i} " if status.size > 1 else "rollout "
+        raise RolloutError(
+            f"{where}stopped at t = {when:.6g} s: {Status(int(status[i])).message} "
+            f"({failures.size} of {status.size} failed)"
+        )
+
+
+class Observation(NamedTuple):
+    """One sample of the loop, at the start of plant step ``k`` (time ``t``)."""
+
+    k: jnp.ndarray
+    t: jnp.ndarray
+    plant: PlantState
+    signals: Signals
+
+
+def _keep(alive, new, old):
+    return jnp.where(alive, new, old)
+
+
+class TrackingAcc(NamedTuple):
+    sum_sq_error: Any
+    sum_sq_tail_error: Any
+    first_sq_error: Any
+    last_violation: Any
+    tail_max_abs_error: Any
+    peak_position: Any
+    peak_time: Any
+
+
+@pytree_dataclass
+class Tracking:
+    """Tracking error: ISE (trapezoid), tail ISE and max, settling time, peak.
+
+    ``tail_start`` (s): the window over which tail metrics count;
+    ``settle_band`` (m): the band of the settling time.
+    """
+
+    tail_start: Any = 0.0
+    settle_band: Any = 1e-3
+
+    def init(self, x0: PlantState) -> TrackingAcc:
+        zero = jnp.zeros_like(x0.o)
+        return TrackingAcc(zero, zero, zero, zero - 1.0, zero, zero - jnp.inf, zero)
+
+    def update(self, acc: TrackingAcc, obs: Observation, alive) -> TrackingAcc:
+        abs_error = jnp.abs(obs.plant.o - obs.signals.o_ref)
+        t, o = obs.t, obs.plant.o
+        tail = t >= self.tail_start
+        higher = o > acc.peak_position
+        sum_sq = _keep(alive, acc.sum_sq_error + abs_error**2, acc.sum_sq_error)
+        return TrackingAcc(
+            sum_sq_error=sum_sq,
+            sum_sq_tail_error=_keep(
+                alive, jnp.where(tail, acc.sum_sq_tail_error + abs_error**2, acc.sum_sq_tail_error),
+                acc.sum_sq_tail_error,
+            ),
+            first_sq_error=jnp.where(obs.k == 0, sum_sq, acc.first_sq_error),
+            last_violation=_keep(
+                alive, jnp.where(abs_error > self.settle_band, t, acc.last_violation), acc.last_violation
+            ),
+            tail_max_abs_error=_keep(
+                alive,
+                jnp.where(tail, jnp.maximum(acc.tail_max_abs_error, abs_error), acc.tail_max_abs_error),
+                acc.tail_max_abs_error,
+            ),
+            peak_position=_keep(alive, jnp.where(higher, o, acc.peak_position), acc.peak_position),
+            peak_time=_keep(alive, jnp.where(higher, t, acc.peak_time), acc.peak_time),
+        )  # fmt: skip
+
+    def finish(self, acc: TrackingAcc, last: Observation, alive, dt) -> dict:
+        acc = self.update(acc, last, alive)
+        last_sq = (last.plant.o - last.signals.o_ref) ** 2
+        # Trapezoid: sum of all samples minus half of the two end samples.
+        ise = dt * (acc.sum_sq_error - 0.5 * acc.first_sq_error - 0.5 * jnp.where(alive, last_sq, 0.0))
+        return dict(
+            ise=ise,
+            tail_ise=dt * acc.sum_sq_tail_error,
+            settling_time=jnp.where(
+                acc.last_violation >= last.t, jnp.inf, jnp.maximum(acc.last_violation + dt, 0.0)
+            ),
+            final_abs_error=jnp.abs(last.plant.o - last.signals.o_ref),
+            tail_max_abs_error=acc.tail_max_abs_error,
+            peak_position=acc.peak_position,
+            peak_time=acc.peak_time,
+        )
+
+
+@pytree_dataclass
+class Speed:
+    """Actuator speed: max |omega_a| and dt times the sum of omega_a^2 over every sample, end included."""
+
+    def init(self, x0: PlantState):
+        zero = jnp.zeros_like(x0.o)
+        return (zero, zero)
+
+    def update(self, acc, obs: Observation, alive):
+        peak, total = acc
+        omega_a = obs.plant.omega_a
+        return (
+            _keep(alive, jnp.maximum(peak, jnp.abs(omega_a)), peak),
+            _keep(alive, total + omega_a**2, total),
+        )
+
+    def finish(self, acc, last: Observation, alive, dt) -> dict:
+        peak, total = self.update(acc, last, alive)
+        return dict(max_abs_omega_a=peak, actuator_speed_integral=dt * total)
+
+
+@pytree_dataclass
+class Effort:
+    """Actuator effort: peak |tau| and |command|, integral of tau^2 (rectangle rule over the
+    steps), peak mechanical power |tau (omega - omega_a)|. (The supply energy is integrated
+    with the plant, ``LoopState.energy``, since a rectangle rule is biased for it: the torque
+    and the acceleration it causes are correlated within a step.)"""
+
+    def init(self, x0: PlantState):
+        zero = jnp.zeros_like(x0.o)
+        return (zero, zero, zero, zero)
+
+    def update(self, acc, obs: Observation, alive):
+        peak_tau, peak_command, sum_sq_tau, peak_power = acc
+        s = obs.signals
+        return (
+            _keep(alive, jnp.maximum(peak_tau, jnp.abs(s.tau)), peak_tau),
+            _keep(alive, jnp.maximum(peak_command, jnp.abs(s.command)), peak_command),
+            _keep(alive, sum_sq_tau + s.tau**2, sum_sq_tau),
+            _keep(alive, jnp.maximum(peak_power, jnp.abs(s.tau * s.joint_speed)), peak_power),
+        )
+
+    def finish(self, acc, last: Observation, alive, dt) -> dict:
+        peak_tau, peak_command, sum_sq_tau, peak_power = self.update(acc, last, alive)
+        end_sample = _keep(alive, last.signals.tau**2, 0.0)  # the end sample starts no step
+        return dict(
+            max_abs_tau=peak_tau,
+            max_abs_command=peak_command,
+            effort=dt * (sum_sq_tau - end_sample),
+            max_abs_power=peak_power,
+        )
+
+
+DEFAULT_MONITORS = (Tracking, Speed, Effort)
