@@ -4,6 +4,12 @@ Workload: 10,000 closed-loop rollouts, plants x U[0.9, 1.1] of nominal (m_h,
 I_h, m_a, I_a), beta ~ U[-0.1, 0.1] rad, the paper's gains and initial state,
 fixed-point reference, 4,000 RK4 steps of dt = 0.01 s, float32, every visible
 device. Compile time is measured apart from the timed runs.
+
+``hardware`` times the same workload with a robot's hardware in the loop;
+:func:`run_comparison` times the ideal loop and a realistic one in one run
+(default :data:`REALISTIC`: 10 N m torque limit, 50 Hz sampled control (two
+plant steps per period), one period of delay, sensor noise and 4096-count
+encoders) and reports the ratio of their rollout-steps/s (plant RK4 steps).
 """
 
 from __future__ import annotations
@@ -20,10 +26,21 @@ from hoopjax._pytree import resolve_dtype
 from hoopjax.control.pid import Controller, Gains
 from hoopjax.control.references import fixed_point
 from hoopjax.model.params import SCALED_FIELDS, pendulum
+from hoopjax.robot import RobotSettings
+from hoopjax.simulation.state import Hardware
 from hoopjax.sweeps.distributions import Box
 from hoopjax.sweeps.sweep import AXIS, Criteria, chunk_inputs, compile_chunk_runner
 
 STANDARD = dict(n=10_000, steps=4_000, dt=0.01, spread=0.1, beta=0.1)
+BENCH_DT = STANDARD["dt"]
+#: The realistic loop of the comparison benchmark.
+REALISTIC = RobotSettings(
+    torque_limit=10.0,
+    control_rate=50.0,
+    delay=1,
+    noise={"o": 5e-4, "omega": 0.01, "theta_a": 1e-3, "omega_a": 0.02},
+    encoder_counts=4096.0,
+)
 
 
 def standard_distribution(spread: float = 0.1, beta: float = 0.1) -> Box:
@@ -31,9 +48,20 @@ def standard_distribution(spread: float = 0.1, beta: float = 0.1) -> Box:
 
 
 def run_benchmark(
-    *, n: int = 10_000, steps: int = 4_000, dt: float = 0.01, repeats: int = 3, seed: int = 0, dtype=None
+    *,
+    n: int = 10_000,
+    steps: int = 4_000,
+    dt: float = BENCH_DT,
+    repeats: int = 3,
+    seed: int = 0,
+    dtype=None,
+    hardware: Hardware | None = None,
+    progress=None,
 ) -> dict:
-    """Time the standard workload (float32 unless ``dtype`` says otherwise); returns a JSON-ready dict."""
+    """Time the standard workload (float32 unless ``dtype`` says otherwise); returns a JSON-ready dict.
+
+    ``progress``: a callable given a one-line description of each phase.
+    """
     if n < 1 or steps < 1 or repeats < 1:
         raise ValueError("n, steps and repeats must be positive")
     dtype = resolve_dtype(dtype)
@@ -50,9 +78,12 @@ def run_benchmark(
         n_steps=steps,
         criteria=criteria,
         dtype=dtype,
+        hardware=hardware,
     )
+    say = progress or (lambda message: None)
     indices = np.minimum(np.arange(n_pad), n - 1).astype(np.int32)
     x = jax.device_put(indices, NamedSharding(mesh, PartitionSpec(AXIS)))
+    say("compiling the benchmark program (about 5-20 s)")
     t0 = time.perf_counter()
     compiled = compile_chunk_runner(
         standard_distribution(), inputs, n_steps=steps, criteria=criteria, devices=devices, chunk=n_pad
@@ -60,7 +91,8 @@ def run_benchmark(
     compile_time = time.perf_counter() - t0
     jax.block_until_ready(compiled(x, inputs))  # warm-up: first-touch allocations
     times = []
-    for _ in range(repeats):
+    for i in range(repeats):
+        say(f"timed run {i + 1} of {repeats}")
         t0 = time.perf_counter()
         out = compiled(x, inputs)
         jax.block_until_ready(out)
@@ -84,4 +116,15 @@ def run_benchmark(
         "device_kind": devices[0].device_kind,
         "jax_version": jax.__version__,
         "machine": platform.machine(),
+    }
+
+
+def run_comparison(hardware: Hardware, *, repeats: int = 3, **kwargs) -> dict:
+    """The ideal loop and ``hardware``'s loop timed in one run, with the ratio of their throughput."""
+    ideal = run_benchmark(repeats=repeats, **kwargs)
+    realistic = run_benchmark(repeats=repeats, hardware=hardware, **kwargs)
+    return {
+        "ideal": ideal,
+        "realistic": realistic,
+        "realistic_over_ideal": realistic["rollout_steps_per_s"] / ideal["rollout_steps_per_s"],
     }

@@ -49,35 +49,136 @@ def parse_gains(text: str):
     return Gains(kp=kp, kd=kd, ki=ki)
 
 
-def parse_plant(text: str | None) -> dict:
-    from hoopjax.model.params import PARAM_FIELDS
-
+def parse_pairs(text: str | None, flag: str, known) -> dict:
+    """``name=value,name=value`` into a dict of floats (names from ``known``)."""
     if not text:
         return {}
-    overrides = {}
+    values = {}
     for item in text.split(","):
         key, sep, value = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise UsageError(f"--plant takes name=value pairs separated by commas, got {item!r}")
-        if key not in PARAM_FIELDS:
-            raise UsageError(f"--plant: unknown parameter {key!r}; known: {', '.join(PARAM_FIELDS)}")
+            raise UsageError(f"{flag} takes name=value pairs separated by commas, got {item!r}")
+        if key not in known:
+            raise UsageError(f"{flag}: unknown parameter {key!r}; known: {', '.join(known)}")
         try:
-            overrides[key] = float(value)
+            values[key] = float(value)
         except ValueError:
-            raise UsageError(f"--plant: {key} needs a number, got {value.strip()!r}") from None
-    return overrides
+            raise UsageError(f"{flag}: {key} needs a number, got {value.strip()!r}") from None
+        if not math.isfinite(values[key]):
+            raise UsageError(f"{flag}: {key} must be finite, got {value.strip()!r}")
+    return values
+
+
+def parse_plant(text: str | None) -> dict:
+    from hoopjax.model.params import PARAM_FIELDS
+
+    return parse_pairs(text, "--plant", PARAM_FIELDS)
+
+
+def _add_hardware_options(p: argparse.ArgumentParser) -> None:
+    """The robot's hardware (each off by default: the paper's ideal loop)."""
+    g = p.add_argument_group("hardware (default: unlimited ideal actuator, exact state, continuous control)")
+    g.add_argument(
+        "--robot", default=None, help="robot TOML file with any of the settings below; flags override it"
+    )
+    g.add_argument("--motor", default=None, help="DC gear motor TOML file (default: an ideal torque source)")
+    g.add_argument(
+        "--torque-limit", type=float, default=None, help="|torque command| limit, N m (default none)"
+    )
+    g.add_argument(
+        "--smooth-limit", action="store_true", default=None, help="tanh instead of a hard clip at the limits"
+    )
+    g.add_argument(
+        "--control-rate", type=float, default=None, help="sampled controller rate, Hz (default continuous)"
+    )
+    g.add_argument("--delay", type=int, default=None, help="latency in whole control periods (default 0)")
+    g.add_argument(
+        "--noise", default=None, help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S"
+    )
+    g.add_argument(
+        "--encoder-counts", type=float, default=None, help="encoder counts per revolution (default exact)"
+    )
+    g.add_argument(
+        "--velocity",
+        choices=("measured", "estimated"),
+        default=None,
+        help="velocities measured, or estimated from the encoder angles (default measured)",
+    )
+    g.add_argument(
+        "--velocity-filter", type=float, default=None, help="estimator filter time constant, s (default 0)"
+    )
+    g.add_argument(
+        "--friction", default=None,
+        help="joint friction and rolling resistance: viscous=N*M*S/RAD,coulomb=N*M,rolling=C_RR",
+    )  # fmt: skip
+
+
+def hardware_settings(args):
+    """The merged robot settings of the command line (robot file, then flags)."""
+    from hoopjax import robot
+
+    settings = robot.load_robot(args.robot) if args.robot else robot.RobotSettings()
+    flags = robot.RobotSettings(
+        actuator=getattr(args, "actuator", None),
+        torque_limit=args.torque_limit,
+        smooth_limit=args.smooth_limit,
+        control_rate=args.control_rate,
+        delay=args.delay,
+        encoder_counts=args.encoder_counts,
+        velocity=args.velocity,
+        velocity_filter=args.velocity_filter,
+        noise=parse_pairs(args.noise, "--noise", robot.TABLES["noise"]) or None,
+        friction=parse_pairs(args.friction, "--friction", robot.TABLES["friction"]) or None,
+        motor=robot.load_motor(args.motor) if args.motor else None,
+    )
+    if args.delay is not None and args.delay < 0:
+        raise UsageError(f"--delay must be a non-negative whole number of periods, got {args.delay}")
+    for name in ("torque_limit", "control_rate", "encoder_counts"):
+        value = getattr(args, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise UsageError(f"--{name.replace('_', '-')} must be positive and finite, got {value:g}")
+    if args.velocity_filter is not None and not (
+        math.isfinite(args.velocity_filter) and args.velocity_filter >= 0
+    ):
+        raise UsageError(f"--velocity-filter must be non-negative and finite, got {args.velocity_filter:g}")
+    return settings.merged(flags)
+
+
+def resolve_hardware(args, dt_default: float):
+    """(settings, Hardware, dt) for the command line; dt divides the control period when a rate is set."""
+    from hoopjax import robot
+    from hoopjax.simulation.state import step_for_rate
+
+    settings = hardware_settings(args)
+    dt = args.dt
+    if dt is None:
+        dt = dt_default if settings.control_rate is None else step_for_rate(settings.control_rate, dt_default)
+    if not (math.isfinite(dt) and dt > 0):
+        raise UsageError(f"dt must be positive, got {dt:g}")
+    return settings, robot.resolve(settings, dt), dt
+
+
+def _nominal(settings):
+    """The controller's model: the actuator preset with the robot file's [plant] values."""
+    from hoopjax.model.params import preset
+
+    return preset(settings.actuator or "pendulum").replace(**(settings.plant or {}))
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta-deg", type=float, default=20.0, help="incline angle in degrees (default 20)")
     p.add_argument("--plant", default=None, help="override true-plant parameters: m_h=..,I_h=..,r=..")
     p.add_argument("--plant-scale", type=float, default=1.5, help="multiply m_h, I_h, m_a, I_a (default 1.5)")
-    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum")
+    p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
     p.add_argument("--gains", default="16,7,4", help="kp,kd,ki (default 16,7,4)")
     p.add_argument("--T", type=float, default=30.0, help="horizon in seconds (default 30)")
-    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step in seconds (default 0.001)")
+    p.add_argument(
+        "--dt", type=float, default=None,
+        help="RK4 step in seconds (default 0.001, or the largest below it that divides the control period)",
+    )  # fmt: skip
     p.add_argument("--x64", action="store_true", help="compute in float64")
+    _add_hardware_options(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,13 +204,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--spread", type=float, default=0.5, help="m_h, I_h, m_a, I_a x U[1-s, 1+s] (default 0.5)")
     p.add_argument("--beta-deg", type=float, default=20.0, help="beta ~ U[-B, B] degrees (default 20)")
-    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum")
+    p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
+    p.add_argument(
+        "--controller", choices=("pid", "lqi"), default="pid", help="geometric PID or LQI (default pid)"
+    )
     p.add_argument("--T", type=float, default=40.0, help="horizon in seconds (default 40)")
-    p.add_argument("--dt", type=float, default=0.0025, help="RK4 step in seconds (default 0.0025)")
+    p.add_argument(
+        "--dt", type=float, default=None,
+        help="RK4 step in seconds (default 0.0025, or the largest below it that divides the control period)",
+    )  # fmt: skip
     p.add_argument("--chunk", type=int, default=None, help="rollouts per chunk (default 8192 per device)")
     p.add_argument("--x64", action="store_true", help="compute in float64")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_device_options(p)
+    _add_hardware_options(p)
     p.add_argument("--out", required=True, help="output directory (summary.json, results.npz)")
     p.set_defaults(run=cmd_sweep)
 
@@ -118,8 +226,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=4_000)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--json", default=None, help="also write the result to this file")
+    p.add_argument(
+        "--compare", action="store_true",
+        help="time the ideal loop and the hardware flags' loop (default: the realistic preset) in one run",
+    )  # fmt: skip
     _add_device_options(p)
-    p.set_defaults(run=cmd_bench)
+    _add_hardware_options(p)
+    p.set_defaults(run=cmd_bench, dt=None)
 
     p = sub.add_parser("conditions", help="check gains against the paper's conditions (kICond), (kpCond)")
     p.add_argument("--gains", required=True, help="kp,kd,ki")
@@ -143,6 +256,8 @@ class _Helpers:
     parse_floats = staticmethod(parse_floats)
     parse_gains = staticmethod(parse_gains)
     add_device_options = staticmethod(lambda p: _add_device_options(p))
+    add_hardware_options = staticmethod(lambda p: _add_hardware_options(p))
+    resolve_hardware = staticmethod(lambda args, dt: resolve_hardware(args, dt))
     configure_devices = staticmethod(lambda args: configure_devices(args))
     atomic_write = staticmethod(lambda path, data: _atomic_write(path, data))
 
@@ -186,15 +301,18 @@ def configure_devices(args) -> None:
 
 
 def _scenario_kwargs(args) -> dict:
+    settings, hardware, dt = resolve_hardware(args, 1e-3)
     return dict(
         beta_deg=args.beta_deg,
         plant_overrides=parse_plant(args.plant),
         plant_scale=args.plant_scale,
-        actuator=args.actuator,
+        actuator=settings.actuator or "pendulum",
+        nominal_overrides=settings.plant,
         gains=parse_gains(args.gains),
         T=args.T,
-        dt=args.dt,
-    )
+        dt=dt,
+        hardware=hardware,
+    ), settings
 
 
 def _dtype(args):
@@ -216,10 +334,17 @@ def cmd_simulate(args) -> int:
     if out.suffix != ".npz":
         raise UsageError(f"--out must name a .npz file, got {args.out!r}")
     dtype = _dtype(args)
-    scenario = paper_scenario(args.scenario, **_scenario_kwargs(args))
+    kwargs, settings = _scenario_kwargs(args)
+    scenario = paper_scenario(args.scenario, **kwargs)
     trajectory = scenario.run(dtype=dtype)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(out, **to_npz_dict(trajectory))
+    from hoopjax import robot
+    from hoopjax._io import atomic_savez
+
+    config = {"command": "simulate", "scenario": args.scenario, **scenario.describe(),
+              "hardware": robot.describe(settings, scenario.hardware, scenario.dt)}  # fmt: skip
+    import json
+
+    atomic_savez(out, **to_npz_dict(trajectory), config=np.asarray(json.dumps(config)))
     status = int(trajectory.metrics.status)
     if status:
         when = float(trajectory.metrics.failure_time)
@@ -235,7 +360,7 @@ def cmd_reproduce(args) -> int:
     from hoopjax.scenarios import SCENARIOS, paper_scenario
 
     dtype = _dtype(args)
-    kwargs = _scenario_kwargs(args)
+    kwargs, _ = _scenario_kwargs(args)
     scenarios = {name: paper_scenario(name, **kwargs) for name in SCENARIOS}
     summary = reproduce(args.out, scenarios=scenarios, dtype=dtype)
     print(json.dumps(summary, indent=2))
@@ -260,7 +385,6 @@ def cmd_sweep(args) -> int:
     import jax
 
     from hoopjax._io import atomic_savez
-    from hoopjax.model.params import preset
     from hoopjax.sweeps import box, sweep
 
     if args.n < 1:
@@ -272,24 +396,44 @@ def cmd_sweep(args) -> int:
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out must be a directory, got the file {args.out!r}")
+    settings, hardware, dt = resolve_hardware(args, 0.0025)
     dtype = _dtype(args)
-    distribution = box(args.spread, args.beta_deg, nominal=preset(args.actuator))
+    nominal = _nominal(settings)
+    distribution = box(args.spread, args.beta_deg, nominal=nominal)
+    k = parse_gains(args.gains)
+    controller = None
+    if args.controller == "lqi":
+        from hoopjax.control import lqi
+
+        controller = lqi(nominal)
     result = sweep(
         distribution,
         n=args.n,
         seed=args.seed,
-        gains=parse_gains(args.gains),
+        gains=k,
+        controller=controller,
         T=args.T,
-        dt=args.dt,
+        dt=dt,
         chunk=args.chunk,
         dtype=dtype,
         progress=not args.no_progress,
+        hardware=hardware,
     )
     if jax.process_index() != 0:
         return 0
+    from hoopjax import __version__, robot
+
     summary = dict(result.summary)
-    k = parse_gains(args.gains)
-    summary.update(gains={"kp": k.kp, "kd": k.kd, "ki": k.ki}, spread=args.spread, beta_deg=args.beta_deg)
+    summary.update(
+        controller=args.controller,
+        gains={"kp": k.kp, "kd": k.kd, "ki": k.ki} if args.controller == "pid" else None,
+        spread=args.spread,
+        beta_deg=args.beta_deg,
+        nominal=nominal.as_dict(),
+        actuator_preset=nominal.actuator,
+        hardware=robot.describe(settings, hardware, dt),
+        hoopjax_version=__version__,
+    )
     out.mkdir(parents=True, exist_ok=True)
     _atomic_write(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     atomic_savez(out / "results.npz", **result.metrics, **result.samples)
@@ -302,9 +446,19 @@ def cmd_bench(args) -> int:
     import json
 
     configure_devices(args)
-    from hoopjax.bench import run_benchmark
+    from hoopjax.bench import BENCH_DT, REALISTIC, run_benchmark, run_comparison
 
-    result = run_benchmark(n=args.n, steps=args.steps, repeats=args.repeats)
+    settings = hardware_settings(args)
+    if args.compare and settings == type(settings)():
+        settings = REALISTIC
+    from hoopjax import robot
+
+    hardware = robot.resolve(settings, BENCH_DT)
+    if args.compare:
+        result = run_comparison(hardware, n=args.n, steps=args.steps, repeats=args.repeats)
+    else:
+        result = run_benchmark(n=args.n, steps=args.steps, repeats=args.repeats, hardware=hardware)
+    result["hardware"] = robot.describe(settings, hardware, BENCH_DT)
     text = json.dumps(result, indent=2)
     print(text)
     if args.json:

@@ -18,7 +18,7 @@ import numpy as np
 from hoopjax.control.pid import Controller, Gains
 from hoopjax.control.references import SCENARIO_REFERENCES
 from hoopjax.model.params import PARAM_FIELDS, preset
-from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, State
+from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, Hardware, State
 from hoopjax.simulation.trajectory import Trajectory, simulate
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
@@ -38,11 +38,29 @@ class Scenario:
     T: float
     dt: float
 
-    def run(self, dtype=None) -> Trajectory:
-        s = self.system
+    @property
+    def hardware(self) -> Hardware:
+        return self.system.hardware
+
+    def run(self, dtype=None, omega_a_limit=float("inf")) -> Trajectory:
         return simulate(
-            s.plant, s.controller, s.reference, s.beta, self.x0, T=self.T, dt=self.dt, dtype=dtype
+            self.system, x0=self.x0, T=self.T, dt=self.dt, dtype=dtype, omega_a_limit=omega_a_limit
         )
+
+    def describe(self) -> dict:
+        """The resolved configuration (JSON-ready): plant, nominal model, gains, incline, times."""
+        s = self.system
+        k = s.controller.gains
+        return {
+            "plant": {name: float(getattr(s.plant, name)) for name in PARAM_FIELDS},
+            "nominal": {name: float(getattr(s.controller.nominal, name)) for name in PARAM_FIELDS},
+            "actuator_preset": s.plant.actuator,
+            "gains": {"kp": float(k.kp), "kd": float(k.kd), "ki": float(k.ki)},
+            "beta_deg": math.degrees(float(s.beta)),
+            "x0": [float(v) for v in self.x0],
+            "T": self.T,
+            "dt": self.dt,
+        }
 
 
 def paper_scenario(
@@ -56,28 +74,32 @@ def paper_scenario(
     T: float = PAPER_T,
     dt: float = PAPER_DT,
     x0: State = PAPER_INITIAL_STATE,
+    nominal_overrides: dict | None = None,
+    hardware: Hardware | None = None,
 ) -> Scenario:
     """One of the paper's scenarios, with any of its settings changed.
 
-    The true plant is the preset with ``plant_overrides`` applied, then masses
-    and inertias multiplied by ``plant_scale``.
+    The controller's model is the preset with ``nominal_overrides`` (a robot
+    file's [plant] values); the true plant is that model with ``plant_overrides``
+    applied, then masses and inertias multiplied by ``plant_scale``.
+    ``hardware``: actuator, sensors, friction, timing (default: the paper's ideal loop).
     """
     if name not in SCENARIO_REFERENCES:
         raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {name!r}")
-    nominal = preset(actuator)
     overrides = dict(plant_overrides or {})
-    unknown = sorted(set(overrides) - set(PARAM_FIELDS))
+    unknown = sorted((set(overrides) | set(nominal_overrides or {})) - set(PARAM_FIELDS))
     if unknown:
         raise ValueError(f"unknown plant parameter {unknown[0]!r}; known: {', '.join(PARAM_FIELDS)}")
     if not math.isfinite(plant_scale) or plant_scale <= 0:
         raise ValueError(f"plant scale must be positive and finite, got {plant_scale:g}")
+    nominal = preset(actuator).replace(**(nominal_overrides or {}))
     plant = nominal.replace(**overrides).scaled(plant_scale)
     system = ClosedLoop(
         plant=plant,
         controller=Controller(gains=gains or Gains(), nominal=nominal),
         reference=SCENARIO_REFERENCES[name](),
         beta=math.radians(beta_deg),
-    )
+    ).with_hardware(hardware or Hardware())
     return Scenario(name=name, system=system, x0=x0, T=T, dt=dt)
 
 
@@ -107,5 +129,12 @@ def to_npz_dict(trajectory: Trajectory) -> dict:
     """The 1-D arrays written by ``hoopjax simulate --out FILE.npz``."""
     out = {"t": trajectory.t}
     out.update(trajectory.states._asdict())
-    out.update(o_ref=trajectory.o_ref, tau=trajectory.tau, tau_u=trajectory.tau_u)
+    out.update(
+        o_ref=trajectory.o_ref,
+        tau=trajectory.tau,
+        tau_u=trajectory.tau_u,
+        command=trajectory.command,
+        current=trajectory.current,
+        power_in=trajectory.power_in,
+    )
     return {key: np.asarray(jnp.asarray(value)) for key, value in out.items()}

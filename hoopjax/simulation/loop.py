@@ -81,12 +81,9 @@ def held_field(system: ClosedLoop, y, t, command):
     return (dx, a_dot, signals.power_in), signals._replace(o_ref=system.reference(t))
 
 
-def _select(flag, new, old):
-    return jax.tree_util.tree_map(lambda n, o: jnp.where(flag, n, o), new, old)
-
-
-def control_instant(system: ClosedLoop, s: LoopState, t, period):
-    """(controller state, sensor state, queue) after the control instant at ``t``."""
+def control_instant(system: ClosedLoop, s: LoopState, t, period) -> LoopState:
+    """The loop state after the control instant at ``t``: new controller state, sensor
+    state and delay line."""
     if system.sensors is None:
         y, sensors = s.plant, s.sensors
     else:
@@ -96,7 +93,7 @@ def control_instant(system: ClosedLoop, s: LoopState, t, period):
     controller = jax.tree_util.tree_map(lambda c, d: c + period * d, s.controller, c_dot)
     command = system.actuator.limit(command)
     queue = jnp.concatenate([jnp.reshape(command, (1,)), s.queue[:-1]])
-    return controller, sensors, queue
+    return s._replace(controller=controller, sensors=sensors, queue=queue)
 
 
 def loop_step(system: ClosedLoop, s: LoopState, dt):
@@ -111,13 +108,9 @@ def loop_step(system: ClosedLoop, s: LoopState, dt):
         field = lambda y, tt: continuous_field(system, y, tt)  # noqa: E731
         (x, c, a, e), signals = rk4_step(field, (s.plant, s.controller, s.actuator, s.energy), t, dt)
         return s._replace(plant=x, controller=c, actuator=a, energy=e, k=s.k + 1), signals
-    controller, sensors, queue = control_instant(system, s, t, m * dt)
-    instant = s.k % m == 0
-    s = s._replace(
-        controller=_select(instant, controller, s.controller),
-        sensors=_select(instant, sensors, s.sensors),
-        queue=_select(instant, queue, s.queue),
-    )
+    # A real branch, not a select: the step count is the same for every rollout of a batch,
+    # so sensors, noise and controller run only at the instants (measured: 2x at 50 Hz).
+    s = jax.lax.cond(s.k % m == 0, lambda s_: control_instant(system, s_, t, m * dt), lambda s_: s_, s)
     held = s.queue[-1]
     field = lambda y, tt: held_field(system, y, tt, held)  # noqa: E731
     (x, a, e), signals = rk4_step(field, (s.plant, s.actuator, s.energy), t, dt)

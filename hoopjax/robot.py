@@ -1,0 +1,234 @@
+"""A robot's hardware as one description: command-line flags and robot/motor TOML files.
+
+A robot file holds the same settings as the hardware flags, under the flags'
+names (flags given on the command line override the file):
+
+.. code-block:: toml
+
+    actuator = "pendulum"        # --actuator
+    torque-limit = 10.0          # --torque-limit, N m
+    smooth-limit = false         # --smooth-limit
+    control-rate = 100.0         # --control-rate, Hz
+    delay = 1                    # --delay, control periods
+    encoder-counts = 4096        # --encoder-counts, per revolution
+    velocity = "estimated"       # --velocity: measured | estimated
+    velocity-filter = 0.005      # --velocity-filter, s
+
+    [plant]                      # --plant: the true robot, SI units
+    m_a = 3.28
+
+    [noise]                      # --noise: standard deviations, SI units
+    o = 0.0005
+
+    [friction]                   # --friction
+    viscous = 0.01
+
+    [motor]                      # --motor FILE: a DC gear motor (hoopjax.actuators.MOTOR_FIELDS)
+    resistance = 0.299
+
+:func:`resolve` turns the merged settings into a
+:class:`~hoopjax.simulation.Hardware` for a given plant step, and
+:func:`describe` into the JSON-ready record every output carries.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+
+from hoopjax.actuators import MOTOR_FIELDS, DCMotor, TorqueSource
+from hoopjax.model.friction import Friction
+from hoopjax.model.params import ACTUATORS, PARAM_FIELDS
+from hoopjax.sensors import CHANNELS, VELOCITY_MODES, Noise, Sensors
+from hoopjax.simulation.state import Hardware, Timing, sampled
+
+SCALAR_KEYS = {
+    "actuator": str,
+    "torque-limit": float,
+    "smooth-limit": bool,
+    "control-rate": float,
+    "delay": int,
+    "encoder-counts": float,
+    "velocity": str,
+    "velocity-filter": float,
+}
+TABLES = {
+    "plant": PARAM_FIELDS,
+    "noise": CHANNELS,
+    "friction": ("viscous", "coulomb", "rolling", "smoothing_speed"),
+    "motor": tuple(MOTOR_FIELDS),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotSettings:
+    """The hardware settings, each None where not given (then the ideal default holds)."""
+
+    actuator: str | None = None
+    torque_limit: float | None = None
+    smooth_limit: bool | None = None
+    control_rate: float | None = None
+    delay: int | None = None
+    encoder_counts: float | None = None
+    velocity: str | None = None
+    velocity_filter: float | None = None
+    plant: dict | None = None
+    noise: dict | None = None
+    friction: dict | None = None
+    motor: dict | None = None
+
+    def merged(self, override: RobotSettings) -> RobotSettings:
+        """These settings with every field that ``override`` gives replaced."""
+        changes = {f.name: getattr(override, f.name) for f in dataclasses.fields(self)}
+        return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+def _read_toml(path, what: str) -> dict:
+    import tomllib
+
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a directory, not a TOML file")
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+
+
+def _number(where: str, value, kind=float):
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} must be true or false, got {value!r}")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{where} must be a string, got {value!r}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{where} must be a number, got {value!r}")
+    if kind is int:
+        if float(value) != int(value):
+            raise ValueError(f"{where} must be a whole number, got {value!r}")
+        return int(value)
+    return float(value)
+
+
+def _table(where: str, table, known) -> dict:
+    if not isinstance(table, dict):
+        raise ValueError(f"{where} must be a table of name = value, got {table!r}")
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise ValueError(f"{where}: unknown key {unknown[0]!r}; known: {', '.join(known)}")
+    return {k: _number(f"{where}.{k}", v) for k, v in table.items()}
+
+
+def settings_from_dict(data: dict, source: str) -> RobotSettings:
+    """Settings from a parsed robot file (``source`` names it in errors)."""
+    kwargs = {}
+    for key, value in data.items():
+        if key in SCALAR_KEYS:
+            kwargs[key.replace("-", "_")] = _number(f"{source}: {key}", value, SCALAR_KEYS[key])
+            if key == "actuator" and value not in ACTUATORS:
+                raise ValueError(f"{source}: actuator must be one of {', '.join(ACTUATORS)}, got {value!r}")
+        elif key in TABLES:
+            kwargs[key] = _table(f"{source}: [{key}]", value, TABLES[key])
+        else:
+            known = ", ".join([*SCALAR_KEYS, *(f"[{t}]" for t in TABLES)])
+            raise ValueError(f"{source}: unknown setting {key!r}; known: {known}")
+    return RobotSettings(**kwargs)
+
+
+def load_robot(path) -> RobotSettings:
+    """The settings of a robot TOML file."""
+    return settings_from_dict(_read_toml(path, "robot file"), f"robot file {str(path)!r}")
+
+
+def load_motor(path) -> dict:
+    """The ``[motor]`` parameters of a motor TOML file (its top level, or its [motor] table)."""
+    data = _read_toml(path, "motor file")
+    table = data.get("motor", data) if set(data) <= {"motor"} else data
+    return _table(f"motor file {str(path)!r}", table, tuple(MOTOR_FIELDS))
+
+
+def resolve(settings: RobotSettings, dt: float) -> Hardware:
+    """The :class:`Hardware` these settings describe, for plant step ``dt`` (s)."""
+    s = settings
+    smooth = bool(s.smooth_limit)
+    if s.torque_limit is not None and not (math.isfinite(s.torque_limit) and s.torque_limit > 0):
+        raise ValueError(f"torque limit must be positive and finite, got {s.torque_limit:g} N m")
+    if s.motor is not None:
+        motor = DCMotor.from_dict(s.motor, smooth=smooth)
+        actuator = dataclasses.replace(motor, tau_max=s.torque_limit)
+    else:
+        actuator = TorqueSource(tau_max=s.torque_limit, smooth=smooth)
+    timing = Timing()
+    if s.control_rate is not None:
+        timing = sampled(s.control_rate, dt, s.delay or 0)
+    elif s.delay:
+        raise ValueError("a delay needs a control rate (--control-rate)")
+    sensors = None
+    wants_sensors = s.noise or s.encoder_counts is not None or s.velocity not in (None, "measured")
+    if s.velocity is not None and s.velocity not in VELOCITY_MODES:
+        raise ValueError(f"velocity must be one of {', '.join(VELOCITY_MODES)}, got {s.velocity!r}")
+    if s.velocity_filter is not None and s.velocity != "estimated":
+        raise ValueError("a velocity filter needs velocity = estimated (--velocity estimated)")
+    if wants_sensors:
+        if s.encoder_counts is not None and not (math.isfinite(s.encoder_counts) and s.encoder_counts >= 1):
+            raise ValueError(f"encoder counts must be at least 1, got {s.encoder_counts:g}")
+        sensors = Sensors(
+            noise=Noise(**s.noise) if s.noise else None,
+            encoder_counts=s.encoder_counts,
+            velocity=s.velocity or "measured",
+            filter_time=s.velocity_filter or 0.0,
+        )
+    friction = Friction(**s.friction) if s.friction else None
+    hardware = Hardware(actuator=actuator, sensors=sensors, friction=friction, timing=timing)
+    _validate(hardware, dt)
+    return hardware
+
+
+def _validate(hardware: Hardware, dt: float) -> None:
+    from hoopjax.control.pid import Controller
+    from hoopjax.control.references import fixed_point
+    from hoopjax.model.params import pendulum
+    from hoopjax.simulation.state import ClosedLoop
+    from hoopjax.simulation.step import validate_system
+
+    nominal = pendulum()
+    validate_system(
+        ClosedLoop(nominal, Controller(nominal=nominal), fixed_point()).with_hardware(hardware), dt
+    )
+
+
+def describe(settings: RobotSettings, hardware: Hardware, dt: float) -> dict:
+    """The resolved hardware as a JSON-ready dict (what every output records)."""
+    a = hardware.actuator
+    if isinstance(a, DCMotor):
+        actuator = {"type": "dc_motor", **{k: float(getattr(a, k)) for k in MOTOR_FIELDS}}
+    else:
+        actuator = {"type": "torque_source"}
+    actuator["torque_limit"] = None if a.tau_max is None else float(a.tau_max)
+    actuator["smooth_limit"] = bool(a.smooth)
+    t = hardware.timing
+    sensors = hardware.sensors
+    return {
+        "actuator": actuator,
+        "control_rate_hz": None if not t.sampled else 1.0 / (t.period_steps * dt),
+        "delay_periods": t.delay,
+        "sensors": None
+        if sensors is None
+        else {
+            "noise": None if sensors.noise is None else dict(zip(CHANNELS, map(float, sensors.noise))),  # noqa: B905
+            "encoder_counts": None if sensors.encoder_counts is None else float(sensors.encoder_counts),
+            "velocity": sensors.velocity,
+            "velocity_filter_s": float(sensors.filter_time),
+        },
+        "friction": None if hardware.friction is None else {k: float(v) for k, v in
+                                                             dataclasses.asdict(hardware.friction).items()},
+        "plant_overrides": dict(settings.plant or {}),
+    }  # fmt: skip
