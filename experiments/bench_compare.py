@@ -28,7 +28,7 @@ import baselines
 
 import hoopjax as hj
 from hoopjax.bench import STANDARD, run_benchmark, standard_distribution
-from hoopjax.model.params import PARAM_FIELDS
+from hoopjax.model import PARAM_FIELDS
 
 OUT = pathlib.Path(__file__).resolve().parent.parent / "docs" / "results" / "bench_compare.json"
 

@@ -27,8 +27,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax.model.params import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
-from hoopjax.simulation.state import PAPER_INITIAL_STATE, State
+from hoopjax.model import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
+from hoopjax.simulation import PAPER_INITIAL_STATE, State
 from hoopjax.sweeps import Sample, sweep
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -23,13 +23,11 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax._pytree import resolve_dtype
-from hoopjax.control.pid import Controller, Gains
-from hoopjax.control.references import fixed_point
-from hoopjax.model.params import SCALED_FIELDS, pendulum
+from hoopjax.control import Controller, Gains, fixed_point
+from hoopjax.model import SCALED_FIELDS, pendulum
 from hoopjax.robot import RobotSettings
-from hoopjax.simulation.state import Hardware
-from hoopjax.sweeps.distributions import Box
-from hoopjax.sweeps.sweep import AXIS, Criteria, chunk_inputs, compile_chunk_runner
+from hoopjax.simulation import Hardware
+from hoopjax.sweeps import AXIS, Box, Criteria, chunk_inputs, compile_chunk_runner
 
 STANDARD = dict(n=10_000, steps=4_000, dt=0.01, spread=0.1, beta=0.1)
 BENCH_DT = STANDARD["dt"]

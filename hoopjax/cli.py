@@ -43,7 +43,7 @@ def parse_floats(text: str, count: int, what: str) -> list[float]:
 
 
 def parse_gains(text: str):
-    from hoopjax.control.pid import Gains
+    from hoopjax.control import Gains
 
     kp, kd, ki = parse_floats(text, 3, "--gains kp,kd,ki")
     return Gains(kp=kp, kd=kd, ki=ki)
@@ -71,7 +71,7 @@ def parse_pairs(text: str | None, flag: str, known) -> dict:
 
 
 def parse_plant(text: str | None) -> dict:
-    from hoopjax.model.params import PARAM_FIELDS
+    from hoopjax.model import PARAM_FIELDS
 
     return parse_pairs(text, "--plant", PARAM_FIELDS)
 
@@ -148,7 +148,7 @@ def hardware_settings(args):
 def resolve_hardware(args, dt_default: float):
     """(settings, Hardware, dt) for the command line; dt divides the control period when a rate is set."""
     from hoopjax import robot
-    from hoopjax.simulation.state import step_for_rate
+    from hoopjax.simulation import step_for_rate
 
     settings = hardware_settings(args)
     dt = args.dt
@@ -161,7 +161,7 @@ def resolve_hardware(args, dt_default: float):
 
 def _nominal(settings):
     """The controller's model: the actuator preset with the robot file's [plant] values."""
-    from hoopjax.model.params import preset
+    from hoopjax.model import preset
 
     return preset(settings.actuator or "pendulum").replace(**(settings.plant or {}))
 
@@ -328,7 +328,7 @@ def cmd_simulate(args) -> int:
     import numpy as np
 
     from hoopjax.scenarios import paper_scenario, to_npz_dict
-    from hoopjax.simulation.trajectory import STATUS_NAMES
+    from hoopjax.simulation import STATUS_NAMES
 
     out = pathlib.Path(args.out)
     if out.suffix != ".npz":
@@ -470,7 +470,7 @@ def cmd_conditions(args) -> int:
     import json
 
     from hoopjax.conditions import bounds, default_constants
-    from hoopjax.model.params import preset
+    from hoopjax.model import preset
 
     gains = parse_gains(args.gains)
     for name in ("delta", "mu", "kappa", "r", "kx"):

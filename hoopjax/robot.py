@@ -38,10 +38,9 @@ import math
 import pathlib
 
 from hoopjax.actuators import MOTOR_FIELDS, DCMotor, TorqueSource
-from hoopjax.model.friction import Friction
-from hoopjax.model.params import ACTUATORS, PARAM_FIELDS
+from hoopjax.model import ACTUATORS, PARAM_FIELDS, Friction
 from hoopjax.sensors import CHANNELS, VELOCITY_MODES, Noise, Sensors
-from hoopjax.simulation.state import Hardware, Timing, sampled
+from hoopjax.simulation import Hardware, Timing, sampled
 
 SCALAR_KEYS = {
     "actuator": str,
@@ -193,11 +192,9 @@ def resolve(settings: RobotSettings, dt: float) -> Hardware:
 
 
 def _validate(hardware: Hardware, dt: float) -> None:
-    from hoopjax.control.pid import Controller
-    from hoopjax.control.references import fixed_point
-    from hoopjax.model.params import pendulum
-    from hoopjax.simulation.state import ClosedLoop
-    from hoopjax.simulation.step import validate_system
+    from hoopjax.control import Controller, fixed_point
+    from hoopjax.model import pendulum
+    from hoopjax.simulation import ClosedLoop, validate_system
 
     nominal = pendulum()
     validate_system(

@@ -15,11 +15,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax.control.pid import Controller, Gains
-from hoopjax.control.references import SCENARIO_REFERENCES
-from hoopjax.model.params import PARAM_FIELDS, preset
-from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, Hardware, State
-from hoopjax.simulation.trajectory import Trajectory, simulate
+from hoopjax.control import SCENARIO_REFERENCES, Controller, Gains
+from hoopjax.model import PARAM_FIELDS, preset
+from hoopjax.simulation import PAPER_INITIAL_STATE, ClosedLoop, Hardware, State, Trajectory, simulate
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
 PAPER_BETA_DEG = 20.0

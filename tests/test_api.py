@@ -10,7 +10,7 @@ import pytest
 import hoopjax as hj
 from hoopjax._pytree import stack
 from hoopjax.simulation import STATUS_NONFINITE, STATUS_OK, STATUS_SPEED, ClosedLoop, State, rollout
-from hoopjax.simulation import trajectory as rollout_module
+from hoopjax.simulation import _rollout as rollout_module
 
 F64 = jnp.float64
 X0 = State(*(jnp.asarray(v, F64) for v in hj.PAPER_INITIAL_STATE))

@@ -9,7 +9,20 @@ import pytest
 
 from hoopjax.cli import main
 
-NPZ_KEYS = {"t", "o", "omega", "theta_a", "omega_a", "o_int", "o_ref", "tau", "tau_u"}
+NPZ_KEYS = {
+    "t",
+    "o",
+    "omega",
+    "theta_a",
+    "omega_a",
+    "o_int",
+    "o_ref",
+    "tau",
+    "tau_u",
+    "command",
+    "current",
+    "power_in",
+}
 SUMMARY_KEYS = {
     "peak_position",
     "peak_time",
@@ -27,7 +40,12 @@ def test_simulate_writes_npz(tmp_path, capsys):
         main(["simulate", "--scenario", "sinusoidal", "--T", "0.5", "--dt", "0.01", "--out", str(out)]) == 0
     )
     data = np.load(out)
-    assert set(data.files) == NPZ_KEYS
+    assert set(data.files) == NPZ_KEYS | {"config"}
+    config = json.loads(str(data["config"]))  # the resolved configuration, to rerun from the file
+    assert config["scenario"] == "sinusoidal" and config["dt"] == 0.01 and config["gains"]["kp"] == 16.0
+    assert (
+        config["plant"]["m_a"] == pytest.approx(3.28 * 1.5) and config["hardware"]["control_rate_hz"] is None
+    )
     for key in NPZ_KEYS:
         assert data[key].shape == (51,), key
     assert data["t"][0] == 0.0 and data["t"][-1] == pytest.approx(0.5)

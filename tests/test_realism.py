@@ -14,7 +14,7 @@ from hoopjax.cli import main
 from hoopjax.model import dynamics, lagrangian
 from hoopjax.scenarios import SCENARIOS, paper_scenario
 from hoopjax.simulation import ClosedLoop, PlantState, State, rollout
-from hoopjax.simulation.loop import plant_response
+from hoopjax.simulation._loop import plant_response
 
 ROOT_DIR = pathlib.Path(__file__).resolve().parent.parent
 F64 = jnp.float64
@@ -241,7 +241,7 @@ def test_lqi_riccati_solution_matches_scipy_and_stabilizes_the_nominal_robot():
     from scipy.linalg import solve_continuous_are
 
     from hoopjax.control import linearization, solve_care
-    from hoopjax.control.lqi import DEFAULT_Q, DEFAULT_R
+    from hoopjax.control._lqi import DEFAULT_Q, DEFAULT_R
 
     A, B = linearization(hj.pendulum())
     Q, R = np.diag(DEFAULT_Q), np.array([[DEFAULT_R]])

@@ -191,3 +191,28 @@ def test_sweep_cli_bad_options(tmp_path, capsys, extra, message):
     code = main(["sweep", "--no-progress", *extra, "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and message in err, err
+
+
+REALISM_FLAGS = (
+    "--torque-limit 8 --control-rate 50 --delay 1 --noise o=0.001,theta_a=0.002 --encoder-counts 4096"
+)
+
+
+def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
+    from hoopjax import robot
+
+    settings = robot.RobotSettings(
+        torque_limit=8.0,
+        control_rate=50.0,
+        delay=1,
+        noise={"o": 0.001, "theta_a": 0.002},
+        encoder_counts=4096.0,
+    )
+    here = sweep(n=37, seed=3, T=1.0, dt=0.01, progress=False, hardware=robot.resolve(settings, 0.01))
+    proc = _run([*SWEEP_ARGS, *REALISM_FLAGS.split(), "--cpu-devices", "2", "--out", str(tmp_path)])
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "summary.json").read_text())["devices"] == 2
+    data = np.load(tmp_path / "results.npz")
+    for key, value in {**here.metrics, **here.samples}.items():
+        np.testing.assert_array_equal(data[key], value, err_msg=key)
+    assert here.metrics["max_abs_tau"].max() <= 8.0 + 1e-6  # the limit binds

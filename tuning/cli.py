@@ -70,7 +70,7 @@ def cmd_tune(args, helpers) -> int:
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
     result = tune(config, out_dir=out, resume=args.resume, progress=not args.no_progress)
-    from hoopjax.control.pid import Gains
+    from hoopjax.control import Gains
 
     paper = held_out_score(Gains(), config)
     report = dict(result.report)

@@ -26,7 +26,7 @@ import jax
 import jax.numpy as jnp
 
 from hoopjax.conditions import Constants, bounds, ki_upper_bound, kp_lower_bounds
-from hoopjax.control.pid import Gains
+from hoopjax.control import Gains
 
 
 def _smooth_max(values, temperature):

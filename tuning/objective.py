@@ -40,13 +40,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from hoopjax._pytree import cast_floats, resolve_dtype
-from hoopjax.control.pid import Controller
-from hoopjax.control.references import fixed_point
-from hoopjax.simulation.state import ClosedLoop
-from hoopjax.simulation.trajectory import STATUS_OK, num_steps, rollout
-from hoopjax.sweeps import Criteria, Sample, box
-from hoopjax.sweeps.sweep import AXIS, DEFAULT_DT
+from hoopjax.control import Controller, fixed_point
+from hoopjax.simulation import STATUS_OK, ClosedLoop, num_steps, rollout
+from hoopjax.sweeps import AXIS, DEFAULT_DT, Criteria, Sample, box
+from hoopjax.utils import cast_floats, resolve_dtype
 from tuning.feasible import FeasibleGains
 
 GRAD_MODES = ("forward", "reverse")
@@ -63,7 +60,7 @@ class Batch(NamedTuple):
 
 
 def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
-    """``n`` samples drawn exactly as ``hoopjax.sweeps.sweep`` would with this seed.
+    """``n`` samples drawn exactly as ``hoopjax.sweeps._sweep`` would with this seed.
 
     The rollouts are split over every device of this (single-process) run when
     ``n`` divides evenly, so the jitted loss and gradient run on all of them

@@ -20,12 +20,11 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from hoopjax._io import atomic_savez
 from hoopjax.conditions import bounds, default_constants
-from hoopjax.control.pid import Gains
-from hoopjax.model.params import pendulum
-from hoopjax.sweeps import sweep
-from hoopjax.sweeps.sweep import DEFAULT_DT
+from hoopjax.control import Gains
+from hoopjax.model import pendulum
+from hoopjax.sweeps import DEFAULT_DT, sweep
+from hoopjax.utils import atomic_savez
 from tuning.feasible import FeasibleGains
 from tuning.objective import GRAD_MODES, Objective, default_training_distribution, draw_batch, robust_gradient
 

@@ -1,6 +1,6 @@
 """The paper's gain conditions (kICond), (kpCond) and their default constants."""
 
-from hoopjax.conditions.gains import (
+from hoopjax.conditions._gains import (
     DEFAULT_KX,
     Bounds,
     Constants,

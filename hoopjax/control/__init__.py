@@ -15,8 +15,8 @@ advances its state by a forward-Euler step over the control period.
 :class:`LQI` (linear state feedback with integral action) implement it.
 """
 
-from hoopjax.control.lqi import LQI, LQIState, linearization, lqi, solve_care
-from hoopjax.control.pid import (
+from hoopjax.control._lqi import LQI, LQIState, linearization, lqi, solve_care
+from hoopjax.control._pid import (
     Controller,
     ControlOutput,
     Gains,
@@ -26,7 +26,7 @@ from hoopjax.control.pid import (
     pid_torque,
     validate_gains,
 )
-from hoopjax.control.references import (
+from hoopjax.control._references import (
     SCENARIO_REFERENCES,
     Reference,
     custom,

@@ -1,8 +1,8 @@
 """Plant model: parameters and equations of motion (paper, Section III)."""
 
 from hoopjax.model import dynamics, lagrangian
-from hoopjax.model.friction import Friction
-from hoopjax.model.params import (
+from hoopjax.model._friction import Friction, joint_friction_torque, joint_speed, rolling_resistance_torque
+from hoopjax.model._params import (
     ACTUATORS,
     PARAM_FIELDS,
     SCALED_FIELDS,
@@ -25,10 +25,13 @@ __all__ = [
     "PlantWarning",
     "cart",
     "dynamics",
+    "joint_friction_torque",
+    "joint_speed",
     "lagrangian",
     "max_incline",
     "pendulum",
     "preset",
+    "rolling_resistance_torque",
     "validate_plant",
     "warn_if_no_equilibrium",
 ]

@@ -31,7 +31,7 @@ parameters and states.
 from __future__ import annotations
 
 from hoopjax.model import trig
-from hoopjax.model.params import PlantParams
+from hoopjax.model._params import PlantParams
 
 
 def total_mass(p: PlantParams):

@@ -1,8 +1,8 @@
 """Simulation: RK4, the composed closed loop, monitors, step functions and rollouts."""
 
-from hoopjax.simulation.integrators import rk4_step
-from hoopjax.simulation.loop import Signals, init_loop_state, legacy_state, loop_step
-from hoopjax.simulation.monitors import (
+from hoopjax.simulation._integrators import rk4_step
+from hoopjax.simulation._loop import Signals, init_loop_state, legacy_state, loop_step
+from hoopjax.simulation._monitors import (
     Effort,
     Observation,
     RolloutError,
@@ -11,7 +11,18 @@ from hoopjax.simulation.monitors import (
     Tracking,
     raise_on_failure,
 )
-from hoopjax.simulation.state import (
+from hoopjax.simulation._rollout import (
+    STATUS_NAMES,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    STATUS_SPEED,
+    Metrics,
+    Trajectory,
+    num_steps,
+    rollout,
+    simulate,
+)
+from hoopjax.simulation._state import (
     PAPER_INITIAL_STATE,
     ClosedLoop,
     Hardware,
@@ -23,18 +34,7 @@ from hoopjax.simulation.state import (
     sampled,
     step_for_rate,
 )
-from hoopjax.simulation.step import StepInfo, make_loop_step, make_step, step, validate_system, vector_field
-from hoopjax.simulation.trajectory import (
-    STATUS_NAMES,
-    STATUS_NONFINITE,
-    STATUS_OK,
-    STATUS_SPEED,
-    Metrics,
-    Trajectory,
-    num_steps,
-    rollout,
-    simulate,
-)
+from hoopjax.simulation._step import StepInfo, make_loop_step, make_step, step, validate_system, vector_field
 
 __all__ = [
     "PAPER_INITIAL_STATE",

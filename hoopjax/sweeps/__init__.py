@@ -1,15 +1,33 @@
 """Monte-Carlo robustness sweeps: distributions, sharded batch rollouts, outcomes."""
 
-from hoopjax.sweeps.distributions import Box, Grid, Sample, box
-from hoopjax.sweeps.sweep import Criteria, SweepResult, initialize_distributed, outcome, sweep
+from hoopjax.sweeps._distributions import Box, Grid, Sample, box
+from hoopjax.sweeps._sweep import (
+    AXIS,
+    DEFAULT_DT,
+    SENSOR_STREAM,
+    ChunkInputs,
+    Criteria,
+    SweepResult,
+    chunk_inputs,
+    compile_chunk_runner,
+    initialize_distributed,
+    outcome,
+    sweep,
+)
 
 __all__ = [
+    "AXIS",
+    "DEFAULT_DT",
+    "SENSOR_STREAM",
     "Box",
+    "ChunkInputs",
     "Criteria",
     "Grid",
     "Sample",
     "SweepResult",
     "box",
+    "chunk_inputs",
+    "compile_chunk_runner",
     "initialize_distributed",
     "outcome",
     "sweep",

@@ -23,13 +23,10 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_positive
-from hoopjax.control.pid import Controller, Gains
-from hoopjax.control.references import Reference, fixed_point
-from hoopjax.model.params import PARAM_FIELDS
-from hoopjax.simulation.state import ClosedLoop, Hardware
-from hoopjax.simulation.step import validate_system
-from hoopjax.simulation.trajectory import STATUS_OK, Metrics, num_steps, rollout
-from hoopjax.sweeps.distributions import STATE_FIELDS, Sample, box
+from hoopjax.control import Controller, Gains, Reference, fixed_point
+from hoopjax.model import PARAM_FIELDS
+from hoopjax.simulation import STATUS_OK, ClosedLoop, Hardware, Metrics, num_steps, rollout, validate_system
+from hoopjax.sweeps._distributions import STATE_FIELDS, Sample, box
 
 DEFAULT_CHUNK_PER_DEVICE = 8192
 LANES = 64

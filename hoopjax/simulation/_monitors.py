@@ -24,8 +24,8 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
-from hoopjax.simulation.loop import Signals
-from hoopjax.simulation.state import PlantState
+from hoopjax.simulation._loop import Signals
+from hoopjax.simulation._state import PlantState
 
 
 class Status(enum.IntEnum):

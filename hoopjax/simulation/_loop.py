@@ -22,10 +22,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hoopjax.model import dynamics
-from hoopjax.model.friction import joint_friction_torque, joint_speed, rolling_resistance_torque
-from hoopjax.simulation.integrators import rk4_step
-from hoopjax.simulation.state import ClosedLoop, LoopState, PlantState, State
+from hoopjax.model import dynamics, joint_friction_torque, joint_speed, rolling_resistance_torque
+from hoopjax.simulation._integrators import rk4_step
+from hoopjax.simulation._state import ClosedLoop, LoopState, PlantState, State
 
 
 class Signals(NamedTuple):

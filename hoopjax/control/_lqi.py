@@ -35,8 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import pytree_dataclass
-from hoopjax.model import dynamics
-from hoopjax.model.params import PlantParams, pendulum, validate_plant
+from hoopjax.model import PlantParams, dynamics, pendulum, validate_plant
 
 DEFAULT_Q = (1 / 0.8**2, 1.0, 1 / 0.5**2, 1 / 20.0**2, 1.0)
 DEFAULT_R = 1 / 10.0**2

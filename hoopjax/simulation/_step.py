@@ -8,13 +8,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._validate import describe, require_finite, require_positive
-from hoopjax.control.pid import GeometricPID, validate_gains
-from hoopjax.control.references import Reference
-from hoopjax.model import dynamics
-from hoopjax.model.params import PlantParams, validate_plant, warn_if_no_equilibrium
-from hoopjax.simulation.integrators import rk4_step
-from hoopjax.simulation.loop import continuous_field, init_loop_state, loop_step
-from hoopjax.simulation.state import ClosedLoop, State
+from hoopjax.control import GeometricPID, Reference, validate_gains
+from hoopjax.model import PlantParams, dynamics, validate_plant, warn_if_no_equilibrium
+from hoopjax.simulation._integrators import rk4_step
+from hoopjax.simulation._loop import continuous_field, init_loop_state, loop_step
+from hoopjax.simulation._state import ClosedLoop, State
 
 
 class StepInfo(NamedTuple):

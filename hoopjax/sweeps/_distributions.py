@@ -18,8 +18,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax.model.params import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
-from hoopjax.simulation.state import PAPER_INITIAL_STATE, State
+from hoopjax.model import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
+from hoopjax.simulation import PAPER_INITIAL_STATE, State
 
 STATE_FIELDS = State._fields
 

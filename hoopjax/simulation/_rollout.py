@@ -1,7 +1,7 @@
 """Closed-loop rollouts with ``lax.scan``: trajectories, running metrics, failure isolation.
 
 A rollout advances the closed loop ``n_steps`` plant steps of size ``dt``
-(:func:`hoopjax.simulation.loop.loop_step`). Each rollout carries a status code
+(:func:`hoopjax.simulation._loop.loop_step`). Each rollout carries a status code
 instead of raising (jit-safe): when a step would produce a non-finite state,
 or an actuator speed above ``omega_a_limit``, the state is frozen at the last
 good value and the status records why. A frozen rollout keeps bounded angles,
@@ -20,8 +20,8 @@ import jax.numpy as jnp
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_positive
 from hoopjax.model import dynamics
-from hoopjax.simulation.loop import init_loop_state, legacy_state, loop_step
-from hoopjax.simulation.monitors import (
+from hoopjax.simulation._loop import init_loop_state, legacy_state, loop_step
+from hoopjax.simulation._monitors import (
     Effort,
     Observation,
     Speed,
@@ -29,8 +29,8 @@ from hoopjax.simulation.monitors import (
     Tracking,
     raise_on_failure,
 )
-from hoopjax.simulation.state import PAPER_INITIAL_STATE, ClosedLoop, Hardware, LoopState, State, as_state
-from hoopjax.simulation.step import validate_system
+from hoopjax.simulation._state import PAPER_INITIAL_STATE, ClosedLoop, Hardware, LoopState, State, as_state
+from hoopjax.simulation._step import validate_system
 
 STATUS_OK = Status.OK
 STATUS_NONFINITE = Status.NONFINITE
@@ -84,7 +84,7 @@ class Metrics(NamedTuple):
 class Trajectory(NamedTuple):
     """A recorded rollout: n_steps + 1 samples from t = 0 to t = n_steps dt.
 
-    states: (o, omega, theta_a, omega_a, o_int) (:func:`~hoopjax.simulation.loop.legacy_state`);
+    states: (o, omega, theta_a, omega_a, o_int) (:func:`~hoopjax.simulation._loop.legacy_state`);
     o_ref (m); tau: torque applied by the actuator (N m); tau_u: the hoop-equation
     input it makes, ``input_map(plant, theta_a) tau``; command: the limited torque
     command in effect (N m); current (A); power_in (W); loop: the full
@@ -133,7 +133,7 @@ def rollout(
     flagged. tail_start: start of the tail window (s). The settling band is
     ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
     sensor noise (default ``jax.random.key(0)``). monitors: extra monitors
-    (``hoopjax.simulation.monitors``) whose results go to ``Metrics.extra``.
+    (``hoopjax.simulation._monitors``) whose results go to ``Metrics.extra``.
 
     Pure and traceable: jit it with ``n_steps``, ``record`` and ``unroll``
     static, vmap it over any leaf of ``system`` or ``x0``, differentiate it.

@@ -30,9 +30,8 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from hoopjax.control.pid import Gains
-from hoopjax.model import dynamics
-from hoopjax.model.params import PlantParams
+from hoopjax.control import Gains
+from hoopjax.model import PlantParams, dynamics
 
 DEFAULT_KX = 100.0  #: rad/s, the Corollary's bound k_X on the actuator speed
 

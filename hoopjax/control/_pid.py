@@ -35,8 +35,7 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
 from hoopjax._validate import require_positive
-from hoopjax.model import dynamics, trig
-from hoopjax.model.params import PlantParams, pendulum
+from hoopjax.model import PlantParams, dynamics, pendulum, trig
 
 
 @pytree_dataclass

@@ -18,9 +18,8 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass, static_field
 from hoopjax.actuators import TorqueSource
-from hoopjax.control.references import Reference
-from hoopjax.model.friction import Friction
-from hoopjax.model.params import PlantParams
+from hoopjax.control import Reference
+from hoopjax.model import Friction, PlantParams
 from hoopjax.sensors import Sensors
 
 
