@@ -258,6 +258,7 @@ class _Helpers:
     add_device_options = staticmethod(lambda p: _add_device_options(p))
     add_hardware_options = staticmethod(lambda p: _add_hardware_options(p))
     resolve_hardware = staticmethod(lambda args, dt: resolve_hardware(args, dt))
+    nominal = staticmethod(lambda settings: _nominal(settings))
     configure_devices = staticmethod(lambda args: configure_devices(args))
     atomic_write = staticmethod(lambda path, data: _atomic_write(path, data))
 

@@ -125,8 +125,11 @@ def test_resume_reaches_the_same_gains(tmp_path):
 
 def test_tune_cli_writes_outputs(tmp_path, capsys):
     argv = ["tune", "--iters", "2", "--n-train", "4", "--n-val", "64", "--T-train", "1", "--dt-train", "0.01"]
+    argv += ["--torque-limit", "30", "--control-rate", "50", "--noise", "theta_a=0.002"]  # tuned for a robot
     assert main([*argv, "--validate-every", "1", "--no-progress", "--out", str(tmp_path)]) == 0
     gains = json.loads((tmp_path / "gains.json").read_text())
+    hardware = gains["problem"]["hardware"]
+    assert hardware["control_rate_hz"] == 50.0 and hardware["actuator"]["torque_limit"] == 30.0
     for key in ("kp", "kd", "ki", "constants", "satisfied", "val_success_rate", "val_mean_capped_ise"):
         assert key in gains
     assert gains["satisfied"] is True
@@ -152,6 +155,12 @@ def test_tune_cli_writes_outputs(tmp_path, capsys):
     )
     assert "outside the tuning region" in capsys.readouterr().err
     assert main(["tune", "--resume", "--no-progress", "--out", str(tmp_path / "none")]) == 2
+    other_robot = [a if a != "30" else "20" for a in argv]
+    assert (
+        main([*other_robot, "--validate-every", "1", "--no-progress", "--resume", "--out", str(tmp_path)])
+        == 2
+    )
+    assert "another robot" in capsys.readouterr().err
 
 
 def test_derivative_free_baselines_minimize_a_quadratic():

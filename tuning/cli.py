@@ -40,6 +40,7 @@ def register(sub, helpers) -> None:
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
     p.add_argument("--no-progress", action="store_true")
     helpers.add_device_options(p)
+    helpers.add_hardware_options(p)
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(run=lambda args: cmd_tune(args, helpers))
 
@@ -69,10 +70,25 @@ def cmd_tune(args, helpers) -> int:
         raise helpers.UsageError(f"--out must be a directory, got the file {args.out!r}")
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
-    result = tune(config, out_dir=out, resume=args.resume, progress=not args.no_progress)
+    from hoopjax import robot
+
+    args.dt = args.dt_train
+    settings, hardware, _ = helpers.resolve_hardware(args, args.dt_train)
+    nominal = helpers.nominal(settings)
+    problem = {"nominal": nominal.as_dict(), "actuator_preset": nominal.actuator,
+               "hardware": robot.describe(settings, hardware, args.dt_train)}  # fmt: skip
+    result = tune(
+        config,
+        out_dir=out,
+        resume=args.resume,
+        progress=not args.no_progress,
+        nominal=nominal,
+        hardware=hardware,
+        problem=problem,
+    )
     from hoopjax.control import Gains
 
-    paper = held_out_score(Gains(), config)
+    paper = held_out_score(Gains(), config, nominal, hardware)
     report = dict(result.report)
     report["paper_gains"] = {"kp": 16.0, "kd": 7.0, "ki": 4.0, **paper}
     helpers.atomic_write(out / "gains.json", (json.dumps(report, indent=2) + "\n").encode())

@@ -41,8 +41,8 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax.control import Controller, fixed_point
-from hoopjax.simulation import STATUS_OK, ClosedLoop, num_steps, rollout
-from hoopjax.sweeps import AXIS, DEFAULT_DT, Criteria, Sample, box
+from hoopjax.simulation import STATUS_OK, ClosedLoop, Hardware, num_steps, rollout
+from hoopjax.sweeps import AXIS, DEFAULT_DT, SENSOR_STREAM, Criteria, Sample, box
 from hoopjax.utils import cast_floats, resolve_dtype
 from tuning.feasible import FeasibleGains
 
@@ -50,9 +50,10 @@ GRAD_MODES = ("forward", "reverse")
 
 
 class Batch(NamedTuple):
-    """Fixed training samples (common random numbers)."""
+    """Fixed training samples (common random numbers) and each rollout's sensor-noise key."""
 
     samples: Sample
+    keys: jax.Array
 
     @property
     def size(self) -> int:
@@ -68,12 +69,15 @@ def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
     """
     dtype = resolve_dtype(dtype)
     key = jax.random.key(seed)
-    samples = jax.vmap(lambda i: distribution.draw(key, i, dtype))(jnp.arange(n))
+    indices = jnp.arange(n)
+    samples = jax.vmap(lambda i: distribution.draw(key, i, dtype))(indices)
+    # The sweep's noise keys, so a training rollout is the held-out score's rollout with its index.
+    keys = jax.vmap(lambda i: jax.random.fold_in(jax.random.fold_in(key, SENSOR_STREAM), i))(indices)
     devices = jax.devices()
     if jax.process_count() == 1 and len(devices) > 1 and n % len(devices) == 0:
         mesh = Mesh(np.array(devices), (AXIS,))
-        samples = jax.device_put(samples, NamedSharding(mesh, PartitionSpec(AXIS)))
-    return Batch(samples=samples)
+        samples, keys = jax.device_put((samples, keys), NamedSharding(mesh, PartitionSpec(AXIS)))
+    return Batch(samples=samples, keys=keys)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,21 +96,27 @@ class Objective:
     tail_saturation: float = 20.0
     failure_weight: float = 20.0
     criteria: Criteria = Criteria()
+    hardware: Hardware = Hardware()  #: the robot's actuator, sensors, friction and timing
 
     @property
     def n_steps(self) -> int:
         return num_steps(self.T, self.dt)
 
 
-def rollout_cost(objective: Objective, u, sample: Sample, reference=None):
-    """(cost, diverged) of one training rollout under gains ``parametrization(u)``."""
+def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=None):
+    """(cost, diverged) of one training rollout under gains ``parametrization(u)``.
+
+    ``key``: the rollout's sensor-noise key (used only when the hardware has noise).
+    """
     dtype = jnp.result_type(sample.beta)
     gains = cast_floats(objective.parametrization(u), dtype)
     controller = Controller(gains=gains, nominal=cast_floats(objective.nominal, dtype))
     reference = cast_floats(reference or fixed_point(), dtype)
     crit = objective.criteria
     tail_start = max(objective.n_steps * objective.dt - crit.tail_window, 0.0)
-    system = ClosedLoop(plant=sample.plant, controller=controller, reference=reference, beta=sample.beta)
+    system = ClosedLoop(
+        plant=sample.plant, controller=controller, reference=reference, beta=sample.beta
+    ).with_hardware(cast_floats(objective.hardware, dtype))
     _, m = rollout(
         system,
         sample.x0,
@@ -116,6 +126,7 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None):
         omega_a_limit=jnp.asarray(crit.omega_a_max, dtype),
         tail_start=jnp.asarray(tail_start, dtype),
         remat=True,
+        key=key,
     )
     diverged = m.status != STATUS_OK
     T = objective.n_steps * objective.dt
@@ -151,7 +162,9 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None):
 
 def per_rollout_cost(objective: Objective, u, batch: Batch):
     """(cost_i, diverged_i) for every training rollout."""
-    return jax.vmap(lambda sample: rollout_cost(objective, u, sample))(batch.samples)
+    return jax.vmap(lambda sample, key: rollout_cost(objective, u, sample, key=key))(
+        batch.samples, batch.keys
+    )
 
 
 def loss(objective: Objective, u, batch: Batch):
@@ -170,8 +183,8 @@ def per_rollout_jacobian(objective: Objective, u, batch: Batch, mode: str = "for
         jac, cost = jax.jacfwd(lambda v: (per_rollout_cost(objective, v, batch)[0],) * 2, has_aux=True)(u)
         return cost, jac
     if mode == "reverse":
-        one = jax.value_and_grad(lambda v, sample: rollout_cost(objective, v, sample)[0])
-        return jax.vmap(one, in_axes=(None, 0))(u, batch.samples)
+        one = jax.value_and_grad(lambda v, sample, key: rollout_cost(objective, v, sample, key=key)[0])
+        return jax.vmap(one, in_axes=(None, 0, 0))(u, batch.samples, batch.keys)
     raise ValueError(f"grad mode must be one of {', '.join(GRAD_MODES)}, got {mode!r}")
 
 

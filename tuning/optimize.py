@@ -23,6 +23,7 @@ import optax
 from hoopjax.conditions import bounds, default_constants
 from hoopjax.control import Gains
 from hoopjax.model import pendulum
+from hoopjax.simulation import Hardware
 from hoopjax.sweeps import DEFAULT_DT, sweep
 from hoopjax.utils import atomic_savez
 from tuning.feasible import FeasibleGains
@@ -87,10 +88,14 @@ def training_batch(config: TuneConfig, draw: int = 0, nominal=None):
     return draw_batch(default_training_distribution(nominal), config.n_train, seed=config.seed * 7919 + draw)
 
 
-def make_objective(config: TuneConfig, nominal=None) -> Objective:
-    """The training objective a run with ``config`` minimizes (also used by the experiments)."""
+def make_objective(config: TuneConfig, nominal=None, hardware: Hardware | None = None) -> Objective:
+    """The training objective a run with ``config`` minimizes (also used by the experiments).
+
+    ``hardware``: the robot's actuator, sensors, friction and timing (default: the ideal loop).
+    """
     nominal = nominal or pendulum()
     return Objective(
+        hardware=hardware or Hardware(),
         parametrization=FeasibleGains(default_constants(nominal)),
         nominal=nominal,
         T=config.T_train,
@@ -121,13 +126,17 @@ def _train_step(objective: Objective, config: TuneConfig):
     return step
 
 
-def held_out_score(gains: Gains, config: TuneConfig, nominal=None) -> dict:
-    """The sweep's metrics (40 s, dt 2.5 ms) on the held-out batch."""
+def held_out_score(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware | None = None) -> dict:
+    """The sweep's metrics (40 s, dt 2.5 ms, or the training step with a sampled controller) on
+    the held-out batch."""
+    hardware = hardware or Hardware()
     s = sweep(
         default_training_distribution(nominal),
         n=config.n_val,
         seed=config.seed + VALIDATION_SEED_OFFSET,
         gains=gains,
+        dt=config.dt_train if hardware.timing.sampled else DEFAULT_DT,
+        hardware=hardware,
         progress=False,
     ).summary
     return {"val_success_rate": s["success_rate"], "val_mean_capped_ise": s["mean_capped_ise"],
@@ -138,7 +147,7 @@ def _gains_dict(g: Gains) -> dict:
     return {"kp": float(g.kp), "kd": float(g.kd), "ki": float(g.ki)}
 
 
-def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, history, best) -> None:
+def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, history, best, problem) -> None:
     leaves = jax.tree_util.tree_leaves(opt_state)
     arrays = {f"opt_{i}": np.asarray(leaf) for i, leaf in enumerate(leaves)}
     atomic_savez(  # a crash leaves the previous checkpoint intact
@@ -148,13 +157,19 @@ def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, histor
         best_loss=np.asarray(best[1]),
         iteration=np.asarray(iteration),
         config=np.asarray(json.dumps(dataclasses.asdict(config))),
+        problem=np.asarray(json.dumps(problem)),
         history=np.asarray(json.dumps(history)),
         **arrays,
     )
 
 
-def _load_checkpoint(path: pathlib.Path, config: TuneConfig, template_state):
+def _load_checkpoint(path: pathlib.Path, config: TuneConfig, template_state, problem):
     with np.load(path) as data:
+        saved_problem = json.loads(str(data["problem"])) if "problem" in data.files else {}
+        if saved_problem != json.loads(json.dumps(problem)):
+            raise ValueError(
+                "cannot resume: the checkpoint was made for another robot (its hardware differs)"
+            )
         saved = json.loads(str(data["config"]))
         mine = json.loads(json.dumps(dataclasses.asdict(config)))
         changed = sorted(k for k in mine if saved.get(k) != mine[k])
@@ -181,17 +196,22 @@ def tune(
     progress: bool = True,
     stop_after: int | None = None,
     nominal=None,
+    hardware: Hardware | None = None,
+    problem: dict | None = None,
 ) -> TuneResult:
     """Run (or resume) a tuning run; writes checkpoints into ``out_dir`` if given.
 
     ``stop_after`` ends the run after that many iterations of this call (as an
-    interruption would), leaving a checkpoint to resume from.
+    interruption would), leaving a checkpoint to resume from. ``hardware``: tune for a robot's
+    actuator, sensors, friction and timing; ``problem``: a JSON-ready description of it,
+    stored in the checkpoint (resume refuses another) and the report.
     """
     from tqdm.auto import tqdm
 
     config.validate()
     nominal = nominal or pendulum()
-    objective = make_objective(config, nominal)
+    objective = make_objective(config, nominal, hardware)
+    problem = problem or {}
     parametrization = objective.parametrization
     constants = parametrization.constants
     optimizer = make_optimizer(config)
@@ -203,7 +223,7 @@ def tune(
     if resume:
         if checkpoint is None or not checkpoint.exists():
             raise ValueError(f"nothing to resume: no {CHECKPOINT} in {out_dir}")
-        u, opt_state, start, history, best = _load_checkpoint(checkpoint, config, opt_state)
+        u, opt_state, start, history, best = _load_checkpoint(checkpoint, config, opt_state, problem)
     if checkpoint is not None:
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
 
@@ -220,7 +240,7 @@ def tune(
                 # The loss has not improved for `patience` iterations: past the cliff
                 # the survivors' gradient keeps climbing (docs/tuning.md); stop here.
                 if checkpoint is not None:
-                    _save_checkpoint(checkpoint, config, u, opt_state, it, history, best)
+                    _save_checkpoint(checkpoint, config, u, opt_state, it, history, best, problem)
                 break
             draw = it // config.resample_every if config.resample_every else 0
             if draw != batch_draw:
@@ -241,17 +261,17 @@ def tune(
                 "wall_time_s": time.perf_counter() - t0,
             }
             if (it + 1) % config.validate_every == 0 or it + 1 == config.iters:
-                row.update(held_out_score(parametrization(u), config, nominal))
+                row.update(held_out_score(parametrization(u), config, nominal, hardware))
                 row["val_gains"] = _gains_dict(parametrization(u))
             history.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}")
             bar.update(1)
             if checkpoint is not None and ((it + 1) % config.checkpoint_every == 0 or it + 1 == end):
-                _save_checkpoint(checkpoint, config, u, opt_state, it + 1, history, best)
+                _save_checkpoint(checkpoint, config, u, opt_state, it + 1, history, best, problem)
     # The training loss is not monotone: where more rollouts cross into divergence the
     # survivors' gradient cannot see it coming. Report the best iterate, not the last.
     final = parametrization(best[0])
-    report = _report(final, constants, config, nominal, history)
+    report = _report(final, constants, config, nominal, history, hardware, problem)
     return TuneResult(gains=final, history=history, report=report)
 
 
@@ -260,9 +280,9 @@ def _best_iteration(history) -> int:
     return min(range(len(history)), key=lambda i: history[i]["loss"]) if history else -1
 
 
-def _report(gains: Gains, constants, config: TuneConfig, nominal, history) -> dict:
+def _report(gains: Gains, constants, config: TuneConfig, nominal, history, hardware, problem) -> dict:
     b = bounds(gains, constants)
-    score = held_out_score(gains, config, nominal)
+    score = held_out_score(gains, config, nominal, hardware)
     best_iter = _best_iteration(history) if history else None
     return {
         **_gains_dict(gains),
@@ -279,4 +299,5 @@ def _report(gains: Gains, constants, config: TuneConfig, nominal, history) -> di
         "best_iteration": best_iter,
         "best_training_loss": history[best_iter]["loss"] if history else None,
         "config": dataclasses.asdict(config),
+        "problem": problem,
     }
