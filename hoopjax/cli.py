@@ -190,6 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario", choices=("fixed_point", "linear_velocity", "sinusoidal"), default="fixed_point"
     )
     _add_scenario_options(p)
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
     p.add_argument("--out", required=True, help="output .npz file")
     p.set_defaults(run=cmd_simulate)
 
@@ -337,12 +338,15 @@ def cmd_simulate(args) -> int:
     dtype = _dtype(args)
     kwargs, settings = _scenario_kwargs(args)
     scenario = paper_scenario(args.scenario, **kwargs)
-    trajectory = scenario.run(dtype=dtype)
-    from hoopjax import robot
+    if not 0 <= args.seed < 2**63:
+        raise UsageError(f"--seed must be in [0, 2^63), got {args.seed}")
+    trajectory = scenario.run(dtype=dtype, seed=args.seed)
+    from hoopjax import __version__, robot
     from hoopjax._io import atomic_savez
 
-    config = {"command": "simulate", "scenario": args.scenario, **scenario.describe(),
-              "hardware": robot.describe(settings, scenario.hardware, scenario.dt)}  # fmt: skip
+    config = {"command": "simulate", "scenario": args.scenario, **scenario.describe(), "seed": args.seed,
+              "hardware": robot.describe(settings, scenario.hardware, scenario.dt),
+              "dtype": "float64" if args.x64 else "float32", "hoopjax_version": __version__}  # fmt: skip
     import json
 
     atomic_savez(out, **to_npz_dict(trajectory), config=np.asarray(json.dumps(config)))

@@ -40,9 +40,9 @@ class Scenario:
     def hardware(self) -> Hardware:
         return self.system.hardware
 
-    def run(self, dtype=None, omega_a_limit=float("inf")) -> Trajectory:
+    def run(self, dtype=None, omega_a_limit=float("inf"), seed: int = 0) -> Trajectory:
         return simulate(
-            self.system, x0=self.x0, T=self.T, dt=self.dt, dtype=dtype, omega_a_limit=omega_a_limit
+            self.system, x0=self.x0, T=self.T, dt=self.dt, dtype=dtype, omega_a_limit=omega_a_limit, seed=seed
         )
 
     def describe(self) -> dict:

@@ -70,13 +70,14 @@ def cmd_tune(args, helpers) -> int:
         raise helpers.UsageError(f"--out must be a directory, got the file {args.out!r}")
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
-    from hoopjax import robot
+    from hoopjax import __version__, robot
 
     args.dt = args.dt_train
     settings, hardware, _ = helpers.resolve_hardware(args, args.dt_train)
     nominal = helpers.nominal(settings)
     problem = {"nominal": nominal.as_dict(), "actuator_preset": nominal.actuator,
                "hardware": robot.describe(settings, hardware, args.dt_train)}  # fmt: skip
+    version = {"hoopjax_version": __version__}
     result = tune(
         config,
         out_dir=out,
@@ -91,6 +92,7 @@ def cmd_tune(args, helpers) -> int:
     paper = held_out_score(Gains(), config, nominal, hardware)
     report = dict(result.report)
     report["paper_gains"] = {"kp": 16.0, "kd": 7.0, "ki": 4.0, **paper}
+    report.update(version)
     helpers.atomic_write(out / "gains.json", (json.dumps(report, indent=2) + "\n").encode())
     helpers.atomic_write(out / "history.json", (json.dumps(result.history, indent=1) + "\n").encode())
     plot_history(result.history, out, paper)

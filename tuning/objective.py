@@ -61,7 +61,7 @@ class Batch(NamedTuple):
 
 
 def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
-    """``n`` samples drawn exactly as ``hoopjax.sweeps._sweep`` would with this seed.
+    """``n`` samples drawn exactly as ``hoopjax.sweeps.sweep`` would with this seed.
 
     The rollouts are split over every device of this (single-process) run when
     ``n`` divides evenly, so the jitted loss and gradient run on all of them
