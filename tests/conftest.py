@@ -13,3 +13,15 @@ F64 = "float64"
 @pytest.fixture
 def nominal():
     return hj.pendulum()
+
+
+def central_differences(f, x, relative_step=1e-5):
+    """d f / d x_i by central differences with steps relative_step * x_i (f scalar, x a 1-D array)."""
+    import jax.numpy as jnp
+
+    out = []
+    for i in range(x.shape[0]):
+        h = relative_step * float(x[i])
+        e = jnp.zeros_like(x).at[i].set(h)
+        out.append((float(f(x + e)) - float(f(x - e))) / (2 * h))
+    return out

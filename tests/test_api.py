@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import central_differences
 
 import hoopjax as hj
 from hoopjax._pytree import stack
@@ -108,11 +109,7 @@ def test_gradient_of_rollout_cost_matches_finite_differences():
 
     gains = jnp.array([16.0, 7.0, 4.0], F64)
     grad = np.asarray(jax.jit(jax.grad(cost))(gains))
-    fd = []
-    for i in range(3):
-        h = 1e-5 * float(gains[i])
-        e = jnp.zeros(3, F64).at[i].set(h)
-        fd.append((float(cost(gains + e)) - float(cost(gains - e))) / (2 * h))
+    fd = central_differences(cost, gains)
     np.testing.assert_allclose(grad, fd, rtol=1e-6)
     assert np.all(np.abs(grad) > 1e-6)
 

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import central_differences
 
 import hoopjax as hj
 from hoopjax.cli import main
@@ -228,11 +229,7 @@ def test_gradients_through_the_hardware_match_finite_differences(kind):
     cost = jax.jit(realistic_cost(kind))
     gains = jnp.array([16.0, 7.0, 4.0], F64)
     grad = np.asarray(jax.jit(jax.jacfwd(realistic_cost(kind)))(gains))
-    fd = []
-    for i in range(3):
-        h = 1e-5 * float(gains[i])
-        e = jnp.zeros(3, F64).at[i].set(h)
-        fd.append((float(cost(gains + e)) - float(cost(gains - e))) / (2 * h))
+    fd = central_differences(cost, gains)
     np.testing.assert_allclose(grad, fd, rtol=1e-5)
     assert np.all(np.abs(grad) > 1e-6)
 
