@@ -134,10 +134,14 @@ def hardware_settings(args):
     )
     if args.delay is not None and args.delay < 0:
         raise UsageError(f"--delay must be a non-negative whole number of periods, got {args.delay}")
-    for name in ("torque_limit", "control_rate", "encoder_counts"):
+    for name in ("torque_limit", "control_rate"):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value > 0):
             raise UsageError(f"--{name.replace('_', '-')} must be positive and finite, got {value:g}")
+    if args.encoder_counts is not None and not (
+        math.isfinite(args.encoder_counts) and args.encoder_counts >= 1
+    ):
+        raise UsageError(f"--encoder-counts must be at least 1 per revolution, got {args.encoder_counts:g}")
     if args.velocity_filter is not None and not (
         math.isfinite(args.velocity_filter) and args.velocity_filter >= 0
     ):
@@ -361,15 +365,25 @@ def cmd_simulate(args) -> int:
 def cmd_reproduce(args) -> int:
     import json
 
+    from hoopjax import __version__, robot
     from hoopjax.reproduce import reproduce
     from hoopjax.scenarios import SCENARIOS, paper_scenario
 
     dtype = _dtype(args)
-    kwargs, _ = _scenario_kwargs(args)
+    kwargs, settings = _scenario_kwargs(args)
     scenarios = {name: paper_scenario(name, **kwargs) for name in SCENARIOS}
     summary = reproduce(args.out, scenarios=scenarios, dtype=dtype)
+    first = next(iter(scenarios.values()))
+    config = {
+        "command": "reproduce",
+        "scenarios": {name: sc.describe() for name, sc in scenarios.items()},
+        "hardware": robot.describe(settings, first.hardware, first.dt),
+        "dtype": "float64" if args.x64 else "float32",
+        "hoopjax_version": __version__,
+    }
+    _atomic_write(pathlib.Path(args.out) / "config.json", (json.dumps(config, indent=2) + "\n").encode())
     print(json.dumps(summary, indent=2))
-    print(f"wrote figures and summary.json to {args.out}")
+    print(f"wrote figures, summary.json and config.json to {args.out}")
     return 0
 
 

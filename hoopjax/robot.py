@@ -14,8 +14,9 @@ names (flags given on the command line override the file):
     velocity = "estimated"       # --velocity: measured | estimated
     velocity-filter = 0.005      # --velocity-filter, s
 
-    [plant]                      # --plant: the true robot, SI units
-    m_a = 3.28
+    [plant]                      # the robot as modelled: the controller's nominal model and
+    m_a = 3.28                   # the centre of a sweep's box (SI units; --plant then sets
+                                 # how simulate's true plant differs from it)
 
     [noise]                      # --noise: standard deviations, SI units
     o = 0.0005
@@ -110,6 +111,8 @@ def _number(where: str, value, kind=float):
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{where} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{where} must be finite, got {value!r}")
     if kind is int:
         if float(value) != int(value):
             raise ValueError(f"{where} must be a whole number, got {value!r}")
@@ -151,6 +154,8 @@ def load_motor(path) -> dict:
     """The ``[motor]`` parameters of a motor TOML file (its top level, or its [motor] table)."""
     data = _read_toml(path, "motor file")
     table = data.get("motor", data) if set(data) <= {"motor"} else data
+    if not table:
+        raise ValueError(f"motor file {str(path)!r} gives no motor parameters")
     return _table(f"motor file {str(path)!r}", table, tuple(MOTOR_FIELDS))
 
 
@@ -158,8 +163,6 @@ def resolve(settings: RobotSettings, dt: float) -> Hardware:
     """The :class:`Hardware` these settings describe, for plant step ``dt`` (s)."""
     s = settings
     smooth = bool(s.smooth_limit)
-    if s.torque_limit is not None and not (math.isfinite(s.torque_limit) and s.torque_limit > 0):
-        raise ValueError(f"torque limit must be positive and finite, got {s.torque_limit:g} N m")
     if s.motor is not None:
         motor = DCMotor.from_dict(s.motor, smooth=smooth)
         actuator = dataclasses.replace(motor, tau_max=s.torque_limit)
@@ -177,8 +180,6 @@ def resolve(settings: RobotSettings, dt: float) -> Hardware:
     if s.velocity_filter is not None and s.velocity != "estimated":
         raise ValueError("a velocity filter needs velocity = estimated (--velocity estimated)")
     if wants_sensors:
-        if s.encoder_counts is not None and not (math.isfinite(s.encoder_counts) and s.encoder_counts >= 1):
-            raise ValueError(f"encoder counts must be at least 1, got {s.encoder_counts:g}")
         sensors = Sensors(
             noise=Noise(**s.noise) if s.noise else None,
             encoder_counts=s.encoder_counts,
@@ -227,5 +228,5 @@ def describe(settings: RobotSettings, hardware: Hardware, dt: float) -> dict:
         },
         "friction": None if hardware.friction is None else {k: float(v) for k, v in
                                                              dataclasses.asdict(hardware.friction).items()},
-        "plant_overrides": dict(settings.plant or {}),
+        "nominal_overrides": dict(settings.plant or {}),
     }  # fmt: skip

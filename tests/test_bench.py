@@ -8,7 +8,7 @@ import numpy as np
 
 import hoopjax as hj
 from hoopjax.bench import run_benchmark
-from hoopjax.model._params import PARAM_FIELDS
+from hoopjax.model import PARAM_FIELDS
 from hoopjax.simulation import ClosedLoop, State, vector_field
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -81,6 +81,8 @@ def test_reproduce_writes_figures_and_summary(tmp_path):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary) == {"fixed_point", "linear_velocity", "sinusoidal"}
+    config = json.loads((tmp_path / "config.json").read_text())
+    assert config["scenarios"]["sinusoidal"]["T"] == 1.0 and config["hardware"]["delay_periods"] == 0
     for row in summary.values():
         assert SUMMARY_KEYS <= set(row)
         assert row["max_abs_tau"] > 0

@@ -14,8 +14,7 @@ import hoopjax as hj
 from hoopjax.cli import main
 from hoopjax.model import dynamics, lagrangian
 from hoopjax.scenarios import SCENARIOS, paper_scenario
-from hoopjax.simulation import ClosedLoop, PlantState, State, rollout
-from hoopjax.simulation._loop import plant_response
+from hoopjax.simulation import ClosedLoop, PlantState, State, plant_response, rollout
 
 ROOT_DIR = pathlib.Path(__file__).resolve().parent.parent
 F64 = jnp.float64
@@ -103,13 +102,14 @@ def test_delay_shifts_the_command_by_whole_periods():
         system = f64(ClosedLoop(hj.pendulum(), hj.Controller(), ref, 0.0)).with_hardware(
             hj.Hardware(timing=hj.Timing(period_steps=m, delay=delay))
         )
-        # Freeze the plant's response out of the comparison: measure the commands issued.
         tr, _ = rollout(system, X0, dt, n, record=True)
         shapes.append(np.asarray(tr.command))
     undelayed, delayed = shapes
     np.testing.assert_array_equal(delayed[: 3 * m], 0.0)
-    # The first command is the same, issued from the same initial state, 3 periods later.
+    # The first command, computed from the same initial state, arrives exactly 3 periods later
+    # (later ones differ: the plant has moved differently meanwhile; tested exactly above).
     assert delayed[3 * m] == undelayed[0] and undelayed[0] != 0.0
+    np.testing.assert_array_equal(delayed[3 * m : 4 * m], undelayed[:m])  # and is held for a period
 
 
 def test_motor_power_balance_against_the_lagrangian_energy():
@@ -133,30 +133,37 @@ def test_motor_power_balance_against_the_lagrangian_energy():
         a = system.actuator
         copper = a.resistance * current**2
         magnetic = a.inductance * current * di
-        gearbox = (1 - a.efficiency) * a.torque_constant * current * a.gear_ratio * w
+        gearbox = a.torque_constant * current * a.gear_ratio * w - sig.tau * w  # electromagnetic - joint
         e = friction.smoothing_speed
         joint = friction.viscous * w**2 + friction.coulomb * w * jnp.tanh(w / e)
         normal_load = dynamics.total_mass(p) * p.g * jnp.cos(beta)
         rolling = friction.rolling * normal_load * p.r * x.omega * jnp.tanh(x.omega / e)
         losses = copper + magnetic + gearbox + joint + rolling
-        return sig.power_in - losses - de_dt, jnp.abs(sig.power_in) + jnp.abs(de_dt)
+        return sig.power_in - losses - de_dt, jnp.abs(sig.power_in) + jnp.abs(de_dt), gearbox
 
-    worst = 0.0
+    worst, gearbox_losses = 0.0, []
     for _ in range(50):
         x = PlantState(*(jnp.asarray(v, F64) for v in rng.normal(size=4) * np.array([1, 5, 2, 10])))
         current, command = (jnp.asarray(v, F64) for v in rng.normal(size=2) * np.array([5, 8]))
-        r, scale = residual(x, current, command)
+        r, scale, gearbox = residual(x, current, command)
         worst = max(worst, abs(float(r)) / float(scale))
+        gearbox_losses.append(float(gearbox))
     assert worst < 1e-9, worst
+    # The gearbox only dissipates, whichever way the power flows (driving and back-driven states).
+    assert min(gearbox_losses) >= 0.0 and max(gearbox_losses) > 1.0
 
 
 def test_quasi_static_motor_follows_the_command_and_its_torque_speed_line():
     motor = f64(hj.DCMotor())
     gain = float(motor.efficiency * motor.gear_ratio * motor.torque_constant)
-    small = motor.drive((), jnp.asarray(2.0, F64), jnp.asarray(1.0, F64))
-    assert float(small.tau) == pytest.approx(2.0, rel=1e-12)  # unsaturated: exactly the command
-    stall = motor.drive((), jnp.asarray(1e3, F64), jnp.asarray(0.0, F64))
-    assert float(stall.tau) == pytest.approx(gain * float(motor.current_limit), rel=1e-12)  # current-limited
+    for command, w in ((2.0, 5.0), (-3.0, 4.0)):  # driving, and back-driven by the joint
+        out = motor.drive((), jnp.asarray(command, F64), jnp.asarray(w, F64))
+        assert float(out.tau) == pytest.approx(command, rel=1e-7)  # unsaturated: the command
+    back_driven = motor.drive((), jnp.asarray(-3.0, F64), jnp.asarray(4.0, F64)).current
+    driving = motor.drive((), jnp.asarray(3.0, F64), jnp.asarray(4.0, F64)).current
+    assert abs(float(back_driven)) == pytest.approx(float(driving) * float(motor.efficiency) ** 2, rel=1e-7)
+    stall = motor.drive((), jnp.asarray(1e3, F64), jnp.asarray(1.0, F64))
+    assert float(stall.tau) == pytest.approx(gain * float(motor.current_limit), rel=1e-7)  # current-limited
     w = 17.0  # volt-limited near no-load speed: tau = gain (V_max - k_e N w) / R
     fast = motor.drive((), jnp.asarray(1e3, F64), jnp.asarray(w, F64))
     line = (
@@ -164,7 +171,7 @@ def test_quasi_static_motor_follows_the_command_and_its_torque_speed_line():
         * float(motor.voltage_limit - motor.back_emf_constant * motor.gear_ratio * w)
         / float(motor.resistance)
     )
-    assert float(fast.tau) == pytest.approx(line, rel=1e-12) and line < gain * float(motor.current_limit)
+    assert float(fast.tau) == pytest.approx(line, rel=1e-7) and line < gain * float(motor.current_limit)
 
 
 def test_sensor_noise_has_the_requested_mean_and_deviation():
@@ -191,12 +198,14 @@ def test_encoder_quantizes_angles_and_the_estimator_recovers_a_constant_speed():
     x = PlantState(*(jnp.asarray(v, F64) for v in (0.0, 2.0, 0.0, -3.0)))
     state = sensors.init(x, r)
     step = 2 * np.pi / counts
-    for k in range(1, 30):
+    for k in range(30):  # control instants t_k = k T_c, the first at t = 0 as in the loop
         t = k * period
         x = PlantState(jnp.asarray(-r * 2.0 * t, F64), x.omega, jnp.asarray(-3.0 * t, F64), x.omega_a)
         y, state = sensors.measure(state, x, r, jax.random.key(0), period)
         for angle in (-y.o / r, y.theta_a):
             assert abs(float(angle) / step - round(float(angle) / step)) < 1e-9
+        if k == 0:  # no earlier reading: the estimate starts at the true initial speeds
+            assert (float(y.omega), float(y.omega_a)) == (2.0, -3.0)
     # Quantized differences average to the true speeds within one count per period.
     assert abs(float(y.omega) - 2.0) <= step / period + 1e-9
     assert abs(float(y.omega_a) + 3.0) <= step / period + 1e-9
@@ -237,8 +246,7 @@ def test_gradients_through_the_hardware_match_finite_differences(kind):
 def test_lqi_riccati_solution_matches_scipy_and_stabilizes_the_nominal_robot():
     from scipy.linalg import solve_continuous_are
 
-    from hoopjax.control import linearization, solve_care
-    from hoopjax.control._lqi import DEFAULT_Q, DEFAULT_R
+    from hoopjax.control import DEFAULT_Q, DEFAULT_R, linearization, solve_care
 
     A, B = linearization(hj.pendulum())
     Q, R = np.diag(DEFAULT_Q), np.array([[DEFAULT_R]])
@@ -297,7 +305,10 @@ BAD_HARDWARE = [
     (["--noise", "o=0.01"], "need a sampled controller"),
     (["--control-rate", "100", "--noise", "o=-0.01"], "noise o must be non-negative"),
     (["--control-rate", "100", "--noise", "speed=1"], "unknown parameter 'speed'"),
-    (["--control-rate", "100", "--encoder-counts", "0"], "--encoder-counts must be positive"),
+    (["--control-rate", "100", "--encoder-counts", "0"], "--encoder-counts must be at least 1"),
+    (["--torque-limit", "1e39", "--smooth-limit"], "too large to compute with"),
+    (["--control-rate", "1e-12"], "more than a rollout can count"),
+    (["--control-rate", "1", "--T", "0.5"], "the first command would arrive after the run"),
     (["--friction", "viscous=-1"], "viscous must be non-negative"),
     (["--velocity-filter", "0.01"], "needs velocity = estimated"),
 ]
@@ -321,6 +332,7 @@ def test_bad_robot_and_motor_files(tmp_path, capsys):
         "delay = 1.5\ncontrol-rate = 100\n": "whole number",
         "actuator = 'wheel'\n": "actuator must be one of",
         "torque-limit = = 3\n": "line 1",
+        "control-rate = 100\ndelay = inf\n": "must be finite",
     }
     for i, (text, message) in enumerate(cases.items()):
         path = tmp_path / f"robot{i}.toml"

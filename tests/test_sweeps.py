@@ -215,4 +215,5 @@ def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
     data = np.load(tmp_path / "results.npz")
     for key, value in {**here.metrics, **here.samples}.items():
         np.testing.assert_array_equal(data[key], value, err_msg=key)
-    assert here.metrics["max_abs_tau"].max() <= 8.0 + 1e-6  # the limit binds
+    peaks = here.metrics["max_abs_tau"]
+    assert peaks.max() <= 8.0 + 1e-6 and np.mean(peaks > 8.0 - 1e-3) > 0.5  # the limit binds

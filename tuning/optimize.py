@@ -135,7 +135,9 @@ def held_out_score(gains: Gains, config: TuneConfig, nominal=None, hardware: Har
         n=config.n_val,
         seed=config.seed + VALIDATION_SEED_OFFSET,
         gains=gains,
-        dt=config.dt_train if hardware.timing.sampled else DEFAULT_DT,
+        # The robot's loop is scored at its training step (a sampled controller or an inductive
+        # motor needs it); the ideal loop at the sweep's 2.5 ms, as always.
+        dt=DEFAULT_DT if hardware == Hardware() else config.dt_train,
         hardware=hardware,
         progress=False,
     ).summary

@@ -5,9 +5,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
-from hoopjax._validate import require_positive
 from hoopjax.actuators._interface import Drive
-from hoopjax.actuators._saturation import limit_torque
+from hoopjax.actuators._saturation import limit_torque, require_limit
 
 
 @pytree_dataclass
@@ -37,4 +36,4 @@ class TorqueSource:
 
     def validate(self, name: str = "actuator") -> None:
         if self.tau_max is not None and is_concrete(self):
-            require_positive(f"{name}: torque limit", self.tau_max)
+            require_limit(f"{name}: torque limit", self.tau_max)

@@ -7,7 +7,9 @@ optax/gymnax pattern):
   whose ``o_int`` entry is the initial integral state);
 - ``evaluate(state, y, ref) -> (tau_command, state_dot)``: the torque command
   (N m) and the time derivative of its state, from the measured plant state
-  ``y = (o, omega, theta_a, omega_a)`` and ``ref = (o_ref, o_ref_dot, o_ref_ddot)``.
+  ``y = (o, omega, theta_a, omega_a)`` and ``ref = (o_ref, o_ref_dot, o_ref_ddot)``;
+- optionally ``integral(state)`` (reported as ``State.o_int``) and ``validate()``
+  (boundary checks).
 
 A continuous controller is integrated with the plant (RK4); a sampled one
 advances its state by a forward-Euler step over the control period.
@@ -15,7 +17,7 @@ advances its state by a forward-Euler step over the control period.
 :class:`LQI` (linear state feedback with integral action) implement it.
 """
 
-from hoopjax.control._lqi import LQI, LQIState, linearization, lqi, solve_care
+from hoopjax.control._lqi import DEFAULT_Q, DEFAULT_R, LQI, LQIState, linearization, lqi, solve_care
 from hoopjax.control._pid import (
     Controller,
     ControlOutput,
@@ -36,6 +38,8 @@ from hoopjax.control._references import (
 )
 
 __all__ = [
+    "DEFAULT_Q",
+    "DEFAULT_R",
     "LQI",
     "SCENARIO_REFERENCES",
     "ControlOutput",

@@ -34,7 +34,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax._pytree import pytree_dataclass
+from hoopjax._pytree import is_concrete, pytree_dataclass
+from hoopjax._validate import require_positive
 from hoopjax.model import PlantParams, dynamics, pendulum, validate_plant
 
 DEFAULT_Q = (1 / 0.8**2, 1.0, 1 / 0.5**2, 1 / 20.0**2, 1.0)
@@ -61,6 +62,18 @@ class LQI:
     def init(self, x0) -> LQIState:
         """Integral state at t = 0 (``x0.o_int`` of the initial :class:`State`)."""
         return LQIState(xi=x0.o_int)
+
+    def integral(self, state: LQIState):
+        """The integral state xi, reported as ``State.o_int``."""
+        return state.xi
+
+    def validate(self, name: str = "LQI") -> None:
+        if not is_concrete(self):
+            return
+        K = np.asarray(self.K, dtype=float)
+        if K.shape[-1:] != (5,) or not np.all(np.isfinite(K)):
+            raise ValueError(f"{name}: K must be 5 finite gains, got shape {K.shape}")
+        require_positive(f"{name}: r", self.r)
 
     def evaluate(self, state: LQIState, y, ref):
         o_e = y.o - ref[0]

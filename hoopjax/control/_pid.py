@@ -68,6 +68,10 @@ class GeometricPID:
         """The integral state at t = 0: ``x0.o_int`` of the initial :class:`State`."""
         return PIDState(o_int=x0.o_int)
 
+    def integral(self, state: PIDState):
+        """The integral state, reported as ``State.o_int``."""
+        return state.o_int
+
     def evaluate(self, state: PIDState, y, ref):
         """Motor torque command (N m) and d o_I/dt from the measured state ``y``
         (o, omega, theta_a, omega_a) and ``ref = (o_ref, o_ref_dot, o_ref_ddot)``."""

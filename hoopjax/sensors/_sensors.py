@@ -16,9 +16,9 @@ over the control period ``T_c``,
 .. math:: v_k = v_{k-1} + \alpha\Big(\frac{\hat\theta_k - \hat\theta_{k-1}}{T_c} - v_{k-1}\Big),
           \qquad \alpha = \frac{T_c}{\tau_f + T_c},
 
-plus the velocity noise (``tau_f = 0``: the raw difference). The estimator
-starts from the true initial velocities and the quantized initial angles, so a
-robot at rest starts with a zero estimate. The noise of instant ``k`` comes
+plus the velocity noise (``tau_f = 0``: the raw difference). At the first
+instant there is no earlier reading: the estimate is the true initial
+velocity, so a robot at rest starts with a zero estimate. The noise of instant ``k`` comes
 from ``fold_in(key, k)``: the same key gives the same measurements whatever
 the batch, chunking or device count.
 """
@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
-from hoopjax._validate import require_finite, require_positive
+from hoopjax._validate import require_finite
 
 VELOCITY_MODES = ("measured", "estimated")
 CHANNELS = ("o", "omega", "theta_a", "omega_a")
@@ -48,12 +48,14 @@ class Noise(NamedTuple):
 
 
 class SensorState(NamedTuple):
-    """The estimator's memory: last measured angles and filtered velocities."""
+    """The estimator's memory: last measured angles, filtered velocities, and whether
+    there has been a reading yet (1.0 after the first instant)."""
 
     theta: jnp.ndarray
     theta_a: jnp.ndarray
     omega: jnp.ndarray
     omega_a: jnp.ndarray
+    started: jnp.ndarray
 
 
 @pytree_dataclass
@@ -75,13 +77,14 @@ class Sensors:
             theta_a=self._quantize(plant_state.theta_a),
             omega=plant_state.omega,
             omega_a=plant_state.omega_a,
+            started=jnp.zeros_like(plant_state.o),
         )
 
     def _quantize(self, angle):
         if self.encoder_counts is None:
             return angle
         step = 2.0 * jnp.pi / self.encoder_counts
-        return step * jnp.round(angle / step)
+        return step * jnp.floor(angle / step + 0.5)  # the nearest count
 
     def measure(self, state: SensorState, plant_state, r, key, period):
         """(measured plant state, new estimator state) at one control instant."""
@@ -94,9 +97,16 @@ class Sensors:
         theta, theta_a = self._quantize(theta), self._quantize(theta_a)
         if self.velocity == "estimated":
             alpha = period / (self.filter_time + period)
-            omega = state.omega + alpha * ((theta - state.theta) / period - state.omega)
-            omega_a = state.omega_a + alpha * ((theta_a - state.theta_a) / period - state.omega_a)
-        new_state = SensorState(theta=theta, theta_a=theta_a, omega=omega, omega_a=omega_a)
+            first = state.started == 0
+            omega = jnp.where(
+                first, state.omega, state.omega + alpha * ((theta - state.theta) / period - state.omega)
+            )
+            omega_a = jnp.where(
+                first,
+                state.omega_a,
+                state.omega_a + alpha * ((theta_a - state.theta_a) / period - state.omega_a),
+            )
+        new_state = SensorState(theta, theta_a, omega, omega_a, started=jnp.ones_like(state.started))
         if self.noise is not None:
             omega = omega + self.noise.omega * n[1]
             omega_a = omega_a + self.noise.omega_a * n[3]
@@ -115,7 +125,11 @@ class Sensors:
                 if np.any(array < 0):
                     raise ValueError(f"{name}: noise {channel} must be non-negative, got {array.min():g}")
         if self.encoder_counts is not None:
-            require_positive(f"{name}: encoder counts", self.encoder_counts)
+            counts = require_finite(f"{name}: encoder counts", self.encoder_counts)
+            if np.any(counts < 1):
+                raise ValueError(
+                    f"{name}: encoder counts must be at least 1 per revolution, got {counts.min():g}"
+                )
         array = require_finite(f"{name}: filter time", self.filter_time)
         if np.any(array < 0):
             raise ValueError(f"{name}: filter time must be non-negative, got {array.min():g}")

@@ -1,7 +1,14 @@
 """Simulation: RK4, the composed closed loop, monitors, step functions and rollouts."""
 
 from hoopjax.simulation._integrators import rk4_step
-from hoopjax.simulation._loop import Signals, init_loop_state, legacy_state, loop_step
+from hoopjax.simulation._loop import (
+    Signals,
+    init_loop_state,
+    integral_of,
+    legacy_state,
+    loop_step,
+    plant_response,
+)
 from hoopjax.simulation._monitors import (
     Effort,
     Observation,
@@ -60,11 +67,13 @@ __all__ = [
     "Trajectory",
     "as_state",
     "init_loop_state",
+    "integral_of",
     "legacy_state",
     "loop_step",
     "make_loop_step",
     "make_step",
     "num_steps",
+    "plant_response",
     "raise_on_failure",
     "rk4_step",
     "rollout",

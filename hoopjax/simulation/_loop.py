@@ -143,14 +143,15 @@ def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
     )
 
 
-def legacy_state(s: LoopState) -> State:
-    """The :class:`State` view (o, omega, theta_a, omega_a, o_int) of a loop state.
+def integral_of(controller, controller_state):
+    """The controller's integral state (its ``integral(state)`` method), or zero if it has none."""
+    if hasattr(controller, "integral"):
+        return controller.integral(controller_state)
+    return jnp.zeros(())
 
-    ``o_int`` is the controller's integral state if it has one (``o_int`` of the
-    geometric PID, ``xi`` of the LQI), else zero.
-    """
-    c = s.controller
-    integral = getattr(c, "o_int", None)
-    if integral is None:
-        integral = getattr(c, "xi", jnp.zeros_like(s.plant.o))
-    return State(*s.plant, integral)
+
+def legacy_state(system: ClosedLoop, s: LoopState) -> State:
+    """The :class:`State` view (o, omega, theta_a, omega_a, o_int) of a loop state, with
+    ``o_int`` the controller's integral state (zero for a controller without one)."""
+    integral = integral_of(system.controller, s.controller)
+    return State(*s.plant, jnp.broadcast_to(integral, jnp.shape(s.plant.o)))

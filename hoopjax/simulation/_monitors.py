@@ -199,6 +199,3 @@ class Effort:
             effort=dt * (sum_sq_tau - end_sample),
             max_abs_power=peak_power,
         )
-
-
-DEFAULT_MONITORS = (Tracking, Speed, Effort)

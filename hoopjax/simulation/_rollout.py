@@ -85,8 +85,8 @@ class Trajectory(NamedTuple):
     """A recorded rollout: n_steps + 1 samples from t = 0 to t = n_steps dt.
 
     states: (o, omega, theta_a, omega_a, o_int) (:func:`~hoopjax.simulation._loop.legacy_state`);
-    o_ref (m); tau: torque applied by the actuator (N m); tau_u: the hoop-equation
-    input it makes, ``input_map(plant, theta_a) tau``; command: the limited torque
+    o_ref (m); tau: torque applied by the actuator (N m, joint friction excluded); tau_u:
+    the hoop-equation input it makes, ``input_map(plant, theta_a) tau``; command: the limited torque
     command in effect (N m); current (A); power_in (W); loop: the full
     :class:`LoopState` at each sample; metrics.
     """
@@ -200,7 +200,7 @@ def rollout(
     signals = jax.tree_util.tree_map(append, signals, signals_end)
     trajectory = Trajectory(
         t=jnp.arange(n_steps + 1, dtype=dtype) * dt,
-        states=legacy_state(loops),
+        states=legacy_state(system, loops),
         o_ref=signals.o_ref,
         tau=signals.tau,
         tau_u=dynamics.input_map(system.plant, loops.plant.theta_a) * signals.tau,
@@ -270,7 +270,7 @@ def simulate(
     if hardware is not None:
         system = system.with_hardware(hardware)
     n_steps = num_steps(T, dt)
-    validate_system(system, dt=dt)
+    validate_system(system, dt=dt, n_steps=n_steps)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     system = cast_floats(system, dtype)

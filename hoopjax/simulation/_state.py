@@ -116,6 +116,10 @@ def sampled(rate_hz: float, dt: float, delay: int = 0) -> Timing:
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be positive and finite, got {dt!r}")
     ratio = 1.0 / (rate_hz * dt)
+    if ratio >= 2**31:
+        raise ValueError(
+            f"control period 1/{rate_hz:g} Hz is {ratio:.3g} plant steps, more than a rollout can count"
+        )
     steps = round(ratio)
     if steps < 1 or abs(ratio - steps) > 1e-9 * max(1.0, ratio):
         raise ValueError(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -11,7 +12,7 @@ from hoopjax._validate import describe, require_finite, require_positive
 from hoopjax.control import GeometricPID, Reference, validate_gains
 from hoopjax.model import PlantParams, dynamics, validate_plant, warn_if_no_equilibrium
 from hoopjax.simulation._integrators import rk4_step
-from hoopjax.simulation._loop import continuous_field, init_loop_state, loop_step
+from hoopjax.simulation._loop import continuous_field, init_loop_state, integral_of, loop_step
 from hoopjax.simulation._state import ClosedLoop, State
 
 
@@ -31,11 +32,15 @@ def vector_field(system: ClosedLoop, state: State, t):
     Sections III-IV). For a loop with a sampled controller use
     :func:`make_loop_step`.
     """
+    stateful_actuator = bool(jax.tree_util.tree_leaves(system.actuator.init(jnp.float32)))
+    if system.timing.sampled or system.sensors is not None or stateful_actuator:
+        raise ValueError(
+            "vector_field covers continuous loops with exact sensors and a stateless actuator; "
+            "use make_loop_step for this loop"
+        )
     s = init_loop_state(system, state)
-    (dx, dc, da, _), signals = continuous_field(system, (s.plant, s.controller, s.actuator, s.energy), t)
-    if da != ():
-        raise ValueError("vector_field covers actuators without internal state; use make_loop_step")
-    derivative = State(*dx, getattr(dc, "o_int", getattr(dc, "xi", jnp.zeros_like(dx.o))))
+    (dx, dc, _, _), signals = continuous_field(system, (s.plant, s.controller, s.actuator, s.energy), t)
+    derivative = State(*dx, integral_of(system.controller, dc))
     tau_u = dynamics.input_map(system.plant, state.theta_a) * signals.tau
     return derivative, StepInfo(o_ref=signals.o_ref, tau=signals.tau, tau_u=tau_u)
 
@@ -51,11 +56,12 @@ def _require_count(name: str, value, low: float = 0.0):
         raise ValueError(f"{name} must be positive, got {describe(array)}")
 
 
-def validate_system(system: ClosedLoop, dt=None) -> None:
+def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> None:
     """Boundary checks on concrete inputs: ValueError for impossible ones, warnings otherwise.
 
     With ``dt`` (s), also the checks that depend on the plant step (a motor's
-    electrical time constant).
+    electrical time constant); with ``n_steps``, that the first command arrives
+    within the run.
     """
     validate_plant(system.plant, name="plant")
     if isinstance(system.controller, GeometricPID):
@@ -66,6 +72,8 @@ def validate_system(system: ClosedLoop, dt=None) -> None:
             "controller must implement init(x0) and evaluate(state, y, ref), "
             f"got {type(system.controller).__name__}"
         )
+    if hasattr(system.controller, "validate"):
+        system.controller.validate()
     beta = require_finite("beta", system.beta)
     if beta is not None:
         if np.any(np.abs(beta) >= np.pi / 2):
@@ -90,6 +98,11 @@ def validate_system(system: ClosedLoop, dt=None) -> None:
         raise ValueError("a delay needs a sampled controller: give a control rate")
     if isinstance(timing.delay, bool) or not isinstance(timing.delay, int) or timing.delay < 0:
         raise ValueError(f"timing: delay must be a non-negative integer of periods, got {timing.delay!r}")
+    if timing.sampled and n_steps is not None and timing.period_steps * (timing.delay + 1) > n_steps:
+        raise ValueError(
+            f"the first command would arrive after the run: {timing.delay + 1} control period(s) of "
+            f"{timing.period_steps} steps exceed its {n_steps} steps"
+        )
     if system.sensors is not None:
         if not timing.sampled:
             raise ValueError(

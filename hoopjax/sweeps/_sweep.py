@@ -250,7 +250,9 @@ def sweep(
     reference = reference or fixed_point()
     hardware = hardware or Hardware()
     validate_system(
-        ClosedLoop(distribution.nominal, controller, reference, 0.0).with_hardware(hardware), dt=dt
+        ClosedLoop(distribution.nominal, controller, reference, 0.0).with_hardware(hardware),
+        dt=dt,
+        n_steps=n_steps,
     )
 
     devices = list(jax.devices() if devices is None else devices)
