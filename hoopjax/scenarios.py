@@ -135,4 +135,4 @@ def to_npz_dict(trajectory: Trajectory) -> dict:
         current=trajectory.current,
         power_in=trajectory.power_in,
     )
-    return {key: np.asarray(jnp.asarray(value)) for key, value in out.items()}
+    return {key: np.asarray(jnp.asarray(value)) for key, value in out.items() if value is not None}

@@ -21,7 +21,6 @@ NPZ_KEYS = {
     "tau_u",
     "command",
     "current",
-    "power_in",
 }
 SUMMARY_KEYS = {
     "peak_position",

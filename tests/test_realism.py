@@ -293,6 +293,8 @@ def test_shipped_robot_file_runs_a_sweep_and_records_its_configuration(tmp_path,
     assert hw["actuator"]["type"] == "dc_motor" and hw["control_rate_hz"] == pytest.approx(200.0)
     assert hw["delay_periods"] == 1 and hw["sensors"]["encoder_counts"] == 4096.0
     assert summary["dt"] == pytest.approx(0.0025) and summary["nominal"]["m_a"] == 3.28
+    data = np.load(tmp_path / "results.npz")  # a motor has a supply: its energy is integrated
+    assert np.all(np.isfinite(data["energy_in"])) and np.any(data["energy_in"] != 0)
 
 
 BAD_HARDWARE = [

@@ -26,5 +26,5 @@ class Drive(NamedTuple):
 
     tau: jnp.ndarray  #: N m, torque on the joint (+ on the hoop, - on the actuator)
     state_dot: Any  #: derivative of the actuator's continuous state
-    power_in: jnp.ndarray  #: W, power drawn from the supply (V I; tau w for an ideal source)
+    power_in: jnp.ndarray | None  #: W, power drawn from the supply (V I), None without one
     current: jnp.ndarray  #: A, motor current (0 for an ideal torque source)

@@ -15,6 +15,7 @@ class TorqueSource:
 
     ``tau_max=None`` (the default) is the paper's unlimited actuator.
     ``smooth=True`` replaces the hard clip with ``tau_max tanh(tau / tau_max)``.
+    It has no supply: its power and energy drawn are not modelled (None).
     """
 
     tau_max: float | None = None
@@ -29,7 +30,7 @@ class TorqueSource:
 
     def drive(self, state, command, w) -> Drive:
         del state
-        return Drive(tau=command, state_dot=(), power_in=command * w, current=jnp.zeros_like(command))
+        return Drive(tau=command, state_dot=(), power_in=None, current=jnp.zeros_like(command))
 
     def reflected_inertia(self):
         return None

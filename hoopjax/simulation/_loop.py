@@ -33,7 +33,7 @@ class Signals(NamedTuple):
     o_ref: jnp.ndarray  #: m, reference position
     command: jnp.ndarray  #: N m, the (limited) torque command in effect at the actuator
     tau: jnp.ndarray  #: N m, torque the actuator applies to the joint
-    power_in: jnp.ndarray  #: W, power the actuator draws from its supply
+    power_in: jnp.ndarray | None  #: W, power the actuator draws from its supply (None: none)
     current: jnp.ndarray  #: A, motor current (0 for an ideal torque source)
     joint_speed: jnp.ndarray  #: rad/s, w = omega - omega_a
 
@@ -62,6 +62,12 @@ def plant_response(system: ClosedLoop, x: PlantState, actuator_state, command):
     return dx, drive.state_dot, signals
 
 
+def _energy_rate(signals: Signals):
+    # Integrated only for an actuator with a supply: a rectangle rule is biased (the torque and
+    # the acceleration it causes are correlated within a step), and RK4 costs 8 % of a step.
+    return () if signals.power_in is None else signals.power_in
+
+
 def continuous_field(system: ClosedLoop, y, t):
     """RK4 right-hand side of the (plant, controller, actuator, supply energy) states of a
     continuous controller."""
@@ -70,14 +76,14 @@ def continuous_field(system: ClosedLoop, y, t):
     command, c_dot = system.controller.evaluate(c, x, ref)
     command = system.actuator.limit(command)
     dx, a_dot, signals = plant_response(system, x, a, command)
-    return (dx, c_dot, a_dot, signals.power_in), signals._replace(o_ref=ref[0])
+    return (dx, c_dot, a_dot, _energy_rate(signals)), signals._replace(o_ref=ref[0])
 
 
 def held_field(system: ClosedLoop, y, t, command):
     """RK4 right-hand side of the (plant, actuator, supply energy) states under a held command."""
     x, a, _ = y
     dx, a_dot, signals = plant_response(system, x, a, command)
-    return (dx, a_dot, signals.power_in), signals._replace(o_ref=system.reference(t))
+    return (dx, a_dot, _energy_rate(signals)), signals._replace(o_ref=system.reference(t))
 
 
 def control_instant(system: ClosedLoop, s: LoopState, t, period) -> LoopState:
@@ -138,7 +144,7 @@ def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
         sensors=sensors,
         queue=queue,
         key=jax.random.key(0) if key is None else key,
-        energy=jnp.zeros_like(plant.o),
+        energy=() if _probe_drive(system, dtype).power_in is None else jnp.zeros_like(plant.o),
         k=jnp.zeros((), jnp.int32),
     )
 
@@ -148,6 +154,13 @@ def integral_of(controller, controller_state):
     if hasattr(controller, "integral"):
         return controller.integral(controller_state)
     return jnp.zeros(())
+
+
+def _probe_drive(system: ClosedLoop, dtype) -> Signals:
+    """The actuator's output structure (whether it has a supply), from a zero command."""
+    zero = jnp.zeros((), dtype)
+    drive = system.actuator.drive(system.actuator.init(dtype), zero, zero)
+    return Signals(None, zero, drive.tau, drive.power_in, drive.current, zero)
 
 
 def legacy_state(system: ClosedLoop, s: LoopState) -> State:

@@ -54,7 +54,7 @@ class Metrics(NamedTuple):
     max_abs_tau: peak |torque the actuator applied| (N m); max_abs_command:
     peak |limited torque command| (N m); effort: integral of tau^2 dt
     (N^2 m^2 s); max_abs_power: peak |tau (omega - omega_a)| (W); energy_in:
-    energy drawn from the supply (J; for an ideal source, the work done).
+    energy drawn from the actuator's supply (J; None for an ideal torque source).
     extra: the results of the monitors passed to :func:`rollout`, in order.
     """
 
@@ -77,8 +77,8 @@ class Metrics(NamedTuple):
     extra: Any = ()
 
     def arrays(self) -> dict:
-        """The numeric metrics by name (``extra`` left out)."""
-        return {k: v for k, v in self._asdict().items() if k != "extra"}
+        """The numeric metrics by name (``extra`` and absent ones left out)."""
+        return {k: v for k, v in self._asdict().items() if k != "extra" and v is not None}
 
 
 class Trajectory(NamedTuple):
@@ -190,7 +190,11 @@ def rollout(
     for r in results[:3]:
         named.update(r)
     metrics = Metrics(
-        status=status, failure_time=failure_time, energy_in=final.energy, extra=tuple(results[3:]), **named
+        status=status,
+        failure_time=failure_time,
+        energy_in=None if isinstance(final.energy, tuple) else final.energy,
+        extra=tuple(results[3:]),
+        **named,
     )
     if not record:
         return None, metrics

@@ -57,7 +57,8 @@ class LoopState(NamedTuple):
     (length delay + 1; the last is the one applied, zero-order held), or ()
     for a continuous controller; key: the PRNG key of the sensor noise;
     energy: the energy drawn from the actuator's supply so far (J, integrated
-    with the plant by RK4); k: the step count (int32), so that t = k dt.
+    with the plant by RK4; () for an actuator without a supply); k: the step
+    count (int32), so that t = k dt.
     """
 
     plant: PlantState
