@@ -144,7 +144,7 @@ def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
         sensors=sensors,
         queue=queue,
         key=jax.random.key(0) if key is None else key,
-        energy=() if _probe_drive(system, dtype).power_in is None else jnp.zeros_like(plant.o),
+        energy=jnp.zeros_like(plant.o) if _has_supply(system, dtype) else (),
         k=jnp.zeros((), jnp.int32),
     )
 
@@ -156,11 +156,10 @@ def integral_of(controller, controller_state):
     return jnp.zeros(())
 
 
-def _probe_drive(system: ClosedLoop, dtype) -> Signals:
-    """The actuator's output structure (whether it has a supply), from a zero command."""
+def _has_supply(system: ClosedLoop, dtype) -> bool:
+    """Whether the actuator reports the power it draws (its drive's ``power_in`` is not None)."""
     zero = jnp.zeros((), dtype)
-    drive = system.actuator.drive(system.actuator.init(dtype), zero, zero)
-    return Signals(None, zero, drive.tau, drive.power_in, drive.current, zero)
+    return system.actuator.drive(system.actuator.init(dtype), zero, zero).power_in is not None
 
 
 def legacy_state(system: ClosedLoop, s: LoopState) -> State:
