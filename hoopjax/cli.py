@@ -80,24 +80,53 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
     """The robot's hardware (each off by default: the paper's ideal loop)."""
     g = p.add_argument_group("hardware (default: unlimited ideal actuator, exact state, continuous control)")
     g.add_argument(
-        "--robot", default=None, help="robot TOML file with any of the settings below; flags override it"
+        "--robot",
+        metavar="FILE.toml",
+        default=None,
+        help="robot TOML file with any of the settings below; flags override it",
     )
-    g.add_argument("--motor", default=None, help="DC gear motor TOML file (default: an ideal torque source)")
     g.add_argument(
-        "--torque-limit", type=float, default=None, help="|torque command| limit, N m (default none)"
+        "--motor",
+        metavar="FILE.toml",
+        default=None,
+        help="DC gear motor TOML file (default: an ideal torque source)",
+    )
+    g.add_argument(
+        "--torque-limit",
+        metavar="NM",
+        type=float,
+        default=None,
+        help="|torque command| limit, N m (default none)",
     )
     g.add_argument(
         "--smooth-limit", action="store_true", default=None, help="tanh instead of a hard clip at the limits"
     )
     g.add_argument(
-        "--control-rate", type=float, default=None, help="sampled controller rate, Hz (default continuous)"
+        "--control-rate",
+        metavar="HZ",
+        type=float,
+        default=None,
+        help="sampled controller rate, Hz (default continuous)",
     )
-    g.add_argument("--delay", type=int, default=None, help="latency in whole control periods (default 0)")
     g.add_argument(
-        "--noise", default=None, help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S"
+        "--delay",
+        metavar="PERIODS",
+        type=int,
+        default=None,
+        help="latency in whole control periods (default 0)",
     )
     g.add_argument(
-        "--encoder-counts", type=float, default=None, help="encoder counts per revolution (default exact)"
+        "--noise",
+        metavar="CH=STD,...",
+        default=None,
+        help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S",
+    )
+    g.add_argument(
+        "--encoder-counts",
+        metavar="N",
+        type=float,
+        default=None,
+        help="encoder counts per revolution (default exact)",
     )
     g.add_argument(
         "--velocity",
@@ -106,10 +135,14 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
         help="velocities measured, or estimated from the encoder angles (default measured)",
     )
     g.add_argument(
-        "--velocity-filter", type=float, default=None, help="estimator filter time constant, s (default 0)"
+        "--velocity-filter",
+        metavar="S",
+        type=float,
+        default=None,
+        help="estimator filter time constant, s (default 0)",
     )
     g.add_argument(
-        "--friction", default=None,
+        "--friction", metavar="NAME=VALUE,...", default=None,
         help="joint friction and rolling resistance: viscous=N*M*S/RAD,coulomb=N*M,rolling=C_RR",
     )  # fmt: skip
 
