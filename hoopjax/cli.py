@@ -205,8 +205,14 @@ def _nominal(settings):
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta-deg", type=float, default=20.0, help="incline angle in degrees (default 20)")
-    p.add_argument("--plant", default=None, help="override true-plant parameters: m_h=..,I_h=..,r=..")
-    p.add_argument("--plant-scale", type=float, default=1.5, help="multiply m_h, I_h, m_a, I_a (default 1.5)")
+    p.add_argument(
+        "--plant", default=None, metavar="NAME=VALUE,...",
+        help="true-plant parameters (true values, SI units): m_h=..,I_h=..,r=..,m_a=..,I_a=..,l=..,g=..",
+    )  # fmt: skip
+    p.add_argument(
+        "--plant-scale", type=float, default=1.5,
+        help="multiply the m_h, I_h, m_a, I_a not given with --plant (default 1.5)",
+    )  # fmt: skip
     p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
     p.add_argument("--gains", default="16,7,4", help="kp,kd,ki (default 16,7,4)")
     p.add_argument("--T", type=float, default=30.0, help="horizon in seconds (default 30)")
@@ -272,7 +278,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_hardware_options(p)
     p.set_defaults(run=cmd_bench, dt=None)
 
-    p = sub.add_parser("conditions", help="check gains against the paper's conditions (kICond), (kpCond)")
+    p = sub.add_parser(
+        "conditions",
+        help="check gains against the paper's conditions (kICond), (kpCond); exit 0 if they hold, 1 if not",
+    )
     p.add_argument("--gains", required=True, help="kp,kd,ki")
     p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum")
     p.add_argument("--delta", type=float, default=None, help="override delta (default 1 - I_min/I_max)")
@@ -525,6 +534,9 @@ def cmd_conditions(args) -> int:
     from hoopjax.model import preset
 
     gains = parse_gains(args.gains)
+    for name in ("kp", "kd", "ki"):
+        if getattr(gains, name) <= 0:
+            raise UsageError(f"--gains: {name} must be positive, got {getattr(gains, name):g}")
     for name in ("delta", "mu", "kappa", "r", "kx"):
         value = getattr(args, name)
         if value is not None and not math.isfinite(value):
@@ -541,7 +553,10 @@ def cmd_conditions(args) -> int:
         c = default_constants(
             preset(args.actuator), kx=args.kx, delta=args.delta, mu=args.mu, kappa=args.kappa, r=args.r
         )
-        b = jax.tree_util.tree_map(float, bounds(gains, c))
+        as_f64 = jax.tree_util.tree_map(
+            lambda x: jax.numpy.asarray(x, "float64"), gains
+        )  # overflow gives inf
+        b = jax.tree_util.tree_map(float, bounds(as_f64, c))
         c = jax.tree_util.tree_map(float, c)
     result = {
         "constants": {k: float(v) for k, v in c._asdict().items()},
@@ -551,15 +566,23 @@ def cmd_conditions(args) -> int:
         "kp_min": float(b.kp_min),
         "satisfied": bool(b.satisfied),
     }
+    overflowed = sorted(k for k, v in {**result, **result["constants"]}.items()
+                        if isinstance(v, float) and not math.isfinite(v))  # fmt: skip
+    if overflowed:
+        raise UsageError(
+            f"the gains or constants are too large: {', '.join(overflowed)} overflow double precision"
+        )
     kappa = result["constants"]["kappa"]
     mu = result["constants"]["mu"]
     if not 1.0 / mu < kappa < 2.0 / mu:
         _warn(
             f"kappa = {kappa:g} is outside the Corollary's interval (1/mu, 2/mu) = ({1 / mu:g}, {2 / mu:g})"
         )
+    # Exit 0 when both conditions hold and 1 when they do not, so scripts can test the gains.
+    code = 0 if result["satisfied"] else 1
     if args.json:
-        print(json.dumps(result))
-        return 0
+        print(json.dumps(result, allow_nan=False))
+        return code
     ok = lambda flag: "holds" if flag else "FAILS"  # noqa: E731
     print(
         f"constants: delta = {result['constants']['delta']:.6g}, mu = {mu:.6g}, kappa = {kappa:.6g}, "
@@ -571,7 +594,7 @@ def cmd_conditions(args) -> int:
           f"2 kappa k_d^2 = {2 * kappa * gains.kd**2:.6g}) = {result['kp_min']:.6g}: "
           f"{ok(gains.kp > result['kp_min'])}")  # fmt: skip
     print(f"satisfied: {result['satisfied']}")
-    return 0
+    return code
 
 
 def _atomic_write(path: pathlib.Path, data: bytes) -> None:

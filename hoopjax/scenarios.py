@@ -78,8 +78,8 @@ def paper_scenario(
     """One of the paper's scenarios, with any of its settings changed.
 
     The controller's model is the preset with ``nominal_overrides`` (a robot
-    file's [plant] values); the true plant is that model with ``plant_overrides``
-    applied, then masses and inertias multiplied by ``plant_scale``.
+    file's [plant] values); the true plant is that model with its masses and
+    inertias multiplied by ``plant_scale``, then ``plant_overrides`` set (true values).
     ``hardware``: actuator, sensors, friction, timing (default: the paper's ideal loop).
     """
     if name not in SCENARIO_REFERENCES:
@@ -91,7 +91,7 @@ def paper_scenario(
     if not math.isfinite(plant_scale) or plant_scale <= 0:
         raise ValueError(f"plant scale must be positive and finite, got {plant_scale:g}")
     nominal = preset(actuator).replace(**(nominal_overrides or {}))
-    plant = nominal.replace(**overrides).scaled(plant_scale)
+    plant = nominal.scaled(plant_scale).replace(**overrides)  # given values are the true ones
     system = ClosedLoop(
         plant=plant,
         controller=Controller(gains=gains or Gains(), nominal=nominal),

@@ -72,6 +72,10 @@ def test_simulate_x64_and_overrides(tmp_path):
         main([*argv, "--actuator", "cart", "--gains", "10,5,1", "--beta-deg", "-10", "--out", str(out)]) == 0
     )
     assert np.load(out)["o"].dtype == np.float64
+    # --plant values are the true ones; --plant-scale multiplies the masses and inertias not given.
+    assert main(["simulate", "--T", "0.05", "--dt", "0.01", "--plant", "m_a=2.9", "--out", str(out)]) == 0
+    plant = json.loads(str(np.load(out)["config"]))["plant"]
+    assert plant["m_a"] == 2.9 and plant["m_h"] == 1.5 and plant["I_a"] == pytest.approx(0.035 * 1.5)
 
 
 def test_reproduce_writes_figures_and_summary(tmp_path):

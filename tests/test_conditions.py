@@ -2,13 +2,14 @@
 
 import json
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import hoopjax as hj
 from hoopjax.cli import main
-from hoopjax.conditions import bounds, default_constants
+from hoopjax.conditions import bounds, default_constants, k2_bound
 
 
 def reference_constants(p, kx=100.0):
@@ -87,6 +88,21 @@ def test_conditions_cli_json(capsys):
     assert main(["conditions", "--gains", "16,7,4", "--mu", "20", "--kappa", "0.07", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["constants"]["mu"] == 20.0 and out["constants"]["kappa"] == 0.07
+    # Gains that fail the conditions exit 1 (scripts can test them); the output is still given.
+    assert main(["conditions", "--gains", "4,7,4", "--json"]) == 1
+    assert json.loads(capsys.readouterr().out)["satisfied"] is False
+    assert main(["conditions", "--gains", "4,7,4"]) == 1 and "FAILS" in capsys.readouterr().out
+
+
+def test_k2_in_its_stable_form_equals_the_printed_one_and_does_not_overflow():
+    c = default_constants(hj.pendulum())
+    with jax.enable_x64(True):
+        rng = np.random.default_rng(4)
+        for kd, ki in rng.uniform(0.1, 30.0, size=(200, 2)):
+            printed = reference_bounds(16.0, kd, ki, *reference_constants(hj.pendulum()))[1]
+            assert float(k2_bound(kd, ki, c)) == pytest.approx(printed, rel=1e-12)
+        # The printed form overflows here (k_d^9 = 1e315); the bound itself is finite.
+        assert np.isfinite(float(k2_bound(jnp.float64(1e35), jnp.float64(1.0), c)))
 
 
 @pytest.mark.parametrize(
@@ -97,6 +113,9 @@ def test_conditions_cli_json(capsys):
         (["--gains", "16,7,4", "--mu", "0"], "--mu must be positive"),
         (["--gains", "16,7,4", "--kx", "-1"], "--kx must be positive"),
         (["--gains", "16,7,4", "--r", "nan"], "--r must be finite"),
+        (["--gains", "0,7,4"], "kp must be positive"),
+        (["--gains", "16,-7,4"], "kd must be positive"),
+        (["--gains", "16,7,1e300"], "overflow double precision"),
     ],
 )
 def test_conditions_cli_bad_input(capsys, extra, message):

@@ -42,7 +42,12 @@ def test_box_samples_lie_in_their_ranges(reference_sweep):
 
 
 def test_results_do_not_depend_on_chunking(reference_sweep):
-    assert_same(reference_sweep, sweep(n=37, seed=3, chunk=5, **SMALL))
+    one_chunk = sweep(n=150, seed=3, **SMALL)
+    three_chunks = sweep(n=150, seed=3, chunk=64, **SMALL)
+    assert (one_chunk.summary["chunk"], three_chunks.summary["chunk"]) == (192, 64)  # 1 vs 3 chunks
+    assert_same(one_chunk, three_chunks)
+    for key, value in reference_sweep.metrics.items():  # and a rollout's result is its own, whatever n
+        np.testing.assert_array_equal(one_chunk.metrics[key][:37], value, err_msg=key)
     other = sweep(n=37, seed=4, **SMALL)
     assert not np.array_equal(other.samples["m_h"], reference_sweep.samples["m_h"])
 

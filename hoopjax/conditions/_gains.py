@@ -83,8 +83,13 @@ def k1_bound(kd, ki, c: Constants):
 
 
 def k2_bound(kd, ki, c: Constants):
-    inner = 4.0 * kd**3 * (ki**2 + 4.0 * c.kappa * kd**3 * (1.0 + c.kappa * kd**3)) / (c.r * ki**3)
-    return c.r * ki**2 / (2.0 * kd**4) * (1.0 + jnp.sqrt(1.0 + inner))
+    r"""k_2 in an algebraically equal form that does not overflow for large gains:
+
+    ``a + sqrt(a^2 + r k_I (k_I^2/k_d^5 + 4 kappa/k_d^2 + 4 kappa^2 k_d))``, ``a = r k_I^2 / (2 k_d^4)``
+    (the printed form's ``k_d^9 / k_I^3`` overflows at k_d = 1e35 in float64; this one does not).
+    """
+    a = c.r * ki**2 / (2.0 * kd**4)
+    return a + jnp.sqrt(a**2 + c.r * ki * (ki**2 / kd**5 + 4.0 * c.kappa / kd**2 + 4.0 * c.kappa**2 * kd))
 
 
 def kp_lower_bounds(kd, ki, c: Constants):
