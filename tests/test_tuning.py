@@ -155,6 +155,9 @@ def test_tune_cli_writes_outputs(tmp_path, capsys):
     )
     assert "outside the tuning region" in capsys.readouterr().err
     assert main(["tune", "--resume", "--no-progress", "--out", str(tmp_path / "none")]) == 2
+    capsys.readouterr()
+    assert main([*argv, "--no-progress", "--out", str(tmp_path)]) == 2  # a finished run is kept
+    assert "holds a tuning run" in capsys.readouterr().err
     other_robot = [a if a != "30" else "20" for a in argv]
     assert (
         main([*other_robot, "--validate-every", "1", "--no-progress", "--resume", "--out", str(tmp_path)])
@@ -173,3 +176,17 @@ def test_derivative_free_baselines_minimize_a_quadratic():
     pytest.importorskip("cma")
     *_, (n, best_u, best) = cma_es(f, np.zeros(3), evaluations=400)
     assert n >= 400 - 8 and best < 1e-6 and np.allclose(best_u, target, atol=1e-3)
+
+
+def test_feasible_gains_compare_every_field_and_configs_reject_bad_values():
+    c = default_constants(hj.pendulum())
+    assert FeasibleGains(c) == FeasibleGains(c) and hash(FeasibleGains(c)) == hash(FeasibleGains(c))
+    assert FeasibleGains(c) != FeasibleGains(c, smoothing=0.05)  # a different map, a different cache key
+    assert hash(FeasibleGains(c)) != hash(FeasibleGains(c, smoothing=0.05))
+    for bad, message in (
+        ({"tail_weight": float("nan")}, "tail_weight must be non-negative and finite"),
+        ({"init": (4.0, 2.0)}, "three positive finite gains"),
+        ({"init": (4.0, 2.0, float("inf"))}, "three positive finite gains"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            TuneConfig(**bad).validate()

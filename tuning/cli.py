@@ -38,6 +38,7 @@ def register(sub, helpers) -> None:
         help=f"stop after N iterations without a better training loss, 0 never (default {d.patience})",
     )
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
+    p.add_argument("--force", action="store_true", help="start afresh over an existing run in DIR")
     p.add_argument("--no-progress", action="store_true")
     helpers.add_device_options(p)
     helpers.add_hardware_options(p)
@@ -70,6 +71,13 @@ def cmd_tune(args, helpers) -> int:
         raise helpers.UsageError(f"--out must be a directory, got the file {args.out!r}")
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
+    if args.resume and args.force:
+        raise helpers.UsageError("--resume continues a run and --force replaces it: give one")
+    existing = [name for name in ("checkpoint.npz", "gains.json") if (out / name).exists()]
+    if existing and not (args.resume or args.force):
+        raise helpers.UsageError(
+            f"--out {args.out!r} holds a tuning run ({', '.join(existing)}): --resume it or --force a new one"
+        )
     from hoopjax import __version__, robot
 
     args.dt = args.dt_train

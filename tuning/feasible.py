@@ -44,11 +44,17 @@ class FeasibleGains:
     kp_span: float = 60.0
     smoothing: float = 0.02
 
+    def _key(self) -> tuple:
+        # Every field, as plain floats: the constants are arrays, which do not hash.
+        constants = tuple(float(x) for x in self.constants)
+        kd_range = tuple(float(x) for x in self.kd_range)
+        return constants, float(self.margin), kd_range, float(self.kp_span), float(self.smoothing)
+
     def __hash__(self):
-        return hash((tuple(float(x) for x in self.constants), self.margin, self.kd_range, self.kp_span))
+        return hash(self._key())
 
     def __eq__(self, other):
-        return isinstance(other, FeasibleGains) and hash(self) == hash(other)
+        return isinstance(other, FeasibleGains) and self._key() == other._key()
 
     def _kp_floor(self, kd, ki):
         lows = kp_lower_bounds(kd, ki, self.constants)

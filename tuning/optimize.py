@@ -71,10 +71,13 @@ class TuneConfig:
         for name in ("learning_rate", "clip_norm", "clip_factor", "T_train", "dt_train"):
             if not np.isfinite(getattr(self, name)) or getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive and finite, got {getattr(self, name)!r}")
-        if min(self.energy_weight, self.speed_weight, self.tail_weight, self.failure_weight) < 0:
-            raise ValueError(
-                "energy_weight, speed_weight, tail_weight and failure_weight must be non-negative"
-            )
+        for name in ("energy_weight", "speed_weight", "tail_weight", "failure_weight"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
+        init = tuple(self.init)
+        if len(init) != 3 or not all(np.isfinite(float(x)) and float(x) > 0 for x in init):
+            raise ValueError(f"init must be three positive finite gains (kp, kd, ki), got {self.init!r}")
 
 
 class TuneResult(NamedTuple):
