@@ -158,3 +158,31 @@ def test_console_script_reports_without_traceback(tmp_path):
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+
+
+NO_JAX = r"""
+import builtins, sys
+real = builtins.__import__
+def guard(name, *args, **kwargs):
+    if name.split(".")[0] in ("jax", "jaxlib", "optax"):
+        raise ImportError(f"{name} is not importable in this test")
+    return real(name, *args, **kwargs)
+builtins.__import__ = guard
+from hoopjax.cli import main
+raise SystemExit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("command", ["", "simulate", "reproduce", "sweep", "bench", "conditions", "tune"])
+def test_help_needs_no_jax(command):
+    """--help answers at once: nothing imports JAX until a command runs."""
+    args = [command, "--help"] if command else ["--help"]
+    proc = subprocess.run([sys.executable, "-c", NO_JAX, *args], capture_output=True, text=True)
+    assert proc.returncode == 0 and "usage: hoopjax" in proc.stdout, proc.stderr
+
+
+def test_tuning_defaults_match_the_sweep_step():
+    from hoopjax.sweeps import DEFAULT_DT
+    from tuning.config import SWEEP_DT
+
+    assert SWEEP_DT == DEFAULT_DT

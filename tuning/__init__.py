@@ -1,1 +1,1 @@
-"""Gradient-based gain tuning for hoopjax (builds on hoopjax; see issue 4)."""
+"""Gradient-based gain tuning for hoopjax (builds on hoopjax's public API)."""

@@ -9,7 +9,7 @@ import pathlib
 
 def register(sub, helpers) -> None:
     """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
-    from tuning.optimize import TuneConfig
+    from tuning.config import TuneConfig
 
     d = TuneConfig()
     p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
@@ -48,7 +48,8 @@ def register(sub, helpers) -> None:
 
 def cmd_tune(args, helpers) -> int:
     helpers.configure_devices(args)
-    from tuning.optimize import TuneConfig, held_out_score, tune
+    from tuning.config import TuneConfig
+    from tuning.optimize import held_out_score, tune
     from tuning.plots import plot_history
 
     init = helpers.parse_floats(args.init, 3, "--init kp,kd,ki")

@@ -44,9 +44,8 @@ from hoopjax.control import Controller, fixed_point
 from hoopjax.simulation import STATUS_OK, ClosedLoop, Hardware, num_steps, rollout
 from hoopjax.sweeps import AXIS, DEFAULT_DT, SENSOR_STREAM, Criteria, Sample, box
 from hoopjax.utils import cast_floats, resolve_dtype
+from tuning.config import GRAD_MODES
 from tuning.feasible import FeasibleGains
-
-GRAD_MODES = ("forward", "reverse")
 
 
 class Batch(NamedTuple):
