@@ -234,6 +234,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_scenario_options(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument(
+        "--omega-a-limit", type=float, default=100.0, metavar="RAD/S",
+        help="freeze and flag the run when |omega_a| exceeds this (default 100; inf: never)",
+    )  # fmt: skip
     p.add_argument("--out", required=True, help="output .npz file")
     p.set_defaults(run=cmd_simulate)
 
@@ -386,7 +390,9 @@ def cmd_simulate(args) -> int:
     scenario = paper_scenario(args.scenario, **kwargs)
     if not 0 <= args.seed < 2**63:
         raise UsageError(f"--seed must be in [0, 2^63), got {args.seed}")
-    trajectory = scenario.run(dtype=dtype, seed=args.seed)
+    if math.isnan(args.omega_a_limit) or args.omega_a_limit <= 0:
+        raise UsageError(f"--omega-a-limit must be positive, got {args.omega_a_limit:g}")
+    trajectory = scenario.run(dtype=dtype, seed=args.seed, omega_a_limit=args.omega_a_limit)
     from hoopjax import __version__, robot
     from hoopjax._io import atomic_savez
 
@@ -395,10 +401,23 @@ def cmd_simulate(args) -> int:
               "dtype": "float64" if args.x64 else "float32", "hoopjax_version": __version__}  # fmt: skip
     import json
 
-    atomic_savez(out, **to_npz_dict(trajectory), config=np.asarray(json.dumps(config)))
-    status = int(trajectory.metrics.status)
+    metrics = {f"metric_{k}": np.asarray(v) for k, v in trajectory.metrics.arrays().items()}
+    atomic_savez(out, **to_npz_dict(trajectory), **metrics, config=np.asarray(json.dumps(config)))
+    m = trajectory.metrics
+    status = int(m.status)
+    settling = float(m.settling_time)
     if status:
-        when = float(trajectory.metrics.failure_time)
+        settled = f"none (the run failed at t = {float(m.failure_time):.4g} s; ISE up to then)"
+    else:
+        settled = f"{settling:.4g} s" if math.isfinite(settling) else "never (within the run)"
+    print(
+        f"ISE {float(m.ise):.4g} m^2 s, settling time {settled}"
+        + f", peak position {float(m.peak_position):.4g} m at {float(m.peak_time):.4g} s, "
+        f"max |tau| {float(m.max_abs_tau):.4g} N m, max |omega_a| {float(m.max_abs_omega_a):.4g} rad/s, "
+        f"status: {STATUS_NAMES[status]}"
+    )
+    if status:
+        when = float(m.failure_time)
         _warn(f"rollout stopped at t = {when:g} s ({STATUS_NAMES[status]}); states after it are frozen")
     print(f"wrote {out} ({trajectory.t.shape[0]} samples)")
     return 0

@@ -17,7 +17,15 @@ import numpy as np
 
 from hoopjax.control import SCENARIO_REFERENCES, Controller, Gains
 from hoopjax.model import PARAM_FIELDS, preset
-from hoopjax.simulation import PAPER_INITIAL_STATE, ClosedLoop, Hardware, State, Trajectory, simulate
+from hoopjax.simulation import (
+    DEFAULT_OMEGA_A_LIMIT,
+    PAPER_INITIAL_STATE,
+    ClosedLoop,
+    Hardware,
+    State,
+    Trajectory,
+    simulate,
+)
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
 PAPER_BETA_DEG = 20.0
@@ -40,7 +48,7 @@ class Scenario:
     def hardware(self) -> Hardware:
         return self.system.hardware
 
-    def run(self, dtype=None, omega_a_limit=float("inf"), seed: int = 0) -> Trajectory:
+    def run(self, dtype=None, omega_a_limit=DEFAULT_OMEGA_A_LIMIT, seed: int = 0) -> Trajectory:
         return simulate(
             self.system, x0=self.x0, T=self.T, dt=self.dt, dtype=dtype, omega_a_limit=omega_a_limit, seed=seed
         )

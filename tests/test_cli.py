@@ -39,7 +39,7 @@ def test_simulate_writes_npz(tmp_path, capsys):
         main(["simulate", "--scenario", "sinusoidal", "--T", "0.5", "--dt", "0.01", "--out", str(out)]) == 0
     )
     data = np.load(out)
-    assert set(data.files) == NPZ_KEYS | {"config"}
+    assert {f for f in data.files if not f.startswith("metric_")} == NPZ_KEYS | {"config"}
     config = json.loads(str(data["config"]))  # the resolved configuration, to rerun from the file
     assert config["scenario"] == "sinusoidal" and config["dt"] == 0.01 and config["gains"]["kp"] == 16.0
     assert (
@@ -51,7 +51,9 @@ def test_simulate_writes_npz(tmp_path, capsys):
     assert data["o"][0] == pytest.approx(-2.0) and data["omega_a"][0] == pytest.approx(0.1)
     np.testing.assert_allclose(data["o_ref"], np.sin(0.2 * data["t"]), atol=1e-6)
     assert data["o"].dtype == np.float32
-    assert "wrote" in capsys.readouterr().out
+    out_text = capsys.readouterr().out
+    assert "wrote" in out_text and "ISE" in out_text and "status: ok" in out_text
+    assert float(data["metric_ise"]) > 0 and int(data["metric_status"]) == 0
 
 
 def test_simulate_x64_and_overrides(tmp_path):
@@ -186,3 +188,13 @@ def test_tuning_defaults_match_the_sweep_step():
     from tuning.config import SWEEP_DT
 
     assert SWEEP_DT == DEFAULT_DT
+
+
+def test_simulate_reports_a_runaway_in_words(tmp_path, capsys):
+    """Beyond the equilibrium incline the actuator runs away: the default 100 rad/s bound stops it."""
+    out = tmp_path / "x.npz"
+    assert main(["simulate", "--beta-deg", "60", "--T", "10", "--dt", "0.01", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "status: actuator speed bound" in captured.out and "rollout stopped at t =" in captured.err
+    data = np.load(out)
+    assert int(data["metric_status"]) == 2 and np.abs(data["omega_a"]).max() <= 100.0

@@ -19,6 +19,7 @@ from hoopjax.simulation._monitors import (
     raise_on_failure,
 )
 from hoopjax.simulation._rollout import (
+    DEFAULT_OMEGA_A_LIMIT,
     STATUS_NAMES,
     STATUS_NONFINITE,
     STATUS_OK,
@@ -44,6 +45,7 @@ from hoopjax.simulation._state import (
 from hoopjax.simulation._step import StepInfo, make_loop_step, make_step, step, validate_system, vector_field
 
 __all__ = [
+    "DEFAULT_OMEGA_A_LIMIT",
     "PAPER_INITIAL_STATE",
     "STATUS_NAMES",
     "STATUS_NONFINITE",

@@ -36,6 +36,8 @@ STATUS_OK = Status.OK
 STATUS_NONFINITE = Status.NONFINITE
 STATUS_SPEED = Status.SPEED
 STATUS_NAMES = {status.value: status.message for status in Status}
+#: rad/s, the default |omega_a| bound above which a rollout is frozen and flagged (the sweep's).
+DEFAULT_OMEGA_A_LIMIT = 100.0
 
 
 class Metrics(NamedTuple):
@@ -116,7 +118,7 @@ def rollout(
     n_steps: int,
     *,
     record: bool = True,
-    omega_a_limit=jnp.inf,
+    omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
     tail_start=0.0,
     settle_fraction=0.02,
     settle_floor=1e-3,
@@ -129,9 +131,9 @@ def rollout(
 
     system: the :class:`ClosedLoop`. x0: the initial :class:`State` (or a
     :class:`LoopState`). dt: plant step (s). n_steps: number of steps (static).
-    omega_a_limit: |omega_a| bound (rad/s) above which the rollout is frozen and
-    flagged. tail_start: start of the tail window (s). The settling band is
-    ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
+    omega_a_limit: |omega_a| bound (rad/s, default 100, the sweep's; ``jnp.inf`` for
+    none) above which the rollout is frozen and flagged. tail_start: start of the tail
+    window (s). The settling band is ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
     sensor noise (default ``jax.random.key(0)``). monitors: extra monitors
     (``hoopjax.simulation._monitors``) whose results go to ``Metrics.extra``.
 
@@ -240,7 +242,7 @@ def simulate(
     T: float = 30.0,
     dt: float = 1e-3,
     dtype=None,
-    omega_a_limit=jnp.inf,
+    omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
     tail_window: float = 5.0,
     hardware: Hardware | None = None,
     seed: int = 0,
