@@ -7,6 +7,7 @@ import pathlib
 
 import numpy as np
 
+from hoopjax._io import atomic_savefig, atomic_write_bytes
 from hoopjax.scenarios import SCENARIOS, Scenario, omega_error, paper_scenario, summarize
 
 PANEL_TITLES = {
@@ -62,10 +63,10 @@ def reproduce(out_dir, *, scenarios: dict[str, Scenario] | None = None, dtype=No
             axes[0][0].legend(loc="best")
         fig.suptitle(f"{label}: {_caption(next(iter(runs.values()))[0])}", fontsize=10)
         fig.tight_layout()
-        fig.savefig(out / f"{key}.png", dpi=120)
+        atomic_savefig(fig, out / f"{key}.png", dpi=120)
         plt.close(fig)
 
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     return summary
 
 

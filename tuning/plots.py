@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pathlib
 
+from hoopjax.utils import atomic_savefig
+
 
 def plot_history(history: list, out_dir, paper: dict | None = None) -> None:
     import matplotlib
@@ -48,5 +50,5 @@ def plot_history(history: list, out_dir, paper: dict | None = None) -> None:
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "tuning.png", dpi=120)
+    atomic_savefig(fig, out / "tuning.png", dpi=120)
     plt.close(fig)
