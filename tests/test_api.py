@@ -108,7 +108,7 @@ def test_gradient_of_rollout_cost_matches_finite_differences():
         return rollout(s, X0, 0.01, n_steps=300, record=False)[1].ise
 
     gains = jnp.array([16.0, 7.0, 4.0], F64)
-    grad = np.asarray(jax.jit(jax.grad(cost))(gains))
+    grad = np.asarray(jax.jit(jax.jacfwd(cost))(gains))  # reverse mode: tests/test_tuning.py
     fd = central_differences(cost, gains)
     np.testing.assert_allclose(grad, fd, rtol=1e-6)
     assert np.all(np.abs(grad) > 1e-6)

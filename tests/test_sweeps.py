@@ -114,16 +114,6 @@ def _run(args, env_extra=None, **kw):
 SWEEP_ARGS = ["sweep", "--n", "37", "--seed", "3", "--T", "1", "--dt", "0.01", "--no-progress"]
 
 
-def test_two_devices_equal_one_device_exactly(tmp_path, reference_sweep):
-    proc = _run([*SWEEP_ARGS, "--cpu-devices", "2", "--out", str(tmp_path)])
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["devices"] == 2
-    data = np.load(tmp_path / "results.npz")
-    for key, value in {**reference_sweep.metrics, **reference_sweep.samples}.items():
-        np.testing.assert_array_equal(data[key], value, err_msg=key)
-
-
 def _free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -204,6 +194,8 @@ REALISM_FLAGS = (
 
 
 def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
+    """Bit for bit, with a torque limit, sampled control, delay, noise and encoders in the loop
+    (the ideal loop on two processes: test_two_processes_with_jax_distributed_equal_one)."""
     from hoopjax import robot
 
     settings = robot.RobotSettings(
