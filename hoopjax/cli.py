@@ -26,6 +26,8 @@ class UsageError(Exception):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, not usage + message
+        if "expected one argument" in message:
+            message += " (for a value that starts with '-', write --flag=VALUE, e.g. --gains=-16,7,4)"
         raise UsageError(message, prog=self.prog)
 
 
@@ -61,6 +63,8 @@ def parse_pairs(text: str | None, flag: str, known) -> dict:
             raise UsageError(f"{flag} takes name=value pairs separated by commas, got {item!r}")
         if key not in known:
             raise UsageError(f"{flag}: unknown parameter {key!r}; known: {', '.join(known)}")
+        if key in values:
+            raise UsageError(f"{flag}: {key} is given twice ({text!r})")
         try:
             values[key] = float(value)
         except ValueError:
@@ -342,6 +346,8 @@ def configure_devices(args) -> None:
     if count < 1:
         raise UsageError(f"--cpu-devices must be at least 1, got {count}")
     flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_force_host_platform_device_count" in flags and args.cpu_devices is not None:
+        _warn(f"XLA_FLAGS sets the CPU device count ({flags.strip()!r}); --cpu-devices {count} is ignored")
     if not _backends_started() and "xla_force_host_platform_device_count" not in flags:
         os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
     if args.coordinator is not None or args.num_processes != 1:
@@ -467,12 +473,12 @@ def cmd_sweep(args) -> int:
     from hoopjax._io import atomic_savez
     from hoopjax.sweeps import box, sweep
 
-    if args.n < 1:
-        raise UsageError(f"--n must be a positive integer, got {args.n}")
-    if args.chunk is not None and args.chunk < 1:
-        raise UsageError(f"--chunk must be a positive integer, got {args.chunk}")
-    if args.seed < 0:
-        raise UsageError(f"--seed must be non-negative, got {args.seed}")
+    if not 1 <= args.n < 2**31:
+        raise UsageError(f"--n must be a positive integer below 2^31, got {args.n}")
+    if args.chunk is not None and not 1 <= args.chunk < 2**31:
+        raise UsageError(f"--chunk must be a positive integer below 2^31, got {args.chunk}")
+    if not 0 <= args.seed < 2**63:
+        raise UsageError(f"--seed must be non-negative and below 2^63, got {args.seed}")
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out must be a directory, got the file {args.out!r}")

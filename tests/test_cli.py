@@ -118,6 +118,10 @@ BAD = [
     (["--gains=-1,7,4"], "kp must be positive"),
     (["--beta-deg", "abc"], "invalid float"),
     (["--actuator", "wheel"], "invalid choice"),
+    (["--gains", "-16,7,4"], "write --flag=VALUE"),
+    (["--plant", "m_h=1,m_h=2"], "m_h is given twice"),
+    (["--T", "1e9", "--dt", "1e-3"], "more than a rollout can count"),
+    (["--seed", "-1"], "--seed must be in [0, 2^63)"),
 ]
 
 
@@ -198,3 +202,10 @@ def test_simulate_reports_a_runaway_in_words(tmp_path, capsys):
     assert "status: actuator speed bound" in captured.out and "rollout stopped at t =" in captured.err
     data = np.load(out)
     assert int(data["metric_status"]) == 2 and np.abs(data["omega_a"]).max() <= 100.0
+
+
+def test_a_horizon_that_is_not_a_whole_number_of_steps_is_rounded_with_a_warning(tmp_path, capsys):
+    out = tmp_path / "x.npz"
+    assert main(["simulate", "--T", "0.055", "--dt", "0.01", "--out", str(out)]) == 0
+    assert "running 6 steps, T = 0.06 s" in capsys.readouterr().err
+    assert np.load(out)["t"].shape == (7,)

@@ -173,6 +173,8 @@ def test_sweep_cli_outputs(tmp_path, capsys):
         (["--n", "0"], "--n must be a positive integer"),
         (["--chunk", "0"], "--chunk must be a positive integer"),
         (["--seed", "-2"], "--seed must be non-negative"),
+        (["--seed", str(2**63)], "below 2^63"),
+        (["--n", str(2**31)], "below 2^31"),
         (["--spread", "1.5"], "spread"),
         (["--beta-deg", "95"], "beta range"),
         (["--dt", "0"], "dt must be positive"),

@@ -222,13 +222,30 @@ def rollout(
 _rollout_jit = jax.jit(rollout, static_argnames=("n_steps", "record", "unroll", "remat", "monitors"))
 
 
+#: Step counts are int32 inside the rollout.
+MAX_STEPS = 2**31 - 1
+
+
 def num_steps(T, dt) -> int:
-    """round(T / dt), after checking both are positive and finite."""
+    """round(T / dt), after checking both are positive and finite, and that the rollout's
+    int32 step counter can hold it. A T that is not a whole number of steps warns (to 1e-9)."""
+    import warnings
+
     require_positive("T", T)
     require_positive("dt", dt)
-    n = round(float(T) / float(dt))
+    ratio = float(T) / float(dt)
+    if not ratio < MAX_STEPS:
+        raise ValueError(f"T / dt = {ratio:.3g} steps is more than a rollout can count ({MAX_STEPS})")
+    n = round(ratio)
     if n < 1:
         raise ValueError(f"T = {T:g} s is shorter than one step of dt = {dt:g} s")
+    if abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        warnings.warn(
+            f"T = {T:g} s is not a whole number of steps of dt = {dt:g} s: running {n} steps, "
+            f"T = {n * float(dt):g} s",
+            UserWarning,
+            stacklevel=2,
+        )
     return n
 
 

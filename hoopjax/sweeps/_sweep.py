@@ -233,12 +233,12 @@ def sweep(
         )
     if n is None:
         n = distribution.size or 4096
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n < 2**31:
+        raise ValueError(f"n must be a positive integer below 2^31 (rollout indices are int32), got {n!r}")
     if distribution.size is not None and n != distribution.size:
         raise ValueError(f"a grid of {distribution.size} points runs n = {distribution.size}, got n = {n}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     dtype = resolve_dtype(dtype)
     n_steps = num_steps(T, dt)
     require_positive("criteria.omega_a_max", criteria.omega_a_max)
