@@ -311,6 +311,7 @@ class _Helpers:
     parse_floats = staticmethod(parse_floats)
     parse_gains = staticmethod(parse_gains)
     add_device_options = staticmethod(lambda p: _add_device_options(p))
+    output_dir = staticmethod(lambda text, flag="--out": output_dir(text, flag))
     add_hardware_options = staticmethod(lambda p: _add_hardware_options(p))
     resolve_hardware = staticmethod(lambda args, dt: resolve_hardware(args, dt))
     nominal = staticmethod(lambda settings: _nominal(settings))
@@ -373,6 +374,49 @@ def _scenario_kwargs(args) -> dict:
     ), settings
 
 
+def _writable_dir(path: pathlib.Path) -> bool:
+    """Whether files can be created in ``path`` (an existing directory)."""
+    import os
+
+    return os.access(path, os.W_OK | os.X_OK)
+
+
+def output_file(text: str, flag: str = "--out", suffix: str | None = None) -> pathlib.Path:
+    """The path of an output file, checked before any work: not empty, not a directory, and in
+    a directory that exists or can be created (nothing is created here)."""
+    if not text or not text.strip():
+        raise UsageError(f"{flag} needs a file name, got {text!r}")
+    path = pathlib.Path(text)
+    if suffix is not None and path.suffix != suffix:
+        raise UsageError(f"{flag} must name a {suffix} file, got {text!r}")
+    if path.is_dir():
+        raise UsageError(f"{flag} {text!r} is a directory, not a file")
+    _ensure_dir(path.parent, flag, text)
+    return path
+
+
+def output_dir(text: str, flag: str = "--out") -> pathlib.Path:
+    """The path of an output directory, checked before any work (nothing is created here)."""
+    if not text or not text.strip():
+        raise UsageError(f"{flag} needs a directory name, got {text!r}")
+    path = pathlib.Path(text)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{flag} must be a directory, got the file {text!r}")
+    _ensure_dir(path, flag, text)
+    return path
+
+
+def _ensure_dir(path: pathlib.Path, flag: str, text: str) -> None:
+    """The nearest existing ancestor of ``path`` (itself included) is a writable directory."""
+    for parent in (path, *path.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"{flag} {text!r}: {str(parent)!r} is a file, not a directory")
+            if not _writable_dir(parent):
+                raise UsageError(f"{flag} {text!r}: cannot write in {str(parent)!r}")
+            return
+
+
 def _dtype(args):
     if args.x64:
         import jax
@@ -388,9 +432,7 @@ def cmd_simulate(args) -> int:
     from hoopjax.scenarios import paper_scenario, to_npz_dict
     from hoopjax.simulation import STATUS_NAMES
 
-    out = pathlib.Path(args.out)
-    if out.suffix != ".npz":
-        raise UsageError(f"--out must name a .npz file, got {args.out!r}")
+    out = output_file(args.out, "--out", suffix=".npz")
     dtype = _dtype(args)
     kwargs, settings = _scenario_kwargs(args)
     scenario = paper_scenario(args.scenario, **kwargs)
@@ -436,6 +478,7 @@ def cmd_reproduce(args) -> int:
     from hoopjax.reproduce import reproduce
     from hoopjax.scenarios import SCENARIOS, paper_scenario
 
+    output_dir(args.out)
     dtype = _dtype(args)
     kwargs, settings = _scenario_kwargs(args)
     scenarios = {name: paper_scenario(name, **kwargs) for name in SCENARIOS}
@@ -479,9 +522,7 @@ def cmd_sweep(args) -> int:
         raise UsageError(f"--chunk must be a positive integer below 2^31, got {args.chunk}")
     if not 0 <= args.seed < 2**63:
         raise UsageError(f"--seed must be non-negative and below 2^63, got {args.seed}")
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out must be a directory, got the file {args.out!r}")
+    out = output_dir(args.out)
     settings, hardware, dt = resolve_hardware(args, 0.0025)
     dtype = _dtype(args)
     nominal = _nominal(settings)
@@ -531,6 +572,8 @@ def cmd_sweep(args) -> int:
 def cmd_bench(args) -> int:
     import json
 
+    if args.json is not None:
+        output_file(args.json, "--json")
     configure_devices(args)
     from hoopjax.bench import BENCH_DT, REALISTIC, run_benchmark, run_comparison
 

@@ -209,3 +209,24 @@ def test_a_horizon_that_is_not_a_whole_number_of_steps_is_rounded_with_a_warning
     assert main(["simulate", "--T", "0.055", "--dt", "0.01", "--out", str(out)]) == 0
     assert "running 6 steps, T = 0.06 s" in capsys.readouterr().err
     assert np.load(out)["t"].shape == (7,)
+
+
+def test_output_paths_are_checked_before_any_work(tmp_path, capsys):
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    (tmp_path / "run.npz").mkdir()
+    cases = [
+        (["simulate", "--out", ""], "needs a file name"),
+        (["simulate", "--out", str(tmp_path / "run.npz")], "is a directory, not a file"),
+        (["simulate", "--out", str(a_file / "x.npz")], "is a file, not a directory"),
+        (["sweep", "--out", ""], "needs a directory name"),
+        (["sweep", "--out", str(a_file)], "must be a directory"),
+        (["reproduce", "--out", str(a_file / "d")], "is a file, not a directory"),
+        (["bench", "--json", str(tmp_path)], "is a directory, not a file"),
+        (["tune", "--out", str(a_file)], "must be a directory"),
+    ]
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, (argv, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt", "run.npz"]  # nothing written

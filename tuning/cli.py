@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import pathlib
 
 
 def register(sub, helpers) -> None:
@@ -67,9 +66,7 @@ def cmd_tune(args, helpers) -> int:
         validate_every=args.validate_every,
         patience=args.patience,
     )
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise helpers.UsageError(f"--out must be a directory, got the file {args.out!r}")
+    out = helpers.output_dir(args.out)
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
     if args.resume and args.force:
