@@ -123,20 +123,21 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
         "--noise",
         metavar="CH=STD,...",
         default=None,
-        help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S",
+        help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S (needs --control-rate)",
     )
     g.add_argument(
         "--encoder-counts",
         metavar="N",
         type=float,
         default=None,
-        help="encoder counts per revolution (default exact)",
+        help="encoder counts per revolution (default exact; needs --control-rate)",
     )
     g.add_argument(
         "--velocity",
         choices=("measured", "estimated"),
         default=None,
-        help="velocities measured, or estimated from the encoder angles (default measured)",
+        help="velocities measured, or estimated from the encoder angles (default measured; "
+        "estimated needs --control-rate)",
     )
     g.add_argument(
         "--velocity-filter",
@@ -149,6 +150,10 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
         "--friction", metavar="NAME=VALUE,...", default=None,
         help="joint friction and rolling resistance: viscous=N*M*S/RAD,coulomb=N*M,rolling=C_RR",
     )  # fmt: skip
+
+
+#: Hz; a faster controller would need a plant step below 10 microseconds.
+MAX_CONTROL_RATE = 1e5
 
 
 def hardware_settings(args):
@@ -175,6 +180,11 @@ def hardware_settings(args):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value > 0):
             raise UsageError(f"--{name.replace('_', '-')} must be positive and finite, got {value:g}")
+    if args.control_rate is not None and args.control_rate > MAX_CONTROL_RATE:
+        raise UsageError(
+            f"--control-rate {args.control_rate:g} Hz is above {MAX_CONTROL_RATE:g} Hz: the plant step would "
+            f"have to be below {1 / MAX_CONTROL_RATE:g} s (give the rate in Hz)"
+        )
     if args.encoder_counts is not None and not (
         math.isfinite(args.encoder_counts) and args.encoder_counts >= 1
     ):
@@ -581,13 +591,16 @@ def cmd_bench(args) -> int:
     if args.compare and settings == type(settings)():
         settings = REALISTIC
     from hoopjax import robot
+    from hoopjax.simulation import step_for_rate
 
-    hardware = robot.resolve(settings, BENCH_DT)
+    # The standard 0.01 s step, or the largest below it that divides the control period.
+    dt = BENCH_DT if settings.control_rate is None else step_for_rate(settings.control_rate, BENCH_DT)
+    hardware = robot.resolve(settings, dt)
     if args.compare:
-        result = run_comparison(hardware, n=args.n, steps=args.steps, repeats=args.repeats)
+        result = run_comparison(hardware, n=args.n, steps=args.steps, repeats=args.repeats, dt=dt)
     else:
-        result = run_benchmark(n=args.n, steps=args.steps, repeats=args.repeats, hardware=hardware)
-    result["hardware"] = robot.describe(settings, hardware, BENCH_DT)
+        result = run_benchmark(n=args.n, steps=args.steps, repeats=args.repeats, hardware=hardware, dt=dt)
+    result["hardware"] = robot.describe(settings, hardware, dt)
     text = json.dumps(result, indent=2)
     print(text)
     if args.json:

@@ -37,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
+import warnings
 
 from hoopjax.actuators import MOTOR_FIELDS, DCMotor, TorqueSource
 from hoopjax.model import ACTUATORS, PARAM_FIELDS, Friction
@@ -137,6 +138,10 @@ def settings_from_dict(data: dict, source: str) -> RobotSettings:
             kwargs[key.replace("-", "_")] = _number(f"{source}: {key}", value, SCALAR_KEYS[key])
             if key == "actuator" and value not in ACTUATORS:
                 raise ValueError(f"{source}: actuator must be one of {', '.join(ACTUATORS)}, got {value!r}")
+            if key == "velocity" and value not in VELOCITY_MODES:
+                raise ValueError(
+                    f"{source}: velocity must be one of {', '.join(VELOCITY_MODES)}, got {value!r}"
+                )
         elif key in TABLES:
             kwargs[key] = _table(f"{source}: [{key}]", value, TABLES[key])
         else:
@@ -164,9 +169,21 @@ def resolve(settings: RobotSettings, dt: float) -> Hardware:
     s = settings
     smooth = bool(s.smooth_limit)
     if s.motor is not None:
+        missing = [k for k in MOTOR_FIELDS if k not in s.motor]
+        if missing:
+            warnings.warn(
+                f"motor: {', '.join(missing)} not given; using the example motor's values "
+                f"({', '.join(f'{k} = {getattr(DCMotor(), k):g}' for k in missing)})",
+                UserWarning,
+                stacklevel=2,
+            )
         motor = DCMotor.from_dict(s.motor, smooth=smooth)
         actuator = dataclasses.replace(motor, tau_max=s.torque_limit)
     else:
+        if smooth and s.torque_limit is None:
+            warnings.warn(
+                "--smooth-limit has no limit to smooth: give --torque-limit or a motor", UserWarning, 2
+            )
         actuator = TorqueSource(tau_max=s.torque_limit, smooth=smooth)
     timing = Timing()
     if s.control_rate is not None:

@@ -313,6 +313,8 @@ BAD_HARDWARE = [
     (["--control-rate", "1", "--T", "0.5"], "the first command would arrive after the run"),
     (["--friction", "viscous=-1"], "viscous must be non-negative"),
     (["--velocity-filter", "0.01"], "needs velocity = estimated"),
+    (["--control-rate", "1e9"], "is above 100000 Hz"),
+    (["--T", "1e6", "--dt", "1e-3"], "GiB, more than half"),
 ]
 
 
@@ -346,3 +348,13 @@ def test_bad_robot_and_motor_files(tmp_path, capsys):
         assert not out.exists()
     assert main(["sweep", "--motor", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "m")]) == 2
     assert "cannot read motor file" in capsys.readouterr().err
+
+
+def test_bench_runs_the_example_robot_at_a_step_that_divides_its_period(capsys):
+    from hoopjax.cli import main as cli_main
+
+    assert cli_main(["bench", "--robot", str(ROBOT), "--n", "16", "--steps", "4", "--repeats", "1"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["dt"] == pytest.approx(0.005) and result["hardware"]["control_rate_hz"] == pytest.approx(
+        200.0
+    )

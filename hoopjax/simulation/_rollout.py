@@ -249,6 +249,23 @@ def num_steps(T, dt) -> int:
     return n
 
 
+def _require_memory_for_record(n_steps: int, dtype, delay: int) -> None:
+    """A recorded trajectory keeps every sample: refuse one larger than half the machine's memory."""
+    import os
+
+    values_per_sample = 24 + delay  # the loop state, the signals and the delay line, with room
+    need = (n_steps + 1) * values_per_sample * jnp.dtype(dtype).itemsize
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return
+    if need > have / 2:
+        raise ValueError(
+            f"recording {n_steps} steps needs about {need / 2**30:.1f} GiB, more than half of this "
+            f"machine's {have / 2**30:.0f} GiB: shorten T or lengthen dt (a sweep keeps no trajectory)"
+        )
+
+
 def simulate(
     plant,
     controller=None,
@@ -296,6 +313,7 @@ def simulate(
     validate_system(system, dt=dt, n_steps=n_steps)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+    _require_memory_for_record(n_steps, dtype, system.timing.delay)
     system = cast_floats(system, dtype)
     x0 = as_state(x0, dtype)
     trajectory, _ = _rollout_jit(

@@ -63,8 +63,7 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
     electrical time constant); with ``n_steps``, that the first command arrives
     within the run.
     """
-    validate_plant(system.plant, name="plant")
-    if isinstance(system.controller, GeometricPID):
+    if isinstance(system.controller, GeometricPID):  # first: a bad model is named as written
         validate_plant(system.controller.nominal, name="controller nominal plant", warn=False)
         validate_gains(system.controller.gains)
     elif not all(hasattr(system.controller, m) for m in ("init", "evaluate")):
@@ -72,6 +71,7 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
             "controller must implement init(x0) and evaluate(state, y, ref), "
             f"got {type(system.controller).__name__}"
         )
+    validate_plant(system.plant, name="plant")
     if hasattr(system.controller, "validate"):
         system.controller.validate()
     beta = require_finite("beta", system.beta)
