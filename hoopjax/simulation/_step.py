@@ -50,12 +50,6 @@ def step(system: ClosedLoop, state: State, t, dt) -> State:
     return rk4_step(lambda y, s: vector_field(system, y, s), state, t, dt)[0]
 
 
-def _require_count(name: str, value, low: float = 0.0):
-    array = require_finite(name, value)
-    if array is not None and np.any(array <= low):
-        raise ValueError(f"{name} must be positive, got {describe(array)}")
-
-
 def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> None:
     """Boundary checks on concrete inputs: ValueError for impossible ones, warnings otherwise.
 
