@@ -2,18 +2,29 @@
 
 Each file is written to a unique temporary name in its own folder, flushed and
 fsynced, then renamed over the target (a rename within one file system is
-atomic on POSIX).
+atomic on POSIX). A result made of several files is committed as a whole by
+:class:`ResultFiles`.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import os
 import pathlib
+import shutil
 import tempfile
+import uuid
 
 import numpy as np
+
+
+def _permissions(directory: bool = False) -> int:
+    """What ``open``/``mkdir`` would give under the current umask (temporary names get 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return (0o777 if directory else 0o666) & ~mask
 
 
 def atomic_write_bytes(path, data: bytes) -> None:
@@ -21,9 +32,72 @@ def atomic_write_bytes(path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.chmod(tmp, _permissions())
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def read_npz(path) -> dict:
+    """Every array of the ``.npz`` file ``path``, read in full (no pickled objects).
+
+    Raises ``ValueError`` whose message is a short reason (empty, a directory, not an npz
+    archive, truncated, an unreadable array), for the caller to prefix with what the file is.
+    """
+    import zipfile
+
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise ValueError("it is a directory")
+    if not path.exists():
+        raise ValueError("no such file")
+    if path.stat().st_size == 0:
+        raise ValueError("the file is empty")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise ValueError("a single array, not an npz archive")
+            return {name: np.asarray(data[name]) for name in data.files}
+    except zipfile.BadZipFile:
+        raise ValueError("not an npz archive, or truncated") from None
+    except (OSError, EOFError, KeyError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ValueError(f"unreadable: {reason}") from None
+    except ValueError as err:
+        reason = "not an npz archive" if "pickle" in str(err) else str(err).splitlines()[0]
+        raise ValueError(reason) from None
+
+
+def rounded(value, digits: int = 6):
+    """``value`` (nested dicts and lists) with every float rounded to ``digits`` significant
+    digits, so that JSON shows 30.0, not float32's 30.000001907."""
+    if isinstance(value, dict):
+        return {k: rounded(v, digits) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [rounded(v, digits) for v in value]
+    if isinstance(value, float) and value == value and abs(value) != float("inf"):
+        return float(f"{value:.{digits}g}")
+    return value
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path`` (same suffix) for a writer that needs a file
+    name; on success it is fsynced and renamed over ``path``, on failure removed."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        os.chmod(tmp, _permissions())
+        yield pathlib.Path(tmp)
+        with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
@@ -45,3 +119,167 @@ def atomic_savefig(fig, path, **kwargs) -> None:
     buffer = io.BytesIO()
     fig.savefig(buffer, format=path.suffix.lstrip(".") or "png", **kwargs)
     atomic_write_bytes(path, buffer.getvalue())
+
+
+#: The hidden folder that holds the committed versions of a multi-file result.
+RESULTS_DIR = ".hoopjax-results"
+_CURRENT = "current"
+
+
+class ResultFiles:
+    """Files that appear in ``directory`` together, or not at all.
+
+    ``with ResultFiles(out) as files: files.write_bytes("summary.json", ...); files.savez(...)``
+    writes every file into a fresh folder ``out/.hoopjax-results/run-XXXX`` and, when the
+    block ends without an exception, commits them with one atomic rename: the link
+    ``out/.hoopjax-results/current`` is switched to the new folder. Each public name
+    ``out/NAME`` is a symbolic link to ``.hoopjax-results/current/NAME``, so a reader, and a
+    kill at any instant, sees either the previous complete result or the new one, never a
+    mix. Names of the previous result that the new one lacks disappear with the switch.
+    An exception discards the new files and keeps the previous result. Where symbolic links
+    are not available, each file is replaced atomically on its own.
+    """
+
+    def __init__(self, directory):
+        self.directory = pathlib.Path(directory)
+        self.names: list[str] = []
+        self._root = self.directory / RESULTS_DIR
+        self._stage: pathlib.Path | None = None
+
+    def __enter__(self) -> ResultFiles:
+        self._root.mkdir(parents=True, exist_ok=True)
+        self._stage = pathlib.Path(tempfile.mkdtemp(prefix="run-", dir=self._root))
+        os.chmod(self._stage, _permissions(directory=True))
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is not None:
+            shutil.rmtree(self._stage, ignore_errors=True)
+            return
+        try:
+            self._commit()
+        except BaseException:
+            if os.path.realpath(self._root / _CURRENT) != os.path.realpath(self._stage):
+                shutil.rmtree(self._stage, ignore_errors=True)
+            raise
+
+    def write_bytes(self, name: str, data: bytes) -> None:
+        with open(self._claim(name), "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+
+    def savez(self, name: str, **arrays) -> None:
+        buffer = io.BytesIO()
+        np.savez(buffer, **arrays)
+        self.write_bytes(name, buffer.getvalue())
+
+    def savefig(self, fig, name: str, **kwargs) -> None:
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=pathlib.Path(name).suffix.lstrip(".") or "png", **kwargs)
+        self.write_bytes(name, buffer.getvalue())
+
+    def path(self, name: str) -> pathlib.Path:
+        """Where to write ``name`` for a writer that needs a file name (fsynced at the commit)."""
+        return self._claim(name)
+
+    def _claim(self, name: str) -> pathlib.Path:
+        if self._stage is None:
+            raise RuntimeError("ResultFiles writes only inside its `with` block")
+        if pathlib.Path(name).name != name or name in (RESULTS_DIR, "", ".", ".."):
+            raise ValueError(f"a result file needs a plain file name, got {name!r}")
+        if name in self.names:
+            raise ValueError(f"{name!r} is written twice in one result")
+        self.names.append(name)
+        return self._stage / name
+
+    def _link_target(self, name: str) -> str:
+        return f"{RESULTS_DIR}/{_CURRENT}/{name}"
+
+    def _is_linked(self, name: str) -> bool:
+        path = self.directory / name
+        return path.is_symlink() and os.readlink(path) == self._link_target(name)
+
+    def _commit(self) -> None:
+        for name in self.names:
+            if not (self._stage / name).is_file():
+                raise ValueError(f"result file {name!r} was never written")
+            with open(self._stage / name, "rb+") as f:
+                os.fsync(f.fileno())
+        _fsync_dir(self._stage)
+        current = self._root / _CURRENT
+        previous = sorted(os.listdir(current)) if current.is_dir() else []
+        for name in self.names:
+            if (self.directory / name).is_dir() and not (self.directory / name).is_symlink():
+                raise ValueError(f"cannot write {self.directory / name}: it is a directory")
+        try:
+            stray = [n for n in self.names if os.path.lexists(self.directory / n) and not self._is_linked(n)]
+            if stray:
+                # Files from elsewhere (an older version) stand where links go: first make them
+                # part of a committed snapshot, then turn them into links one at a time; every
+                # name resolves to the same bytes throughout.
+                snapshot = pathlib.Path(tempfile.mkdtemp(prefix="run-", dir=self._root))
+                for name in previous:
+                    os.link(current / name, snapshot / name)
+                for name in stray:
+                    if (self.directory / name).is_file() and not (snapshot / name).exists():
+                        os.link(self.directory / name, snapshot / name)
+                _fsync_dir(snapshot)
+                self._switch(snapshot)
+                previous = sorted(os.listdir(snapshot))
+            for name in self.names:
+                if not self._is_linked(name):
+                    _replace_with_symlink(self.directory / name, self._link_target(name))
+        except (NotImplementedError, OSError) as err:
+            if not isinstance(err, NotImplementedError) and getattr(err, "errno", None) not in _NO_LINKS:
+                raise
+            for name in self.names:  # no symbolic or hard links here: one file at a time
+                os.replace(self._stage / name, self.directory / name)
+            shutil.rmtree(self._stage, ignore_errors=True)
+            return
+        _fsync_dir(self.directory)
+        self._switch(self._stage)  # the commit
+        for name in previous:
+            if name not in self.names and self._is_linked(name):
+                os.unlink(self.directory / name)
+        for entry in os.listdir(self._root):
+            if entry != _CURRENT and entry != self._stage.name:
+                path = self._root / entry
+                if path.is_symlink() or not path.is_dir():
+                    os.unlink(path)
+                else:
+                    shutil.rmtree(path, ignore_errors=True)
+
+    def _switch(self, target: pathlib.Path) -> None:
+        tmp = self._root / f".{_CURRENT}-{uuid.uuid4().hex}"
+        os.symlink(target.name, tmp)
+        os.replace(tmp, self._root / _CURRENT)
+        _fsync_dir(self._root)
+
+
+_NO_LINKS = {errno.EPERM, errno.EOPNOTSUPP, errno.ENOSYS, errno.EXDEV, errno.EMLINK}
+
+
+def _replace_with_symlink(path: pathlib.Path, target: str) -> None:
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.link"
+    os.symlink(target, tmp)
+    try:
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _fsync_dir(path) -> None:
+    """Make a folder's new entries durable (a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -19,6 +19,19 @@ def pytree_dataclass(cls):
     return jax.tree_util.register_dataclass(cls)
 
 
+def integers_as_floats(obj) -> None:
+    """In ``__post_init__``: turn integer leaves (``Gains(16, 7, 4)``) into floats, so that the
+    object can be differentiated; floats, arrays of floats and tracers pass unchanged."""
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if isinstance(value, (bool, np.bool_)) or field.metadata.get("static"):
+            continue
+        if isinstance(value, (int, np.integer)):
+            object.__setattr__(obj, field.name, float(value))
+        elif isinstance(value, (np.ndarray, jax.Array)) and jnp.issubdtype(value.dtype, jnp.integer):
+            object.__setattr__(obj, field.name, jnp.asarray(value, jnp.result_type(float)))
+
+
 def static_field(default=dataclasses.MISSING):
     """A dataclass field that is static under jit (hashable metadata)."""
     return dataclasses.field(default=default, metadata={"static": True})
@@ -62,3 +75,58 @@ def resolve_dtype(dtype=None):
 def stack(trees):
     """Stack a sequence of same-structure pytrees into one batched pytree (leading axis)."""
     return jax.tree_util.tree_map(lambda *leaves: jnp.stack([jnp.asarray(x) for x in leaves]), *trees)
+
+
+def batch(tree, values: dict):
+    """``tree`` (a closed loop, plant, controller, any pytree of dataclasses and NamedTuples)
+    batched along a new leading axis: the leaves named in ``values`` take the given arrays,
+    every other leaf is repeated, so ``jax.vmap(f)(batch(...))`` needs no ``in_axes`` tree.
+
+    ``values`` maps dotted attribute paths to arrays of equal length N, e.g.
+    ``batch(system, {"beta": betas, "plant.m_h": masses, "controller.gains.kp": kps})``.
+    """
+    import jax.numpy as jnp
+
+    if not values:
+        raise ValueError("batch needs at least one path: {'beta': betas, 'plant.m_h': masses, ...}")
+    arrays = {path: jnp.asarray(v) for path, v in values.items()}
+    sizes = {path: (a.shape[0] if a.ndim else None) for path, a in arrays.items()}
+    if any(n is None for n in sizes.values()) or len(set(sizes.values())) != 1:
+        raise ValueError(f"every batched value needs the same leading length, got {sizes}")
+    n = next(iter(sizes.values()))
+    for path in arrays:
+        _get(tree, path)  # an unknown path is an error before any work
+    repeated = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), tree)
+    for path, array in arrays.items():
+        old = _get(tree, path)
+        if not jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(old)):
+            raise ValueError(f"{path} is not a leaf (it holds {type(old).__name__}); name one of its fields")
+        if array.shape[1:] != jnp.shape(old):
+            raise ValueError(f"{path}: each value must have shape {jnp.shape(old)}, got {array.shape[1:]}")
+        repeated = _set(repeated, path.split("."), array)
+    return repeated
+
+
+def _get(tree, path: str):
+    node = tree
+    for i, name in enumerate(path.split(".")):
+        if not hasattr(node, name) or name.startswith("_"):
+            fields = _field_names(node)
+            where = ".".join(path.split(".")[:i]) or type(tree).__name__
+            raise ValueError(f"{path}: {where} has no field {name!r}; it has {', '.join(fields) or 'none'}")
+        node = getattr(node, name)
+    return node
+
+
+def _field_names(node) -> list[str]:
+    if dataclasses.is_dataclass(node):
+        return [f.name for f in dataclasses.fields(node) if not f.metadata.get("static")]
+    return list(getattr(node, "_fields", ()))
+
+
+def _set(node, names: list[str], value):
+    head, *rest = names
+    new = value if not rest else _set(getattr(node, head), rest, value)
+    if dataclasses.is_dataclass(node):
+        return dataclasses.replace(node, **{head: new})
+    return node._replace(**{head: new})

@@ -58,7 +58,8 @@ def run_benchmark(
 ) -> dict:
     """Time the standard workload (float32 unless ``dtype`` says otherwise); returns a JSON-ready dict.
 
-    ``progress``: a callable given a one-line description of each phase.
+    ``progress``: a callable given a one-line description of each of its ``repeats + 2`` phases
+    (compile, warm-up, timed runs).
     """
     if n < 1 or steps < 1 or repeats < 1:
         raise ValueError("n, steps and repeats must be positive")
@@ -81,12 +82,13 @@ def run_benchmark(
     say = progress or (lambda message: None)
     indices = np.minimum(np.arange(n_pad), n - 1).astype(np.int32)
     x = jax.device_put(indices, NamedSharding(mesh, PartitionSpec(AXIS)))
-    say("compiling the benchmark program (about 5-20 s)")
+    say(f"compiling the benchmark program for {n_pad} rollouts x {steps} steps (5-30 s)")
     t0 = time.perf_counter()
     compiled = compile_chunk_runner(
         standard_distribution(), inputs, n_steps=steps, criteria=criteria, devices=devices, chunk=n_pad
     )
     compile_time = time.perf_counter() - t0
+    say("warm-up run")
     jax.block_until_ready(compiled(x, inputs))  # warm-up: first-touch allocations
     times = []
     for i in range(repeats):

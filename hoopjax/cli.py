@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import pathlib
+import re
 import sys
 import warnings
 
@@ -173,6 +175,7 @@ def hardware_settings(args):
         noise=parse_pairs(args.noise, "--noise", robot.TABLES["noise"]) or None,
         friction=parse_pairs(args.friction, "--friction", robot.TABLES["friction"]) or None,
         motor=robot.load_motor(args.motor) if args.motor else None,
+        motor_file=str(pathlib.Path(args.motor).resolve()) if args.motor else None,
     )
     if args.delay is not None and args.delay < 0:
         raise UsageError(f"--delay must be a non-negative whole number of periods, got {args.delay}")
@@ -186,9 +189,12 @@ def hardware_settings(args):
             f"have to be below {1 / MAX_CONTROL_RATE:g} s (give the rate in Hz)"
         )
     if args.encoder_counts is not None and not (
-        math.isfinite(args.encoder_counts) and args.encoder_counts >= 1
+        math.isfinite(args.encoder_counts) and args.encoder_counts >= 1 and args.encoder_counts % 1 == 0
     ):
-        raise UsageError(f"--encoder-counts must be at least 1 per revolution, got {args.encoder_counts:g}")
+        raise UsageError(
+            f"--encoder-counts must be a whole number of counts per revolution (at least 1), "
+            f"got {args.encoder_counts:g}"
+        )
     if args.velocity_filter is not None and not (
         math.isfinite(args.velocity_filter) and args.velocity_filter >= 0
     ):
@@ -221,7 +227,8 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta-deg", type=float, default=20.0, help="incline angle in degrees (default 20)")
     p.add_argument(
         "--plant", default=None, metavar="NAME=VALUE,...",
-        help="true-plant parameters (true values, SI units): m_h=..,I_h=..,r=..,m_a=..,I_a=..,l=..,g=..",
+        help="true-plant parameters in SI units: m_h=KG,I_h=KG*M^2,r=M,m_a=KG,I_a=KG*M^2,l=M,g=M/S^2 "
+        "(default: the nominal model, masses and inertias x --plant-scale)",
     )  # fmt: skip
     p.add_argument(
         "--plant-scale", type=float, default=1.5,
@@ -244,7 +251,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="simulate one closed-loop scenario and save it as .npz")
     p.add_argument(
-        "--scenario", choices=("fixed_point", "linear_velocity", "sinusoidal"), default="fixed_point"
+        "--scenario",
+        choices=("fixed_point", "linear_velocity", "sinusoidal"),
+        default="fixed_point",
+        help="the reference: a set point, a ramp or a sinusoid (default fixed_point)",
     )
     _add_scenario_options(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
@@ -257,13 +267,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="the paper's three scenarios: figures and summary.json")
     _add_scenario_options(p)
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-animation", action="store_true", help="skip the GIF of each scenario (10 s each)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--out", required=True, help="output directory (figures, GIFs, summary.json, config.json)")
     p.set_defaults(run=cmd_reproduce)
+
+    p = sub.add_parser("animate", help="animate a run saved by simulate (GIF)")
+    p.add_argument("run_file", metavar="RUN.npz", help="a file written by hoopjax simulate")
+    p.add_argument("--out", required=True, help="output .gif file")
+    p.add_argument("--fps", type=int, default=10, help="frames per second (default 10; long runs sped up)")
+    p.set_defaults(run=cmd_animate)
 
     p = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over the parameter/incline box")
     p.add_argument("--gains", default="16,7,4", help="kp,kd,ki (default 16,7,4)")
     p.add_argument("--n", type=int, default=4096, help="number of rollouts (default 4096)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the plant draws and sensor noise (default 0)")
     p.add_argument("--spread", type=float, default=0.5, help="m_h, I_h, m_a, I_a x U[1-s, 1+s] (default 0.5)")
     p.add_argument("--beta-deg", type=float, default=20.0, help="beta ~ U[-B, B] degrees (default 20)")
     p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
@@ -284,10 +302,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_sweep)
 
     p = sub.add_parser("bench", help="time the standard 10,000-rollout workload")
-    p.add_argument("--n", type=int, default=10_000)
-    p.add_argument("--steps", type=int, default=4_000)
-    p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--json", default=None, help="also write the result to this file")
+    p.add_argument("--n", type=int, default=10_000, help="rollouts (default 10000)")
+    p.add_argument("--steps", type=int, default=4_000, help="RK4 steps per rollout (default 4000)")
+    p.add_argument("--repeats", type=int, default=3, help="timed runs; the best is reported (default 3)")
+    p.add_argument("--json", default=None, help="also write the result to this file (default: none)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--compare", action="store_true",
         help="time the ideal loop and the hardware flags' loop (default: the realistic preset) in one run",
@@ -301,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="check gains against the paper's conditions (kICond), (kpCond); exit 0 if they hold, 1 if not",
     )
     p.add_argument("--gains", required=True, help="kp,kd,ki")
-    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum")
+    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum", help="(default pendulum)")
     p.add_argument("--delta", type=float, default=None, help="override delta (default 1 - I_min/I_max)")
     p.add_argument("--mu", type=float, default=None, help="override mu (default from the Corollary)")
     p.add_argument("--kappa", type=float, default=None, help="override kappa (default 1.5/mu)")
@@ -338,35 +357,134 @@ def _register_plugins(sub) -> None:
 
 
 def _add_device_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
+    g = p.add_argument_group("devices and processes")
+    g.add_argument(
         "--cpu-devices",
         type=int,
         default=None,
-        help="on CPU, split the host into this many JAX devices (default: one per core)",
+        help=f"on CPU, split the host into this many JAX devices, at most {MAX_CPU_DEVICES} "
+        "(default: one per core)",
     )
-    p.add_argument("--coordinator", default=None, help="host:port of process 0, for a multi-process run")
-    p.add_argument("--num-processes", type=int, default=1)
-    p.add_argument("--process-id", type=int, default=0)
+    g.add_argument(
+        "--coordinator", default=None, metavar="HOST:PORT",
+        help="address of process 0, for a multi-process run (default: one process)",
+    )  # fmt: skip
+    g.add_argument("--num-processes", type=int, default=1, help="processes in the run (default 1)")
+    g.add_argument("--process-id", type=int, default=0, help="this process's rank, 0 to N-1 (default 0)")
+    g.add_argument(
+        "--peer-timeout", type=float, default=DEFAULT_PEER_TIMEOUT, metavar="S",
+        help=f"how long to wait for the other processes to join, or for a lost one, s "
+        f"(default {DEFAULT_PEER_TIMEOUT})",
+    )  # fmt: skip
+
+
+#: More CPU devices than this only slows XLA down (each is a thread pool and a program copy).
+MAX_CPU_DEVICES = 256
 
 
 def configure_devices(args) -> None:
     """Before JAX starts: one CPU device per core (XLA otherwise runs one), and jax.distributed."""
     import os
 
+    from hoopjax._devices import use_cpu_cores
+
     count = args.cpu_devices if args.cpu_devices is not None else (os.cpu_count() or 1)
-    if count < 1:
-        raise UsageError(f"--cpu-devices must be at least 1, got {count}")
+    if not 1 <= count <= MAX_CPU_DEVICES:
+        raise UsageError(f"--cpu-devices must be between 1 and {MAX_CPU_DEVICES}, got {count}")
     flags = os.environ.get("XLA_FLAGS", "")
     if "xla_force_host_platform_device_count" in flags and args.cpu_devices is not None:
         _warn(f"XLA_FLAGS sets the CPU device count ({flags.strip()!r}); --cpu-devices {count} is ignored")
-    if not _backends_started() and "xla_force_host_platform_device_count" not in flags:
-        os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
-    if args.coordinator is not None or args.num_processes != 1:
+    elif "xla_force_host_platform_device_count" not in flags:
+        with warnings.catch_warnings():  # in-process callers (tests) may have started JAX already
+            warnings.simplefilter("ignore")
+            use_cpu_cores(count)
+    if distributed_options(args):
         from hoopjax.sweeps import initialize_distributed
 
-        if args.coordinator is None:
+        initialize_distributed(
+            args.coordinator, args.num_processes, args.process_id, timeout=args.peer_timeout
+        )
+
+
+#: Seconds a process of a multi-process run waits for the others to join, or for a lost one.
+DEFAULT_PEER_TIMEOUT = 60
+SUPERVISED = "HOOPJAX_SUPERVISED"
+
+
+def distributed_options(args) -> bool:
+    """Check the multi-process flags before anything starts; True when the run is multi-process."""
+    if not hasattr(args, "coordinator"):
+        return False
+    if not 1 <= args.num_processes <= 65536:
+        raise UsageError(f"--num-processes must be between 1 and 65536, got {args.num_processes}")
+    if not 0 <= args.process_id < args.num_processes:
+        raise UsageError(f"--process-id must be in [0, {args.num_processes}) for --num-processes "
+                         f"{args.num_processes}, got {args.process_id}")  # fmt: skip
+    if not (math.isfinite(args.peer_timeout) and 1 <= args.peer_timeout <= 3600):
+        raise UsageError(f"--peer-timeout must be between 1 and 3600 s, got {args.peer_timeout:g}")
+    if args.coordinator is None:
+        if args.num_processes != 1:
             raise UsageError("--num-processes > 1 needs --coordinator host:port")
-        initialize_distributed(args.coordinator, args.num_processes, args.process_id)
+        return False
+    host, sep, port = args.coordinator.rpartition(":")
+    if not sep or not host.strip("[]") or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise UsageError(f"--coordinator must be host:port with a port in 1-65535, got {args.coordinator!r}")
+    return True
+
+
+#: Lines of a fatal error inside XLA's distributed runtime (glog), kept from the user's terminal.
+_FATAL = re.compile(
+    rb"^(F\d{4} \d\d:\d\d:\d\d|\*\*\* Check failure|E\d{4} [\d:. ]+ +\d+ coordination_service)"
+)
+
+
+def _supervise(argv: list[str], args) -> int:
+    """Run a multi-process command in a child process and turn a lost or missing peer into one line.
+
+    XLA's coordination service aborts the whole process (SIGABRT, a C++ stack trace) when a
+    peer does not join within the timeout or stops sending heartbeats; only a parent can
+    report that cleanly.
+    """
+    import os
+    import subprocess
+
+    env = dict(os.environ, **{SUPERVISED: "1"})
+    child = subprocess.Popen([sys.executable, "-m", "hoopjax", *argv], env=env, stderr=subprocess.PIPE)
+    fatal = []
+    pending = b""
+    try:
+        while True:
+            chunk = child.stderr.read1(65536) if hasattr(child.stderr, "read1") else child.stderr.read(1)
+            if not chunk:
+                break
+            pending += chunk
+            *lines, pending = re.split(rb"(?<=[\r\n])", pending)
+            for line in lines:
+                if fatal or _FATAL.match(line):
+                    fatal.append(line)
+                else:
+                    sys.stderr.buffer.write(line)
+            sys.stderr.flush()
+        code = child.wait()
+    except KeyboardInterrupt:
+        child.wait()
+        print(f"hoopjax {args.command}: interrupted", file=sys.stderr)
+        return 130
+    if pending and not fatal:
+        sys.stderr.buffer.write(pending)
+    text = b"".join(fatal).decode(errors="replace")
+    if code == 0 or not (code < 0 or code == 134) or not text:
+        if text:
+            sys.stderr.write(text)
+        return code
+    timeout = f"{args.peer_timeout:g} s (--peer-timeout)"
+    if "RegisterTask" in text or "Barrier" in text or "connect" in text.lower():
+        reason = (f"not every one of the {args.num_processes} processes joined {args.coordinator} within "
+                  f"{timeout}; start them all with the same --coordinator and --num-processes")  # fmt: skip
+    else:
+        reason = f"a process of the run stopped answering for {timeout}; the run was abandoned"
+    print(f"hoopjax {args.command}: error: {reason}", file=sys.stderr)
+    return 1
 
 
 def _scenario_kwargs(args) -> dict:
@@ -481,8 +599,19 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_animate(args) -> int:
+    out = output_file(args.out, "--out", suffix=".gif")
+    if not 1 <= args.fps <= 60:
+        raise UsageError(f"--fps must be between 1 and 60, got {args.fps}")
+    from hoopjax.animation import load_run, save_gif
+
+    arrays, config = load_run(args.run_file)
+    frames = save_gif(arrays, config, out, fps=args.fps)
+    print(f"wrote {out} ({frames} frames at {args.fps} per second)")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
-    import json
 
     from hoopjax import __version__, robot
     from hoopjax.reproduce import reproduce
@@ -492,7 +621,6 @@ def cmd_reproduce(args) -> int:
     dtype = _dtype(args)
     kwargs, settings = _scenario_kwargs(args)
     scenarios = {name: paper_scenario(name, **kwargs) for name in SCENARIOS}
-    summary = reproduce(args.out, scenarios=scenarios, dtype=dtype)
     first = next(iter(scenarios.values()))
     config = {
         "command": "reproduce",
@@ -501,20 +629,17 @@ def cmd_reproduce(args) -> int:
         "dtype": "float64" if args.x64 else "float32",
         "hoopjax_version": __version__,
     }
-    _atomic_write(pathlib.Path(args.out) / "config.json", (json.dumps(config, indent=2) + "\n").encode())
-    print(json.dumps(summary, indent=2))
-    print(f"wrote figures, summary.json and config.json to {args.out}")
+    summary = reproduce(args.out, scenarios=scenarios, dtype=dtype, config=config,
+                        animate=not args.no_animation, progress=not args.no_progress)  # fmt: skip
+    for name in SCENARIOS:
+        row = summary[name]
+        settle = row["settling_time_2pct"]
+        print(f"{name:16s} ISE {row['ise']:.4g} m^2 s, RMS error {row['rms_error']:.4g} m, settling time "
+              + (f"{settle:.4g} s" if settle is not None else "never")
+              + f", max |tau| {row['max_abs_tau']:.4g} N m, status: {row['status_message']}")  # fmt: skip
+    print(f"wrote figures (PNG, PDF), {'animations, ' if not args.no_animation else ''}summary.json "
+          f"and config.json to {args.out}")  # fmt: skip
     return 0
-
-
-def _backends_started() -> bool:
-    """True once JAX has created its backends (XLA_FLAGS is read then, not at import)."""
-    try:
-        from jax._src import xla_bridge
-
-        return bool(xla_bridge.backends_are_initialized())
-    except (ImportError, AttributeError):
-        return "jax" in sys.modules
 
 
 def cmd_sweep(args) -> int:
@@ -523,8 +648,8 @@ def cmd_sweep(args) -> int:
     configure_devices(args)
     import jax
 
-    from hoopjax._io import atomic_savez
-    from hoopjax.sweeps import box, sweep
+    from hoopjax._io import ResultFiles, rounded
+    from hoopjax.sweeps import Criteria, box, sweep
 
     if not 1 <= args.n < 2**31:
         raise UsageError(f"--n must be a positive integer below 2^31, got {args.n}")
@@ -533,6 +658,10 @@ def cmd_sweep(args) -> int:
     if not 0 <= args.seed < 2**63:
         raise UsageError(f"--seed must be non-negative and below 2^63, got {args.seed}")
     out = output_dir(args.out)
+    window = Criteria().tail_window
+    if math.isfinite(args.T) and 0 < args.T < 4 * window:
+        _warn(f"--T {args.T:g} s is short: success needs |o_e| <= {Criteria().tolerance:g} m over the final "
+              f"{window:g} s, and the paper's loop settles in about 23 s")  # fmt: skip
     settings, hardware, dt = resolve_hardware(args, 0.0025)
     dtype = _dtype(args)
     nominal = _nominal(settings)
@@ -571,10 +700,18 @@ def cmd_sweep(args) -> int:
         hardware=robot.describe(settings, hardware, dt),
         hoopjax_version=__version__,
     )
-    out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
-    atomic_savez(out / "results.npz", **result.metrics, **result.samples)
-    print(json.dumps(summary, indent=2))
+    summary = rounded(summary)
+    with ResultFiles(out) as files:  # committed together: a kill leaves the old pair or the new one
+        files.write_bytes("summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+        files.savez("results.npz", **result.metrics, **result.samples)
+    n = summary["n"]
+    se = lambda p: math.sqrt(max(p * (1 - p), 0.0) / n)  # noqa: E731  binomial standard error
+    success, diverged = summary["success_rate"], summary["diverged_rate"]
+    print(f"{n} rollouts: success {success:.3f} ± {se(success):.3f}, "
+          f"diverged {diverged:.3f} ± {se(diverged):.3f}, mean capped ISE {summary['mean_capped_ise']:.4g} "
+          f"m^2 s, median ISE {summary['median_ise']} m^2 s, p95 peak torque {summary['max_abs_tau_p95']} "
+          f"N m ({summary['wall_time_s']:.3g} s)")  # fmt: skip
+    print(f"success: {summary['success_definition']}")
     print(f"wrote {out / 'summary.json'} and {out / 'results.npz'}")
     return 0
 
@@ -596,10 +733,25 @@ def cmd_bench(args) -> int:
     # The standard 0.01 s step, or the largest below it that divides the control period.
     dt = BENCH_DT if settings.control_rate is None else step_for_rate(settings.control_rate, BENCH_DT)
     hardware = robot.resolve(settings, dt)
-    if args.compare:
-        result = run_comparison(hardware, n=args.n, steps=args.steps, repeats=args.repeats, dt=dt)
-    else:
-        result = run_benchmark(n=args.n, steps=args.steps, repeats=args.repeats, hardware=hardware, dt=dt)
+    for name in ("n", "steps", "repeats"):
+        if not 1 <= getattr(args, name) < 2**31:
+            raise UsageError(f"--{name} must be a positive integer below 2^31, got {getattr(args, name)}")
+    from tqdm.auto import tqdm
+
+    phases = (args.repeats + 2) * (2 if args.compare else 1)
+    with tqdm(total=phases, desc="bench", disable=args.no_progress, leave=False, unit="phase") as bar:
+
+        def progress(message):
+            bar.set_postfix_str(message)
+            if message.startswith("compiling"):
+                bar.write(f"bench: {message}", file=sys.stderr)
+            bar.update(1)
+
+        options = dict(n=args.n, steps=args.steps, repeats=args.repeats, dt=dt, progress=progress)
+        if args.compare:
+            result = run_comparison(hardware, **options)
+        else:
+            result = run_benchmark(hardware=hardware, **options)
     result["hardware"] = robot.describe(settings, hardware, dt)
     text = json.dumps(result, indent=2)
     print(text)
@@ -694,6 +846,8 @@ def main(argv=None) -> int:
     try:
         args = parser.parse_args(argv)
         command = f"hoopjax {args.command}"
+        if distributed_options(args) and os.environ.get(SUPERVISED) != "1":
+            return _supervise(list(sys.argv[1:] if argv is None else argv), args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             with contextlib.suppress(BrokenPipeError):

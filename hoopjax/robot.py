@@ -50,7 +50,7 @@ SCALAR_KEYS = {
     "smooth-limit": bool,
     "control-rate": float,
     "delay": int,
-    "encoder-counts": float,
+    "encoder-counts": int,
     "velocity": str,
     "velocity-filter": float,
 }
@@ -78,6 +78,8 @@ class RobotSettings:
     noise: dict | None = None
     friction: dict | None = None
     motor: dict | None = None
+    robot_file: str | None = None  #: where the settings came from (recorded in every output)
+    motor_file: str | None = None
 
     def merged(self, override: RobotSettings) -> RobotSettings:
         """These settings with every field that ``override`` gives replaced."""
@@ -152,7 +154,11 @@ def settings_from_dict(data: dict, source: str) -> RobotSettings:
 
 def load_robot(path) -> RobotSettings:
     """The settings of a robot TOML file."""
-    return settings_from_dict(_read_toml(path, "robot file"), f"robot file {str(path)!r}")
+    data = _read_toml(path, "robot file")
+    if not data:
+        warnings.warn(f"robot file {str(path)!r} gives no settings: the ideal loop is used", UserWarning, 2)
+    settings = settings_from_dict(data, f"robot file {str(path)!r}")
+    return dataclasses.replace(settings, robot_file=str(pathlib.Path(path).resolve()))
 
 
 def load_motor(path) -> dict:
@@ -246,4 +252,6 @@ def describe(settings: RobotSettings, hardware: Hardware, dt: float) -> dict:
         "friction": None if hardware.friction is None else {k: float(v) for k, v in
                                                              dataclasses.asdict(hardware.friction).items()},
         "nominal_overrides": dict(settings.plant or {}),
+        "robot_file": settings.robot_file,
+        "motor_file": settings.motor_file,
     }  # fmt: skip

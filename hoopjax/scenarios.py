@@ -20,6 +20,9 @@ from hoopjax.model import PARAM_FIELDS, preset
 from hoopjax.simulation import (
     DEFAULT_OMEGA_A_LIMIT,
     PAPER_INITIAL_STATE,
+    SETTLE_FLOOR,
+    SETTLE_FRACTION,
+    STATUS_NAMES,
     ClosedLoop,
     Hardware,
     State,
@@ -115,20 +118,30 @@ def omega_error(system: ClosedLoop, trajectory: Trajectory):
     return trajectory.states.omega + o_ref_dot / system.controller.nominal.r
 
 
-def summarize(trajectory: Trajectory, T: float) -> dict:
-    """The figures of merit written to summary.json (plain floats; None if never settled)."""
+def summarize(trajectory: Trajectory, T: float, fixed_point: bool = True) -> dict:
+    """The figures of merit written to summary.json (plain floats; None if never settled).
+
+    The peak (overshoot) means something only for a set point: it is left out for a moving
+    reference (``fixed_point=False``). The settling band is that of :func:`rollout`,
+    ``max(2 % of |o_e(0)|, 1 mm)``.
+    """
     m = jax.tree_util.tree_map(np.asarray, trajectory.metrics)
     settling = float(m.settling_time)
-    return {
-        "peak_position": float(m.peak_position),
-        "peak_time": float(m.peak_time),
-        "settling_time_2pct": settling if math.isfinite(settling) else None,
-        "final_abs_error": float(m.final_abs_error),
+    initial_error = abs(float(trajectory.states.o[0]) - float(trajectory.o_ref[0]))
+    row = {
+        "ise": float(m.ise),
         "rms_error": float(np.sqrt(m.ise / T)),
+        "settling_time_2pct": settling if math.isfinite(settling) else None,
+        "settling_band": max(SETTLE_FRACTION * initial_error, SETTLE_FLOOR),
+        "final_abs_error": float(m.final_abs_error),
         "max_abs_omega_a": float(m.max_abs_omega_a),
         "max_abs_tau": float(m.max_abs_tau),
         "status": int(m.status),
+        "status_message": STATUS_NAMES[int(m.status)],
     }
+    if fixed_point:
+        row.update(peak_position=float(m.peak_position), peak_time=float(m.peak_time))
+    return row
 
 
 def to_npz_dict(trajectory: Trajectory) -> dict:

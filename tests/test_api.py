@@ -1,6 +1,10 @@
 """The public API: jit, vmap, grad, no recompilation, dtypes, failure isolation."""
 
 import math
+import os
+import re
+import subprocess
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -73,6 +77,50 @@ def test_vmap_equals_python_loop():
         single = run_metrics(system(scale=s, beta_deg=np.degrees(b)), 0.01, 100.0)
         for name, value in single.arrays().items():
             np.testing.assert_allclose(getattr(batched, name)[i], value, rtol=1e-12, err_msg=name)
+    # The same batch named by its leaves: no stacking by hand, no in_axes tree for the loop.
+    nominal = hj.pendulum()
+    named = {
+        "beta": betas,
+        **{f"plant.{k}": getattr(nominal, k) * scales for k in ("m_h", "I_h", "m_a", "I_a")},
+    }
+    by_name = jax.vmap(run_metrics, in_axes=(0, None, None))(hj.utils.batch(system(), named), 0.01, 100.0)
+    for name, value in batched.arrays().items():
+        np.testing.assert_array_equal(getattr(by_name, name), value, err_msg=name)
+    for bad, message in (
+        ({"plant.mass": betas}, "plant.mass: plant has no field 'mass'; it has m_h, I_h"),
+        ({"plant": betas}, "plant is not a leaf"),
+        ({"beta": betas, "plant.m_h": betas[:2]}, "the same leading length"),
+        ({}, "at least one path"),
+    ):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            hj.utils.batch(system(), bad)
+
+
+def test_integer_gains_and_parameters_can_be_differentiated():
+    nominal = hj.PlantParams(m_h=1, m_a=3)  # integers, as a user may type them
+
+    def speed(gains, plant):
+        return hj.make_step(plant, hj.Controller(gains, nominal), hj.fixed_point(), 0.0, 1e-2)(X0, 0.0).omega
+
+    d_gains, d_plant = jax.grad(speed, argnums=(0, 1))(hj.Gains(16, 7, 4), nominal)
+    floats = hj.Gains(16.0, 7.0, 4.0), hj.PlantParams(m_h=1.0, m_a=3.0)
+    want_gains, want_plant = jax.grad(speed, argnums=(0, 1))(*floats)
+    assert float(d_gains.kp) == float(want_gains.kp) != 0.0 and float(d_plant.m_a) == float(want_plant.m_a)
+    assert (
+        isinstance(hj.Gains(16, 7, 4).kp, float) and hj.Gains(True, 7, 4).kp is True
+    )  # bool is not an integer gain
+
+
+def test_use_cpu_cores_splits_the_cpu_before_jax_starts():
+    script = (
+        "import warnings, hoopjax as hj; hj.utils.use_cpu_cores(2); import jax; n = jax.device_count()\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always'); hj.utils.use_cpu_cores(3)\n"
+        "print(n, 'already started with 2' in str(w[0].message))"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env)
+    assert proc.stdout.split() == ["2", "True"], proc.stderr
 
 
 def test_simulate_does_not_recompile_for_new_values():

@@ -23,8 +23,8 @@ NPZ_KEYS = {
     "current",
 }
 SUMMARY_KEYS = {
-    "peak_position",
-    "peak_time",
+    "ise",
+    "settling_band",
     "settling_time_2pct",
     "final_abs_error",
     "rms_error",
@@ -80,17 +80,72 @@ def test_simulate_x64_and_overrides(tmp_path):
     assert plant["m_a"] == 2.9 and plant["m_h"] == 1.5 and plant["I_a"] == pytest.approx(0.035 * 1.5)
 
 
-def test_reproduce_writes_figures_and_summary(tmp_path):
-    assert main(["reproduce", "--T", "1", "--dt", "0.01", "--out", str(tmp_path)]) == 0
-    for name in ("position", "position_error", "omega_error", "omega_a"):
-        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+FIGURES = ("position", "position_error", "velocity", "omega_error", "theta_a", "omega_a", "tau")
+
+
+def test_reproduce_writes_figures_and_summary(tmp_path, capsys):
+    argv = ["reproduce", "--T", "1", "--dt", "0.01", "--torque-limit", "20", "--no-progress"]
+    assert main([*argv, "--no-animation", "--out", str(tmp_path)]) == 0
+    for name in FIGURES:
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000, name
+        assert (tmp_path / f"{name}.pdf").read_bytes().startswith(b"%PDF"), name
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary) == {"fixed_point", "linear_velocity", "sinusoidal"}
+    assert set(summary) == {"fixed_point", "linear_velocity", "sinusoidal", "units", "config"}
+    assert summary["units"]["ise"] == "m^2 s" and summary["config"]["hardware"]["delay_periods"] == 0
     config = json.loads((tmp_path / "config.json").read_text())
-    assert config["scenarios"]["sinusoidal"]["T"] == 1.0 and config["hardware"]["delay_periods"] == 0
-    for row in summary.values():
-        assert SUMMARY_KEYS <= set(row)
-        assert row["max_abs_tau"] > 0
+    assert config["scenarios"]["sinusoidal"]["T"] == 1.0 and config == summary["config"]
+    for name in ("fixed_point", "linear_velocity", "sinusoidal"):
+        row = summary[name]
+        assert SUMMARY_KEYS <= set(row) and 0 < row["max_abs_tau"] <= 20.0
+        # An overshoot is a set-point notion: the moving references report no peak.
+        assert ("peak_position" in row) == (name == "fixed_point")
+        assert row["rms_error"] == pytest.approx((row["ise"] / 1.0) ** 0.5, rel=1e-5)
+        assert all(len(repr(v)) < 12 for v in row.values() if isinstance(v, float))  # rounded
+    assert "fixed_point      ISE" in capsys.readouterr().out
+
+
+def test_animate_draws_a_run_and_refuses_what_is_not_one(tmp_path, capsys):
+    from PIL import Image
+
+    run = tmp_path / "run.npz"
+    assert main(["simulate", "--T", "1", "--dt", "0.01", "--out", str(run)]) == 0
+    assert main(["animate", str(run), "--out", str(tmp_path / "run.gif")]) == 0
+    with Image.open(tmp_path / "run.gif") as gif:
+        assert gif.n_frames == 11 and gif.size[0] > 300  # 1 s at 10 frames per second
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    np.savez(tmp_path / "other.npz", x=np.arange(3))
+    capsys.readouterr()
+    for argv, message in (
+        ([str(tmp_path / "missing.npz")], "no such file"),
+        ([str(tmp_path / "junk.npz")], "not an npz archive"),
+        ([str(tmp_path / "other.npz")], "lacks t, o, theta_a, o_ref, config"),
+        ([str(run), "--fps", "0"], "--fps must be between 1 and 60"),
+    ):
+        assert main(["animate", *argv, "--out", str(tmp_path / "x.gif")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err
+    assert main(["animate", str(run), "--out", str(tmp_path / "x.png")]) == 2
+    assert not (tmp_path / "x.gif").exists() and not list(tmp_path.glob(".x*"))
+
+
+def test_every_option_states_its_default():
+    """--help tells a user what they get without the flag: each option's text names its default."""
+    import argparse
+
+    from hoopjax.cli import build_parser
+
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    missing = []
+    for name, sub in subparsers.choices.items():
+        for action in sub._actions:
+            if not action.option_strings or action.nargs == 0 or action.required:
+                continue  # --help, on/off switches and required options have no default to state
+            group = action.container  # a group's title may state the defaults of all its options
+            text = f"{action.help or ''} {getattr(group, 'title', '') or ''}"
+            if "default" not in text:
+                missing.append(f"{name} {action.option_strings[0]}")
+    assert not missing, missing
 
 
 BAD = [

@@ -122,3 +122,17 @@ def test_conditions_cli_bad_input(capsys, extra, message):
     assert main(["conditions", *extra]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+@pytest.mark.parametrize(
+    "gains,message",
+    [
+        (hj.Gains(16.0, 0.0, 4.0), "kd must be positive"),
+        (hj.Gains(16.0, -1.0, 4.0), "kd must be positive"),
+        (hj.Gains(16.0, 7.0, float("nan")), "ki must be finite"),
+        (hj.Gains(float("inf"), 7.0, 4.0), "kp must be finite"),
+    ],
+)
+def test_bounds_refuse_gains_they_are_not_defined_for(gains, message):
+    with pytest.raises(ValueError, match=message):
+        bounds(gains, default_constants(hj.pendulum()))

@@ -28,3 +28,110 @@ def test_atomic_savez_round_trips_and_replaces(tmp_path):
     atomic_savez(target, a=np.arange(5))
     assert np.load(target)["a"].tolist() == [0, 1, 2, 3, 4]
     assert [p.name for p in target.parent.iterdir()] == ["results.npz"]
+
+
+KILL_SCRIPT = r"""
+import json, os, pathlib, shutil, sys
+import numpy as np
+from hoopjax._io import ResultFiles
+
+root = pathlib.Path(sys.argv[1])
+MUTATORS = ("replace", "rename", "symlink", "link", "unlink", "mkdir", "rmdir", "fsync")
+
+def commit(directory, run, extra=()):
+    with ResultFiles(directory) as files:
+        files.write_bytes("summary.json", json.dumps({"run": run}).encode())
+        files.savez("results.npz", run=np.asarray(run))
+        for name in extra:
+            files.write_bytes(name, run.encode())
+
+def state(directory):
+    # What a reader can open (a link to a file the current result lacks reads as absent).
+    names = sorted(p.name for p in directory.iterdir() if not p.name.startswith(".") and p.exists())
+    runs = {json.loads((directory / "summary.json").read_text())["run"] if "summary.json" in names else None,
+            str(np.load(directory / "results.npz")["run"]) if "results.npz" in names else None}
+    return names, runs
+
+def killed_at(k, prepare, directory):
+    if directory.exists():
+        shutil.rmtree(directory)
+    directory.mkdir()
+    prepare(directory)
+    pid = os.fork()
+    if pid == 0:
+        calls = [0]
+        for name in MUTATORS:
+            real = getattr(os, name)
+            def wrapped(*a, _real=real, **kw):
+                calls[0] += 1
+                if calls[0] == k:
+                    os._exit(9)  # as abrupt as SIGKILL: no cleanup runs
+                return _real(*a, **kw)
+            setattr(os, name, wrapped)
+        commit(directory, "new", extra=("new-only.txt",))
+        os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    return os.waitstatus_to_exitcode(status)
+
+def legacy(directory):  # regular files from an older version
+    (directory / "summary.json").write_text(json.dumps({"run": "old"}))
+    np.savez(directory / "results.npz", run=np.asarray("old"))
+
+def committed(directory):
+    commit(directory, "old", extra=("old-only.txt",))
+
+report = {}
+for prepare in (legacy, committed):
+    directory = root / prepare.__name__
+    seen = []
+    for k in range(1, 200):
+        code = killed_at(k, prepare, directory)
+        names, runs = state(directory)
+        seen.append([code, names, sorted(map(str, runs))])
+        if code == 0:
+            break
+    commit(directory, "later")  # a later commit cleans up what a kill left behind
+    seen.append(sorted(os.listdir(directory / ".hoopjax-results")))
+    report[prepare.__name__] = seen
+print(json.dumps(report))
+"""
+
+
+def test_a_kill_at_any_instant_leaves_one_complete_result(tmp_path):
+    """Kill the commit of a new result at every file-system call: the files always form the
+    previous result or the new one, and the next commit clears what the kill left behind."""
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", KILL_SCRIPT, str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    old = {
+        "legacy": (["results.npz", "summary.json"], ["old"]),
+        "committed": (["old-only.txt", "results.npz", "summary.json"], ["old"]),
+    }
+    new = (["new-only.txt", "results.npz", "summary.json"], ["new"])
+    for name, seen in report.items():
+        *kills, leftovers = seen
+        assert kills[-1][0] == 0 and len(kills) > 10, name  # the last run was not killed
+        outcomes = []
+        for code, names, runs in kills:
+            outcomes.append((names, runs))
+            assert (names, runs) in (old[name], new), (name, code, names, runs)
+        assert outcomes.count(old[name]) > 2 and outcomes.count(new) > 1, name  # both sides seen
+        assert len(leftovers) == 2 and "current" in leftovers, leftovers
+
+
+def test_a_failed_result_keeps_the_previous_one(tmp_path):
+    from hoopjax._io import ResultFiles
+
+    with ResultFiles(tmp_path) as files:
+        files.write_bytes("a.txt", b"1")
+    with pytest.raises(RuntimeError, match="plot failed"), ResultFiles(tmp_path) as files:
+        files.write_bytes("a.txt", b"2")
+        raise RuntimeError("plot failed")
+    assert (tmp_path / "a.txt").read_bytes() == b"1"
+    assert len(os.listdir(tmp_path / ".hoopjax-results")) == 2
+    with pytest.raises(ValueError, match="plain file name"), ResultFiles(tmp_path) as files:
+        files.write_bytes("../escape.txt", b"x")

@@ -5,6 +5,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -88,6 +89,7 @@ def test_grid_covers_the_product():
     [
         (lambda: sweep(n=0, **SMALL), "n must be a positive integer"),
         (lambda: sweep(n=4, chunk=0, **SMALL), "chunk must be a positive integer"),
+        (lambda: sweep(n=4, devices=[], **SMALL), "devices must name at least one JAX device"),
         (lambda: sweep(n=4, seed=-1, **SMALL), "seed"),
         (lambda: sweep(n=4, T=-1.0, dt=0.01, progress=False), "T must be positive"),
         (lambda: box(spread=1.2), "spread"),
@@ -165,6 +167,26 @@ def test_sweep_cli_outputs(tmp_path, capsys):
     for key in ("success", "diverged", "ise", "m_h", "I_h", "m_a", "I_a", "r", "l", "beta"):
         assert data[key].shape == (8,), key
     assert 0.0 <= summary["mean_capped_ise"] <= 20.0
+    assert summary["units"]["mean_capped_ise"] == "m^2 s" and "final 5 s" in summary["success_definition"]
+    assert summary["T"] == 0.5 and all(len(repr(v)) < 12 for v in summary.values() if isinstance(v, float))
+    # A second sweep into the same folder replaces both files as one result.
+    assert (
+        main(["sweep", "--n", "5", "--T", "0.5", "--dt", "0.01", "--no-progress", "--out", str(tmp_path)])
+        == 0
+    )
+    assert json.loads((tmp_path / "summary.json").read_text())["n"] == 5
+    assert np.load(tmp_path / "results.npz")["ise"].shape == (5,)
+    assert (tmp_path / "summary.json").is_symlink() and "success 0.000 ±" in capsys.readouterr().out
+
+
+def test_a_peer_that_never_joins_is_one_line_within_the_timeout(tmp_path):
+    start = time.perf_counter()
+    args = ["--coordinator", f"127.0.0.1:{_free_port()}", "--num-processes", "2", "--peer-timeout", "1"]
+    proc = _run([*SWEEP_ARGS, *args, "--cpu-devices", "1", "--out", str(tmp_path / "o")], timeout=120)
+    assert proc.returncode == 1 and time.perf_counter() - start < 60
+    assert proc.stderr.count("\n") == 1 and "did not" not in proc.stderr, proc.stderr
+    assert "not every one of the 2 processes joined" in proc.stderr and "within 1 s" in proc.stderr
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.parametrize(
@@ -182,6 +204,17 @@ def test_sweep_cli_outputs(tmp_path, capsys):
         (["--gains", "1,2"], "3 comma-separated"),
         (["--n", "many"], "invalid int"),
         (["--num-processes", "2"], "needs --coordinator"),
+        (["--coordinator", "localhost:0"], "port in 1-65535"),
+        (["--coordinator", "localhost:70000"], "port in 1-65535"),
+        (["--coordinator", "localhost"], "host:port"),
+        (
+            ["--coordinator", "h:1", "--num-processes", "2", "--process-id", "2"],
+            "--process-id must be in [0, 2)",
+        ),
+        (["--coordinator", "h:1", "--num-processes", "0"], "--num-processes must be between"),
+        (["--coordinator", "h:1", "--num-processes", "2", "--peer-timeout", "0"], "--peer-timeout must be"),
+        (["--cpu-devices", "100000"], "--cpu-devices must be between 1 and 256"),
+        (["--cpu-devices", "0"], "--cpu-devices must be between 1 and 256"),
     ],
 )
 def test_sweep_cli_bad_options(tmp_path, capsys, extra, message):

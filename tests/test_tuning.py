@@ -1,6 +1,7 @@
 """Gain tuning: feasibility by construction, gradients, finiteness under divergence, resume."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -96,60 +97,128 @@ def test_a_diverged_rollout_is_differentiable_through_its_crossing_time():
     assert np.all(np.abs(np.asarray(grad)) > 1e-6)
 
 
-TINY = dict(iters=4, n_train=4, n_val=64, T_train=1.0, dt_train=0.01, validate_every=2, checkpoint_every=1)
+TINY = dict(
+    iters=4, n_train=4, n_val=64, T_train=1.0, dt_train=0.01, T_val=2.0, validate_every=2, checkpoint_every=1
+)
 
 
-def test_resume_reaches_the_same_gains(tmp_path):
-    config = TuneConfig(**TINY)
-    full = tune(config, out_dir=tmp_path / "full", progress=False)
-    part = tune(config, out_dir=tmp_path / "part", progress=False, stop_after=2)
-    assert len(part.history) == 2
-    resumed = tune(config, out_dir=tmp_path / "part", resume=True, progress=False)
-    assert [h["loss"] for h in resumed.history] == [h["loss"] for h in full.history]
-    for key in ("kp", "kd", "ki"):
-        assert getattr(resumed.gains, key) == getattr(full.gains, key)
-    assert (
-        resumed.report["satisfied"] and full.report["val_success_rate"] == resumed.report["val_success_rate"]
-    )
+def test_patience_stops_a_run_and_resume_checks_its_settings(tmp_path):
+    """(Resuming an interrupted run: test_a_run_killed_on_two_devices_resumes_to_the_same_iterates.)"""
     # Patience: with none to spare, the run stops one iteration after its best and says so;
     # resuming that stopped run does nothing more.
     eager = TuneConfig(**{**TINY, "iters": 6, "learning_rate": 1.0, "patience": 1})  # overshoots at once
     stopped = tune(eager, out_dir=tmp_path / "stop", progress=False)
     best = stopped.report["best_iteration"]
     assert stopped.report["stopped_early"] and len(stopped.history) == best + 2
+    assert stopped.report["stop_reason"] == (
+        f"stopped early at iteration {best + 2} (patience 1); best iteration {best}"
+    )
     again = tune(eager, out_dir=tmp_path / "stop", resume=True, progress=False)
     assert len(again.history) == len(stopped.history)
-    with pytest.raises(ValueError, match="other settings"):
-        tune(TuneConfig(**{**TINY, "seed": 1}), out_dir=tmp_path / "part", resume=True, progress=False)
+    with pytest.raises(ValueError, match=r"made for another configuration \(seed differ"):
+        tune(
+            TuneConfig(**{**eager.__dict__, "seed": 1}),
+            out_dir=tmp_path / "stop",
+            resume=True,
+            progress=False,
+        )
+
+
+def test_a_damaged_checkpoint_is_one_line_before_any_work(tmp_path, capsys):
+    """Truncated, empty, garbage, a directory, missing or misshapen arrays, non-finite values, another
+    problem: each is named in one line, before anything compiles."""
+    from tuning.optimize import _save_checkpoint, make_optimizer
+
+    config = TuneConfig(**TINY)
+    u = PARAM.inverse(hj.Gains(*config.init))
+    state = make_optimizer(config).init(u)
+    good = tmp_path / "good" / "checkpoint.npz"
+    good.parent.mkdir()
+    _save_checkpoint(good, config, u, state, 0, [], (u, float("inf")), {})
+    arrays = dict(np.load(good))
+
+    def variant(name, **changes):
+        path = tmp_path / name / "checkpoint.npz"
+        path.parent.mkdir()
+        np.savez(path, **{k: v for k, v in {**arrays, **changes}.items() if v is not None})
+        return path.parent
+
+    cases = {
+        "truncated": (
+            "not an npz archive, or truncated",
+            lambda d: d.joinpath("checkpoint.npz").write_bytes(good.read_bytes()[:200]),
+        ),
+        "empty": ("the file is empty", lambda d: d.joinpath("checkpoint.npz").write_bytes(b"")),
+        "garbage": (
+            "not an npz archive",
+            lambda d: d.joinpath("checkpoint.npz").write_bytes(b"\x00garbage" * 50),
+        ),
+        "directory": ("it is a directory", lambda d: d.joinpath("checkpoint.npz").mkdir()),
+    }
+    dirs = {}
+    for name, (message, make) in cases.items():
+        (tmp_path / name).mkdir()
+        make(tmp_path / name)
+        dirs[name] = (tmp_path / name, message)
+    dirs["missing"] = (variant("missing", best_u=None), "missing best_u")
+    dirs["shape"] = (variant("shape", u=np.zeros(5)), "u has shape (5,)")
+    dirs["nan"] = (variant("nan", u=np.full(3, np.nan)), "u is not finite")
+    dirs["json"] = (variant("json", history=np.asarray("{not json")), "is not JSON")
+    dirs["other"] = (
+        variant("other", problem=np.asarray(json.dumps({"hardware": 1}))),
+        "made for another configuration",
+    )
+    dirs["count"] = (
+        variant("count", iteration=np.asarray(3)),
+        "iteration 3 does not match its history of 0 rows",
+    )
+    for name, (directory, message) in dirs.items():
+        with pytest.raises(ValueError, match=re.escape(message)) as err:
+            tune(config, out_dir=directory, resume=True, progress=False)
+        assert f"checkpoint {directory / 'checkpoint.npz'}" in str(err.value), name
+        assert "allow_pickle" not in str(err.value), name
+    # From the command line: one line, exit status 2, the checkpoint kept as it was.
+    before = (tmp_path / "truncated" / "checkpoint.npz").read_bytes()
+    argv = [
+        "tune",
+        "--iters",
+        "4",
+        "--n-train",
+        "4",
+        "--resume",
+        "--no-progress",
+        "--out",
+        str(tmp_path / "truncated"),
+    ]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is corrupt (not an npz archive, or truncated)" in err, err
+    assert (tmp_path / "truncated" / "checkpoint.npz").read_bytes() == before
 
 
 def test_tune_cli_writes_outputs(tmp_path, capsys):
     argv = ["tune", "--iters", "2", "--n-train", "4", "--n-val", "64", "--T-train", "1", "--dt-train", "0.01"]
+    argv += ["--T-val", "2", "--spread", "0.2", "--beta-deg", "10", "--scenario", "sinusoidal"]
     argv += ["--torque-limit", "30", "--control-rate", "50", "--noise", "theta_a=0.002"]  # tuned for a robot
     assert main([*argv, "--validate-every", "1", "--no-progress", "--out", str(tmp_path)]) == 0
     gains = json.loads((tmp_path / "gains.json").read_text())
     hardware = gains["problem"]["hardware"]
     assert hardware["control_rate_hz"] == 50.0 and hardware["actuator"]["torque_limit"] == 30.0
+    assert gains["config"]["scenario"] == "sinusoidal" and gains["config"]["spread"] == 0.2
     for key in ("kp", "kd", "ki", "constants", "satisfied", "val_success_rate", "val_mean_capped_ise"):
         assert key in gains
-    assert gains["satisfied"] is True
+    assert gains["satisfied"] is True and gains["stop_reason"] == "ran all 2 iterations; best iteration 1"
+    paper, diff = gains["paper_gains"], gains["tuned_minus_paper"]
+    assert paper["val_mean_capped_ise_se"] > 0 and paper["val_max_abs_tau_p95"] <= 30.0 + 1e-3
+    assert diff["mean_capped_ise"] == pytest.approx(
+        gains["val_mean_capped_ise"] - paper["val_mean_capped_ise"]
+    )
     history = json.loads((tmp_path / "history.json").read_text())
     assert len(history) == 2 and {"loss", "kp", "grad_norm", "wall_time_s"} <= set(history[0])
     assert "val_success_rate" in history[-1]
     assert (tmp_path / "tuning.png").stat().st_size > 10_000
-    # The same run with the training batch split over two devices: the same losses.
-    two = tmp_path / "two"
-    options = ["--validate-every", "1", "--no-progress", "--cpu-devices", "2", "--out", str(two)]
-    proc = subprocess.run(
-        [sys.executable, "-m", "hoopjax", *argv, *options],
-        capture_output=True,
-        text=True,
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads((two / "gains.json").read_text())["devices"] == 2
-    sharded = json.loads((two / "history.json").read_text())
-    np.testing.assert_allclose([h["loss"] for h in sharded], [h["loss"] for h in history], rtol=1e-5)
-    capsys.readouterr()
+    out = capsys.readouterr().out
+    assert "tuned - paper on the same 64 rollouts" in out and "ran all 2 iterations" in out
     assert (
         main(["tune", "--init", "10,7,4", "--iters", "1", "--no-progress", "--out", str(tmp_path / "x")]) == 2
     )
@@ -163,7 +232,46 @@ def test_tune_cli_writes_outputs(tmp_path, capsys):
         main([*other_robot, "--validate-every", "1", "--no-progress", "--resume", "--out", str(tmp_path)])
         == 2
     )
-    assert "another robot" in capsys.readouterr().err
+    assert "made for another configuration" in capsys.readouterr().err
+
+
+def test_a_run_killed_on_two_devices_resumes_to_the_same_iterates(tmp_path):
+    """SIGKILL a two-device run once it has checkpointed, resume it here on one device: the
+    iterates are those of a run that was never interrupted (the batch split changes only rounding)."""
+    import signal
+    import time
+
+    killed = tmp_path / "killed"
+    flags = ["--iters", "1000", "--n-train", "8", "--n-val", "16", "--T-train", "1", "--dt-train", "0.01"]
+    flags += ["--T-val", "1", "--validate-every", "1000", "--patience", "0", "--no-progress"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hoopjax", "tune", *flags, "--cpu-devices", "2", "--out", str(killed)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    checkpoint, done, deadline = killed / "checkpoint.npz", 0, time.monotonic() + 180
+    try:
+        while done < 5 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+            if checkpoint.exists():
+                done = int(np.load(checkpoint)["iteration"])
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL and done >= 5, proc.stderr.read().decode()
+    saved = np.load(checkpoint)
+    done = int(saved["iteration"])
+    problem = json.loads(str(saved["problem"]))
+    config = TuneConfig(iters=1000, n_train=8, n_val=16, T_train=1.0, dt_train=0.01, T_val=1.0,
+                        validate_every=1000, patience=0)  # fmt: skip
+    resumed = tune(config, out_dir=killed, resume=True, stop_after=3, problem=problem, progress=False)
+    fresh = tune(config, out_dir=tmp_path / "fresh", stop_after=done + 3, problem=problem, progress=False)
+    assert len(resumed.history) == done + 3
+    np.testing.assert_allclose(
+        [h["loss"] for h in resumed.history], [h["loss"] for h in fresh.history], rtol=1e-5
+    )
+    for key in ("kp", "kd", "ki"):
+        assert float(getattr(resumed.gains, key)) == pytest.approx(float(getattr(fresh.gains, key)), rel=1e-5)
 
 
 def test_derivative_free_baselines_minimize_a_quadratic():

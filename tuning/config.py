@@ -7,6 +7,8 @@ import dataclasses
 import numpy as np
 
 GRAD_MODES = ("forward", "reverse")
+#: The references a run can track (hoopjax.control.SCENARIO_REFERENCES, equal by test).
+SCENARIOS = ("fixed_point", "linear_velocity", "sinusoidal")
 #: The sweep's RK4 step (hoopjax.sweeps.DEFAULT_DT, equal by test), the held-out score's step.
 SWEEP_DT = 0.0025
 
@@ -29,7 +31,13 @@ class TuneConfig:
     checkpoint_every: int = 5
     T_train: float = 40.0
     dt_train: float = SWEEP_DT  # the score's step: a coarser one under-counts divergence
+    T_val: float = 40.0  #: s, horizon of the held-out score (the sweep's)
+    spread: float = 0.5  #: m_h, I_h, m_a, I_a x U[1 - spread, 1 + spread] (training and score)
+    beta_deg: float = 20.0  #: incline ~ U[-beta_deg, beta_deg] degrees
+    scenario: str = "fixed_point"  #: the reference tracked in training and in the score
     energy_weight: float = 0.0
+    effort_weight: float = 0.0  #: weight of the control effort, integral of tau^2 dt (per N^2 m^2 s)
+    torque_weight: float = 0.0  #: weight of the peak |tau| (per N m)
     speed_weight: float = 1.0
     tail_weight: float = 1.0
     failure_weight: float = 20.0
@@ -46,10 +54,17 @@ class TuneConfig:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
         if self.seed < 0 or self.resample_every < 0:
             raise ValueError("seed and resample_every must be non-negative")
-        for name in ("learning_rate", "clip_norm", "clip_factor", "T_train", "dt_train"):
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {self.scenario!r}")
+        if not (np.isfinite(self.spread) and 0 <= self.spread < 1):
+            raise ValueError(f"spread must be in [0, 1), got {self.spread!r}")
+        if not (np.isfinite(self.beta_deg) and 0 <= self.beta_deg < 90):
+            raise ValueError(f"beta_deg must be in [0, 90), got {self.beta_deg!r}")
+        for name in ("learning_rate", "clip_norm", "clip_factor", "T_train", "dt_train", "T_val"):
             if not np.isfinite(getattr(self, name)) or getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive and finite, got {getattr(self, name)!r}")
-        for name in ("energy_weight", "speed_weight", "tail_weight", "failure_weight"):
+        for name in ("energy_weight", "effort_weight", "torque_weight", "speed_weight", "tail_weight",
+                     "failure_weight"):  # fmt: skip
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be non-negative and finite, got {value!r}")

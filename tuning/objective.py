@@ -6,6 +6,8 @@ For rollout i (a plant and incline from the sweep's distribution) with gains k:
           + w_s\,\mathrm{softplus}\Big(\frac{\max_t|\omega_a| - 40}{5}\Big)
           + w\,S\tanh\!\Big(\frac{1}{S}\,\frac{\int_{T-5}^T o_e^2\,dt}{\epsilon^2 \cdot 5\,\mathrm{s}}\Big)
 
+          + w_e \int_0^T \tau^2\,dt + w_\tau \max_t|\tau|
+
 (the speed barrier grows as the actuator's peak speed nears the 100 rad/s
 bound; the last term, the tail error relative to the 1 cm success tolerance,
 saturating at ``S = 20``, rewards settling inside the success band; by
@@ -15,7 +17,8 @@ actuator swing of surviving rollouts and measured to steer tuning toward
 
 and a rollout that diverged (frozen at the speed bound or at a non-finite
 state) costs the largest value a survivor could reach, ``c + lambda
-omega_max^2 T + w_s softplus(12) + w S``, plus ``w_f (1 - t_f / T)`` with
+omega_max^2 T + w_s softplus(12) + w S`` plus its own effort and peak-torque
+terms, plus ``w_f (1 - t_f / T)`` with
 ``t_f`` the time the speed bound was crossed (interpolated inside the step,
 so differentiable in the gains): freezing early never looks cheaper than
 surviving, and a diverged rollout's gradient asks for a later divergence
@@ -40,7 +43,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from hoopjax.control import Controller, fixed_point
+from hoopjax.control import SCENARIO_REFERENCES, Controller
 from hoopjax.simulation import STATUS_OK, ClosedLoop, Hardware, num_steps, rollout
 from hoopjax.sweeps import AXIS, DEFAULT_DT, SENSOR_STREAM, Criteria, Sample, box
 from hoopjax.utils import cast_floats, resolve_dtype
@@ -94,6 +97,9 @@ class Objective:
     tail_weight: float = 1.0
     tail_saturation: float = 20.0
     failure_weight: float = 20.0
+    effort_weight: float = 0.0  #: per N^2 m^2 s of the integral of tau^2
+    torque_weight: float = 0.0  #: per N m of the peak |tau|
+    scenario: str = "fixed_point"  #: the reference (a key of hoopjax.control.SCENARIO_REFERENCES)
     criteria: Criteria = Criteria()
     hardware: Hardware = Hardware()  #: the robot's actuator, sensors, friction and timing
 
@@ -110,7 +116,7 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=No
     dtype = jnp.result_type(sample.beta)
     gains = cast_floats(objective.parametrization(u), dtype)
     controller = Controller(gains=gains, nominal=cast_floats(objective.nominal, dtype))
-    reference = cast_floats(reference or fixed_point(), dtype)
+    reference = cast_floats(reference or SCENARIO_REFERENCES[objective.scenario](), dtype)
     crit = objective.criteria
     tail_start = max(objective.n_steps * objective.dt - crit.tail_window, 0.0)
     system = ClosedLoop(
@@ -143,6 +149,8 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=No
         + objective.energy_weight * m.actuator_speed_integral
         + barrier(m.max_abs_omega_a)
         + objective.tail_weight * s * jnp.tanh(tail / s)
+        + objective.effort_weight * m.effort
+        + objective.torque_weight * m.max_abs_tau
     )
     # A diverged rollout costs the most a survivor could (speed at the bound all along),
     # with no gradient: freezing early must never look cheaper than surviving.
@@ -151,6 +159,9 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=No
         + objective.energy_weight * crit.omega_a_max**2 * T
         + barrier(crit.omega_a_max)
         + objective.tail_weight * s
+        # The effort and peak-torque terms have no bound: a diverged rollout keeps its own.
+        + objective.effort_weight * m.effort
+        + objective.torque_weight * m.max_abs_tau
     )
     # ... plus a term that falls as the divergence comes later (the interpolated crossing
     # time of the speed bound is differentiable), so diverged rollouts steer the gradient too.
@@ -231,5 +242,6 @@ def robust_gradient(objective: Objective, u, batch: Batch, mode: str = "forward"
     )
 
 
-def default_training_distribution(nominal=None):
-    return box(nominal=nominal)
+def default_training_distribution(nominal=None, spread: float = 0.5, beta_deg: float = 20.0):
+    """The sweep's box: m_h, I_h, m_a, I_a x U[1 - spread, 1 + spread], beta ~ U[-beta_deg, beta_deg]."""
+    return box(spread, beta_deg, nominal=nominal)

@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import json
 import pathlib
+import sys
 import time
 from typing import NamedTuple
 
@@ -38,11 +39,13 @@ class TuneResult(NamedTuple):
     gains: Gains
     history: list
     report: dict
+    held_out: object = None  #: the reported gains' held-out sweep (a SweepResult)
 
 
 def training_batch(config: TuneConfig, draw: int = 0, nominal=None):
     """The ``draw``-th fixed training batch of a run (redrawn every ``resample_every`` iterations)."""
-    return draw_batch(default_training_distribution(nominal), config.n_train, seed=config.seed * 7919 + draw)
+    distribution = default_training_distribution(nominal, config.spread, config.beta_deg)
+    return draw_batch(distribution, config.n_train, seed=config.seed * 7919 + draw)
 
 
 def make_objective(config: TuneConfig, nominal=None, hardware: Hardware | None = None) -> Objective:
@@ -61,6 +64,9 @@ def make_objective(config: TuneConfig, nominal=None, hardware: Hardware | None =
         speed_weight=config.speed_weight,
         tail_weight=config.tail_weight,
         failure_weight=config.failure_weight,
+        effort_weight=config.effort_weight,
+        torque_weight=config.torque_weight,
+        scenario=config.scenario,
     )
 
 
@@ -83,23 +89,67 @@ def _train_step(objective: Objective, config: TuneConfig):
     return step
 
 
-def held_out_score(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware | None = None) -> dict:
-    """The sweep's metrics (40 s, dt 2.5 ms, or the training step with a sampled controller) on
-    the held-out batch."""
+def held_out(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware | None = None):
+    """The sweep (a :class:`hoopjax.sweeps.SweepResult`) of ``gains`` on the held-out batch:
+    horizon ``T_val`` (40 s by default), dt 2.5 ms (or the training step for a robot's loop)."""
+    from hoopjax.control import SCENARIO_REFERENCES
+
     hardware = hardware or Hardware()
-    s = sweep(
-        default_training_distribution(nominal),
+    return sweep(
+        default_training_distribution(nominal, config.spread, config.beta_deg),
         n=config.n_val,
         seed=config.seed + VALIDATION_SEED_OFFSET,
         gains=gains,
+        T=config.T_val,
+        reference=SCENARIO_REFERENCES[config.scenario](),
         # The robot's loop is scored at its training step (a sampled controller or an inductive
         # motor needs it); the ideal loop at the sweep's 2.5 ms, as always.
         dt=DEFAULT_DT if hardware == Hardware() else config.dt_train,
         hardware=hardware,
         progress=False,
-    ).summary
-    return {"val_success_rate": s["success_rate"], "val_mean_capped_ise": s["mean_capped_ise"],
-            "val_diverged_rate": s["diverged_rate"]}  # fmt: skip
+    )
+
+
+def score(result) -> dict:
+    """The held-out figures of a sweep, with standard errors: binomial for the rates, of the mean
+    for the capped ISE. ``val_rms_error``: sqrt(mean ISE / T) over the rollouts that did not diverge."""
+    s, m = result.summary, result.metrics
+    n = s["n"]
+    binomial = lambda p: float(np.sqrt(p * (1 - p) / n))  # noqa: E731
+    capped = np.asarray(m["capped_ise"], float)
+    alive = ~np.asarray(m["diverged"])
+    ise = np.asarray(m["ise"], float)[alive]
+    return {
+        "val_success_rate": s["success_rate"],
+        "val_success_rate_se": binomial(s["success_rate"]),
+        "val_diverged_rate": s["diverged_rate"],
+        "val_diverged_rate_se": binomial(s["diverged_rate"]),
+        "val_mean_capped_ise": s["mean_capped_ise"],
+        "val_mean_capped_ise_se": float(capped.std(ddof=1) / np.sqrt(n)) if n > 1 else None,
+        "val_max_abs_tau_p95": s["max_abs_tau_p95"],
+        "val_rms_error": float(np.sqrt(ise.mean() / s["T"])) if ise.size else None,
+    }
+
+
+def paired_difference(tuned, paper) -> dict:
+    """Tuned minus paper on the same held-out rollouts, with the standard errors of the paired
+    means (the rollouts are common, so the difference is far tighter than either score)."""
+    n = tuned.summary["n"]
+    out = {}
+    for name, key in (
+        ("success_rate", "success"),
+        ("diverged_rate", "diverged"),
+        ("mean_capped_ise", "capped_ise"),
+    ):
+        d = np.asarray(tuned.metrics[key], float) - np.asarray(paper.metrics[key], float)
+        out[name] = float(d.mean())
+        out[f"{name}_se"] = float(d.std(ddof=1) / np.sqrt(n)) if n > 1 else None
+    return out
+
+
+def held_out_score(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware | None = None) -> dict:
+    """:func:`score` of :func:`held_out`."""
+    return score(held_out(gains, config, nominal, hardware))
 
 
 def _gains_dict(g: Gains) -> dict:
@@ -122,29 +172,65 @@ def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, histor
     )
 
 
-def _load_checkpoint(path: pathlib.Path, config: TuneConfig, template_state, problem):
-    with np.load(path) as data:
-        saved_problem = json.loads(str(data["problem"])) if "problem" in data.files else {}
-        if saved_problem != json.loads(json.dumps(problem)):
-            raise ValueError(
-                "cannot resume: the checkpoint was made for another robot (its hardware differs)"
-            )
-        saved = json.loads(str(data["config"]))
-        mine = json.loads(json.dumps(dataclasses.asdict(config)))
-        changed = sorted(k for k in mine if saved.get(k) != mine[k])
-        if changed:
-            raise ValueError(
-                f"cannot resume: the checkpoint was made with other settings ({', '.join(changed)})"
-            )
-        treedef = jax.tree_util.tree_structure(template_state)
-        leaves = [jnp.asarray(data[f"opt_{i}"]) for i in range(treedef.num_leaves)]
-        return (
-            jnp.asarray(data["u"]),
-            jax.tree_util.tree_unflatten(treedef, leaves),
-            int(data["iteration"]),
-            json.loads(str(data["history"])),
-            (jnp.asarray(data["best_u"]), float(data["best_loss"])),
+def _load_checkpoint(path: pathlib.Path, config: TuneConfig, u_template, template_state, problem):
+    """The saved run, checked in full before any work: a damaged file or one made for another
+    run is a one-line ``ValueError`` naming the file."""
+    from hoopjax.utils import read_npz
+
+    def corrupt(reason):
+        return ValueError(f"checkpoint {path} is corrupt ({reason}); start afresh with --force")
+
+    try:
+        data = read_npz(path)
+    except ValueError as err:
+        raise corrupt(err) from None
+    treedef = jax.tree_util.tree_structure(template_state)
+    opt_names = [f"opt_{i}" for i in range(treedef.num_leaves)]
+    required = ["u", "best_u", "best_loss", "iteration", "config", "problem", "history", *opt_names]
+    missing = [name for name in required if name not in data]
+    if missing:
+        raise corrupt(f"missing {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''}")
+    try:
+        saved_config, saved_problem, history = (
+            json.loads(str(data[k])) for k in ("config", "problem", "history")
         )
+    except ValueError:
+        raise corrupt("its configuration or history is not JSON") from None
+    if not isinstance(saved_config, dict) or not isinstance(history, list):
+        raise corrupt("its configuration or history has the wrong form")
+    if saved_problem != json.loads(json.dumps(problem)):
+        raise ValueError(
+            f"checkpoint {path} was made for another configuration (the robot or the problem differs)"
+        )
+    mine = json.loads(json.dumps(dataclasses.asdict(config)))
+    changed = sorted(k for k in mine if saved_config.get(k) != mine[k])
+    if changed:
+        raise ValueError(
+            f"checkpoint {path} was made for another configuration ({', '.join(changed)} differ)"
+        )
+    opt_leaves = jax.tree_util.tree_leaves(template_state)
+    expected = {"u": np.shape(u_template), "best_u": np.shape(u_template), "best_loss": (), "iteration": ()}
+    expected.update({name: np.shape(leaf) for name, leaf in zip(opt_names, opt_leaves, strict=True)})
+    for name, shape in expected.items():
+        array = data[name]
+        if array.shape != shape or array.dtype.kind not in "fiu":
+            raise corrupt(f"{name} has shape {array.shape} and type {array.dtype}, not {shape} numbers")
+        if name != "best_loss" and not np.all(np.isfinite(data[name])):
+            raise corrupt(f"{name} is not finite")
+    iteration = int(data["iteration"])
+    if not 0 <= iteration <= config.iters or len(history) != iteration:
+        raise corrupt(f"iteration {iteration} does not match its history of {len(history)} rows")
+    leaves = [
+        jnp.asarray(data[name], dtype=np.asarray(leaf).dtype)
+        for name, leaf in zip(opt_names, opt_leaves, strict=True)
+    ]
+    return (
+        jnp.asarray(data["u"], dtype=np.asarray(u_template).dtype),
+        jax.tree_util.tree_unflatten(treedef, leaves),
+        iteration,
+        history,
+        (jnp.asarray(data["best_u"], dtype=np.asarray(u_template).dtype), float(data["best_loss"])),
+    )
 
 
 def tune(
@@ -182,7 +268,7 @@ def tune(
     if resume:
         if checkpoint is None or not checkpoint.exists():
             raise ValueError(f"nothing to resume: no {CHECKPOINT} in {out_dir}")
-        u, opt_state, start, history, best = _load_checkpoint(checkpoint, config, opt_state, problem)
+        u, opt_state, start, history, best = _load_checkpoint(checkpoint, config, u, opt_state, problem)
     if checkpoint is not None:
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
 
@@ -191,6 +277,9 @@ def tune(
     batch, batch_draw = None, None
     t0 = time.perf_counter() - (history[-1]["wall_time_s"] if history else 0.0)
     end = config.iters if stop_after is None else min(config.iters, start + stop_after)
+    if progress and start < end:
+        tqdm.write(f"tune: compiling the training step for {config.n_train} rollouts x "
+                   f"{objective.n_steps} steps ({config.grad} mode; 10-60 s)", file=sys.stderr)  # fmt: skip
     with tqdm(
         total=config.iters, initial=start, disable=not progress, desc="tune", unit="iter", leave=False
     ) as bar:
@@ -230,8 +319,9 @@ def tune(
     # The training loss is not monotone: where more rollouts cross into divergence the
     # survivors' gradient cannot see it coming. Report the best iterate, not the last.
     final = parametrization(best[0])
-    report = _report(final, constants, config, nominal, history, hardware, problem)
-    return TuneResult(gains=final, history=history, report=report)
+    scored = held_out(final, config, nominal, hardware)
+    report = _report(final, constants, config, history, score(scored), problem)
+    return TuneResult(gains=final, history=history, report=report, held_out=scored)
 
 
 def _best_iteration(history) -> int:
@@ -239,20 +329,25 @@ def _best_iteration(history) -> int:
     return min(range(len(history)), key=lambda i: history[i]["loss"]) if history else -1
 
 
-def _report(gains: Gains, constants, config: TuneConfig, nominal, history, hardware, problem) -> dict:
+def _report(gains: Gains, constants, config: TuneConfig, history, scores: dict, problem) -> dict:
     b = bounds(gains, constants)
-    score = held_out_score(gains, config, nominal, hardware)
     best_iter = _best_iteration(history) if history else None
+    done = len(history)
+    if config.patience and history and done - best_iter > config.patience:
+        stop = f"stopped early at iteration {done} (patience {config.patience}); best iteration {best_iter}"
+    elif done < config.iters:
+        stop = f"interrupted at iteration {done} of {config.iters}; best iteration {best_iter}"
+    else:
+        stop = f"ran all {config.iters} iterations; best iteration {best_iter}"
     return {
         **_gains_dict(gains),
         "constants": {k: float(v) for k, v in constants._asdict().items()},
         "satisfied": bool(b.satisfied),
         "ki_max": float(b.ki_max),
         "kp_min": float(b.kp_min),
-        "val_success_rate": score["val_success_rate"],
-        "val_mean_capped_ise": score["val_mean_capped_ise"],
-        "val_diverged_rate": score.get("val_diverged_rate"),
+        **scores,
         "iterations_done": len(history),
+        "stop_reason": stop,
         "stopped_early": len(history) < config.iters,
         "devices": jax.device_count(),  # the training batch is split over all of them
         "best_iteration": best_iter,

@@ -2,18 +2,14 @@
 
 from __future__ import annotations
 
-import pathlib
 
-from hoopjax.utils import atomic_savefig
-
-
-def plot_history(history: list, out_dir, paper: dict | None = None) -> None:
+def plot_history(history: list, files, paper: dict | None = None) -> None:
+    """``tuning.png`` into ``files`` (a :class:`hoopjax.utils.ResultFiles`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = pathlib.Path(out_dir)
     it = [h["iter"] for h in history]
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     losses = [h["loss"] for h in history]
@@ -50,5 +46,5 @@ def plot_history(history: list, out_dir, paper: dict | None = None) -> None:
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    atomic_savefig(fig, out / "tuning.png", dpi=120)
+    files.savefig(fig, "tuning.png", dpi=120)
     plt.close(fig)

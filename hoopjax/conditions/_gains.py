@@ -29,7 +29,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
+from hoopjax._pytree import is_concrete
 from hoopjax.control import Gains
 from hoopjax.model import PlantParams, dynamics
 
@@ -98,7 +100,19 @@ def kp_lower_bounds(kd, ki, c: Constants):
 
 
 def bounds(gains: Gains, c: Constants) -> Bounds:
-    """k_1, k_2, the k_I upper bound, the k_p lower bound, and whether both conditions hold."""
+    """k_1, k_2, the k_I upper bound, the k_p lower bound, and whether both conditions hold.
+
+    Concrete gains must be finite and k_d positive (``ValueError`` otherwise: the bounds are
+    functions of k_d, undefined for k_d <= 0); a k_p or k_I of either sign is judged by the
+    inequalities (``satisfied`` False). Traced gains are not checked.
+    """
+    if is_concrete(gains):
+        for name in ("kp", "kd", "ki"):
+            value = np.asarray(getattr(gains, name), dtype=float)
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"gains: {name} must be finite, got {getattr(gains, name)!r}")
+        if not np.all(np.asarray(gains.kd, dtype=float) > 0):
+            raise ValueError(f"gains: kd must be positive (the bounds are functions of it), got {gains.kd!r}")
     k1, k2, k3 = kp_lower_bounds(gains.kd, gains.ki, c)
     kp_min = jnp.maximum(jnp.maximum(k1, k2), k3)
     ki_max = ki_upper_bound(gains.kd, c)

@@ -20,6 +20,8 @@ from hoopjax.simulation._monitors import (
 )
 from hoopjax.simulation._rollout import (
     DEFAULT_OMEGA_A_LIMIT,
+    SETTLE_FLOOR,
+    SETTLE_FRACTION,
     STATUS_NAMES,
     STATUS_NONFINITE,
     STATUS_OK,
@@ -47,6 +49,8 @@ from hoopjax.simulation._step import StepInfo, make_loop_step, make_step, step, 
 __all__ = [
     "DEFAULT_OMEGA_A_LIMIT",
     "PAPER_INITIAL_STATE",
+    "SETTLE_FLOOR",
+    "SETTLE_FRACTION",
     "STATUS_NAMES",
     "STATUS_NONFINITE",
     "STATUS_OK",

@@ -38,6 +38,9 @@ STATUS_SPEED = Status.SPEED
 STATUS_NAMES = {status.value: status.message for status in Status}
 #: rad/s, the default |omega_a| bound above which a rollout is frozen and flagged (the sweep's).
 DEFAULT_OMEGA_A_LIMIT = 100.0
+#: The settling band: max(SETTLE_FRACTION |o_e(0)|, SETTLE_FLOOR) (m).
+SETTLE_FRACTION = 0.02
+SETTLE_FLOOR = 1e-3
 
 
 class Metrics(NamedTuple):
@@ -120,8 +123,8 @@ def rollout(
     record: bool = True,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
     tail_start=0.0,
-    settle_fraction=0.02,
-    settle_floor=1e-3,
+    settle_fraction=SETTLE_FRACTION,
+    settle_floor=SETTLE_FLOOR,
     unroll: int = 1,
     remat: bool = False,
     key=None,

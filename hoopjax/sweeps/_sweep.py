@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 import time
 from typing import NamedTuple
 
@@ -49,6 +50,29 @@ class Criteria(NamedTuple):
     tail_window: float = 5.0  #: s, the final window in which the error is judged
     tolerance: float = 0.01  #: m, max |o_e| allowed over the final window
     ise_cap: float = 20.0  #: m^2 s, cap on ISE (a diverged rollout counts the cap)
+
+    def describe(self) -> str:
+        return (
+            f"|omega_a| <= {self.omega_a_max:g} rad/s throughout, the run finite, and |o_e| <= "
+            f"{self.tolerance:g} m over the final {self.tail_window:g} s; a diverged rollout's ISE counts "
+            f"as {self.ise_cap:g} m^2 s in mean_capped_ise"
+        )
+
+
+#: Units of the fields of a sweep summary.
+SUMMARY_UNITS = {
+    "median_ise": "m^2 s",
+    "mean_capped_ise": "m^2 s",
+    "median_settling_time": "s",
+    "max_abs_omega_a_p99": "rad/s",
+    "max_abs_tau_p95": "N m",
+    "max_abs_tau_median": "N m",
+    "wall_time_s": "s",
+    "compile_time_s": "s",
+    "T": "s",
+    "dt": "s",
+    "rates": "fraction of rollouts",
+}
 
 
 def outcome(metrics: Metrics, criteria: Criteria):
@@ -256,6 +280,8 @@ def sweep(
     )
 
     devices = list(jax.devices() if devices is None else devices)
+    if not devices:
+        raise ValueError("devices must name at least one JAX device (default: all of them, jax.devices())")
     mesh = Mesh(np.array(devices), (AXIS,))
     n_dev = len(devices)
     if chunk is None:
@@ -287,6 +313,11 @@ def sweep(
         return jax.make_array_from_callback((chunk,), sharding, lambda where: indices[where])
 
     starts = list(range(0, n, chunk))
+    if progress and jax.process_index() == 0:
+        from tqdm.auto import tqdm
+
+        tqdm.write(f"sweep: compiling the rollout program for chunks of {chunk} rollouts x {n_steps} steps "
+                   "(5-30 s, once per configuration)", file=sys.stderr)  # fmt: skip
     t_compile = time.perf_counter()
     run = compile_chunk_runner(
         distribution, inputs, n_steps=n_steps, criteria=criteria, devices=devices, chunk=chunk
@@ -312,8 +343,9 @@ def sweep(
     samples = _sample_dict(sample)
     summary = _summarize(per_rollout, n, n_dev, jax.process_count(), wall, n_steps)
     summary.update(
-        compile_time_s=compile_time, seed=seed, T=T, dt=dt, chunk=chunk, dtype=str(np.dtype(dtype))
-    )
+        compile_time_s=compile_time, seed=seed, T=T, dt=dt, chunk=chunk, dtype=str(np.dtype(dtype)),
+        success_definition=criteria.describe(), units=SUMMARY_UNITS,
+    )  # fmt: skip
     return SweepResult(metrics=per_rollout, samples=samples, summary=summary)
 
 
@@ -332,8 +364,14 @@ def _gatherer():
     return lambda x: np.asarray(multihost_utils.process_allgather(x, tiled=True))
 
 
-def initialize_distributed(coordinator: str, num_processes: int, process_id: int) -> None:
-    """Join a multi-process run with ``jax.distributed`` (CPU collectives over gloo)."""
+def initialize_distributed(
+    coordinator: str, num_processes: int, process_id: int, timeout: float = 60
+) -> None:
+    """Join a multi-process run with ``jax.distributed`` (CPU collectives over gloo).
+
+    ``timeout`` (s): how long to wait for every process to join, and how long a silent peer
+    is tolerated before the run is abandoned (JAX's own defaults are 300 s and 100 s).
+    """
     if num_processes < 1 or not 0 <= process_id < num_processes:
         raise ValueError(f"process id must be in [0, {num_processes}), got {process_id}")
     host, sep, port = coordinator.rpartition(":")
@@ -343,6 +381,12 @@ def initialize_distributed(coordinator: str, num_processes: int, process_id: int
         jax.config.update("jax_cpu_collectives_implementation", "gloo")
     except (AttributeError, ValueError):  # newer JAX: gloo is the default
         pass
+    seconds = max(1, math.ceil(timeout))
     jax.distributed.initialize(
-        coordinator_address=coordinator, num_processes=num_processes, process_id=process_id
+        coordinator_address=coordinator,
+        num_processes=num_processes,
+        process_id=process_id,
+        initialization_timeout=seconds,
+        heartbeat_timeout_seconds=seconds,
+        shutdown_timeout_seconds=seconds,
     )
