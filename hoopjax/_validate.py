@@ -32,3 +32,19 @@ def require_positive(name: str, value) -> np.ndarray | None:
     if array is not None and not np.all(array > 0):
         raise ValueError(f"{name} must be positive, got {describe(array)}")
     return array
+
+
+def require_memory(need_bytes: float, what: str, advice: str) -> None:
+    """Refuse, before allocating, work whose results need more than half the machine's memory
+    (the message gives the estimate; nothing is checked where the memory size is unknown)."""
+    import os
+
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return
+    if need_bytes > have / 2:
+        raise ValueError(
+            f"{what} needs about {need_bytes / 2**30:.1f} GiB, more than half of this machine's "
+            f"{have / 2**30:.0f} GiB: {advice}"
+        )

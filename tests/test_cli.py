@@ -279,9 +279,55 @@ def test_output_paths_are_checked_before_any_work(tmp_path, capsys):
         (["reproduce", "--out", str(a_file / "d")], "is a file, not a directory"),
         (["bench", "--json", str(tmp_path)], "is a directory, not a file"),
         (["tune", "--out", str(a_file)], "must be a directory"),
+        (["reproduce", "--out", str(a_file)], "must be a directory, got the file"),
+        (["animate", str(a_file), "--out", str(a_file / "x.gif")], "is a file, not a directory"),
     ]
     for argv, message in cases:
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, (argv, err)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt", "run.npz"]  # nothing written
+
+
+CLASSES = r"""
+import contextlib, io, json, pathlib, sys
+from hoopjax.cli import main
+root = pathlib.Path(sys.argv[1])
+(root / "file.txt").write_text("x")
+(root / "bad").mkdir()
+(root / "bad" / "checkpoint.npz").write_bytes(b"garbage")
+cases = {
+    "output path": ["sweep", "--out", ""],
+    "output under a file": ["simulate", "--out", str(root / "file.txt" / "x.npz")],
+    "seed": ["sweep", "--seed", "-1", "--out", str(root / "o1")],
+    "step count": ["simulate", "--T", "1e9", "--dt", "1e-3", "--out", str(root / "o2.npz")],
+    "memory": ["sweep", "--n", "2000000000", "--out", str(root / "o3")],
+    "devices": ["sweep", "--cpu-devices", "100000", "--out", str(root / "o4")],
+    "conditions": ["conditions", "--gains", "0,7,4"],
+    "checkpoint": ["tune", "--resume", "--out", str(root / "bad")],
+    "distributed": ["sweep", "--coordinator", "h:0", "--num-processes", "2", "--out", str(root / "o5")],
+    "option-like value": ["simulate", "--gains", "-16,7,4", "--out", str(root / "o6.npz")],
+    "repeated key": ["simulate", "--plant", "m_h=1,m_h=2", "--out", str(root / "o7.npz")],
+    "robot file": ["sweep", "--robot", str(root / "file.txt"), "--out", str(root / "o8")],
+    "run file": ["animate", str(root / "file.txt"), "--out", str(root / "o9.gif")],
+}
+report = {}
+for name, argv in cases.items():
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except BaseException as exc:  # anything escaping main would be a traceback
+            code = f"escaped {type(exc).__name__}: {exc}"
+    report[name] = [code, err.getvalue()]
+print(json.dumps(report))
+"""
+
+
+def test_every_class_of_bad_input_in_a_fresh_process(tmp_path):
+    """One fresh interpreter, one case per class: exit 2, one line, nothing escapes, nothing written."""
+    proc = subprocess.run([sys.executable, "-c", CLASSES, str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    for name, (code, err) in json.loads(proc.stdout).items():
+        assert code == 2 and err.count("\n") == 1 and ": error: " in err, (name, code, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad", "file.txt"]

@@ -215,6 +215,7 @@ def test_a_peer_that_never_joins_is_one_line_within_the_timeout(tmp_path):
         (["--coordinator", "h:1", "--num-processes", "2", "--peer-timeout", "0"], "--peer-timeout must be"),
         (["--cpu-devices", "100000"], "--cpu-devices must be between 1 and 256"),
         (["--cpu-devices", "0"], "--cpu-devices must be between 1 and 256"),
+        (["--n", "2000000000"], "rollouts' results needs about"),
     ],
 )
 def test_sweep_cli_bad_options(tmp_path, capsys, extra, message):

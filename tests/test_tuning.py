@@ -97,6 +97,9 @@ def test_a_diverged_rollout_is_differentiable_through_its_crossing_time():
     assert np.all(np.abs(np.asarray(grad)) > 1e-6)
 
 
+#: A run long enough to be killed part way.
+LONG_RUN = dict(iters=1000, n_train=8, n_val=16, T_train=1.0, dt_train=0.01, T_val=1.0, validate_every=1000,
+                patience=0)  # fmt: skip
 TINY = dict(
     iters=4, n_train=4, n_val=64, T_train=1.0, dt_train=0.01, T_val=2.0, validate_every=2, checkpoint_every=1
 )
@@ -105,8 +108,8 @@ TINY = dict(
 def test_patience_stops_a_run_and_resume_checks_its_settings(tmp_path):
     """(Resuming an interrupted run: test_a_run_killed_on_two_devices_resumes_to_the_same_iterates.)"""
     # Patience: with none to spare, the run stops one iteration after its best and says so;
-    # resuming that stopped run does nothing more.
-    eager = TuneConfig(**{**TINY, "iters": 6, "learning_rate": 1.0, "patience": 1})  # overshoots at once
+    # resuming that stopped run does nothing more. (The kill test's program: compiled once.)
+    eager = TuneConfig(**{**LONG_RUN, "patience": 1, "resample_every": 1})  # a new batch each step
     stopped = tune(eager, out_dir=tmp_path / "stop", progress=False)
     best = stopped.report["best_iteration"]
     assert stopped.report["stopped_early"] and len(stopped.history) == best + 2
@@ -262,8 +265,7 @@ def test_a_run_killed_on_two_devices_resumes_to_the_same_iterates(tmp_path):
     saved = np.load(checkpoint)
     done = int(saved["iteration"])
     problem = json.loads(str(saved["problem"]))
-    config = TuneConfig(iters=1000, n_train=8, n_val=16, T_train=1.0, dt_train=0.01, T_val=1.0,
-                        validate_every=1000, patience=0)  # fmt: skip
+    config = TuneConfig(**LONG_RUN)
     resumed = tune(config, out_dir=killed, resume=True, stop_after=3, problem=problem, progress=False)
     fresh = tune(config, out_dir=tmp_path / "fresh", stop_after=done + 3, problem=problem, progress=False)
     assert len(resumed.history) == done + 3

@@ -75,14 +75,21 @@ def make_optimizer(config: TuneConfig) -> optax.GradientTransformation:
     return optax.chain(optax.clip_by_global_norm(config.clip_norm), optax.adam(schedule))
 
 
-@functools.lru_cache(maxsize=8)
 def _train_step(objective: Objective, config: TuneConfig):
-    """The jitted optimizer step, shared by every run (and resume) with the same settings."""
+    """The jitted optimizer step, shared by every run (and resume) with the same objective,
+    gradient and optimizer settings (the others, seed or patience, do not change the program)."""
+    optimizer_settings = {k: getattr(config, k) for k in ("learning_rate", "iters", "clip_norm")}
+    return _compiled_train_step(objective, config.grad, config.clip_factor, tuple(optimizer_settings.items()))
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled_train_step(objective: Objective, grad: str, clip_factor: float, optimizer_settings: tuple):
+    config = TuneConfig(**dict(optimizer_settings))
     optimizer = make_optimizer(config)
 
     @jax.jit
     def step(u, opt_state, batch):
-        g = robust_gradient(objective, u, batch, config.grad, config.clip_factor)
+        g = robust_gradient(objective, u, batch, grad, clip_factor)
         updates, opt_state = optimizer.update(g.grad, opt_state, u)
         return optax.apply_updates(u, updates), opt_state, g
 

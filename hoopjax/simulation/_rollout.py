@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from hoopjax._pytree import cast_floats, resolve_dtype
-from hoopjax._validate import require_positive
+from hoopjax._validate import require_memory, require_positive
 from hoopjax.model import dynamics
 from hoopjax.simulation._loop import init_loop_state, legacy_state, loop_step
 from hoopjax.simulation._monitors import (
@@ -254,19 +254,11 @@ def num_steps(T, dt) -> int:
 
 def _require_memory_for_record(n_steps: int, dtype, delay: int) -> None:
     """A recorded trajectory keeps every sample: refuse one larger than half the machine's memory."""
-    import os
-
     values_per_sample = 24 + delay  # the loop state, the signals and the delay line, with room
     need = (n_steps + 1) * values_per_sample * jnp.dtype(dtype).itemsize
-    try:
-        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return
-    if need > have / 2:
-        raise ValueError(
-            f"recording {n_steps} steps needs about {need / 2**30:.1f} GiB, more than half of this "
-            f"machine's {have / 2**30:.0f} GiB: shorten T or lengthen dt (a sweep keeps no trajectory)"
-        )
+    require_memory(
+        need, f"recording {n_steps} steps", "shorten T or lengthen dt (a sweep keeps no trajectory)"
+    )
 
 
 def simulate(

@@ -23,7 +23,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax._pytree import cast_floats, resolve_dtype
-from hoopjax._validate import require_positive
+from hoopjax._validate import require_memory, require_positive
 from hoopjax.control import Controller, Gains, Reference, fixed_point
 from hoopjax.model import PARAM_FIELDS
 from hoopjax.simulation import STATUS_OK, ClosedLoop, Hardware, Metrics, num_steps, rollout, validate_system
@@ -264,6 +264,9 @@ def sweep(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     dtype = resolve_dtype(dtype)
+    # The per-rollout results (about 40 values each) are held as chunks, joined, then saved.
+    require_memory(3 * 40 * n * np.dtype(dtype).itemsize, f"n = {n} rollouts' results",
+                   "run fewer rollouts per sweep (results of separate seeds can be joined)")  # fmt: skip
     n_steps = num_steps(T, dt)
     require_positive("criteria.omega_a_max", criteria.omega_a_max)
     require_positive("criteria.tolerance", criteria.tolerance)
