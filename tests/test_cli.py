@@ -234,7 +234,9 @@ raise SystemExit(main(sys.argv[1:]))
 """
 
 
-@pytest.mark.parametrize("command", ["", "simulate", "reproduce", "sweep", "bench", "conditions", "tune"])
+@pytest.mark.parametrize(
+    "command", ["", "simulate", "reproduce", "animate", "sweep", "bench", "conditions", "tune", "falsify"]
+)
 def test_help_needs_no_jax(command):
     """--help answers at once: nothing imports JAX until a command runs."""
     args = [command, "--help"] if command else ["--help"]

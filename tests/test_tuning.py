@@ -300,3 +300,39 @@ def test_feasible_gains_compare_every_field_and_configs_reject_bad_values():
     ):
         with pytest.raises(ValueError, match=message):
             TuneConfig(**bad).validate()
+
+
+def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tmp_path, capsys):
+    """Gradient ascent from 2 starts; the worst plant, rerun with the reported simulate flags,
+    gives the reported ISE to the last bit."""
+    out = tmp_path / "f"
+    argv = ["falsify", "--starts", "2", "--iters", "3", "--T", "1.5", "--dt", "0.01", "--spread", "0.2"]
+    assert main([*argv, "--beta-deg", "30", "--no-progress", "--out", str(out)]) == 0
+    worst = json.loads((out / "worst.json").read_text())
+    report = json.loads((out / "falsify.json").read_text())
+    assert [w["cost"] for w in worst] == sorted((w["cost"] for w in worst), reverse=True) and len(worst) == 2
+    assert report["budget_rollouts"] == 2 * 3 * 6 and report["random_sampling"]["rollouts"] == 36
+    for entry in worst:
+        p = entry["plant"]
+        assert 0.8 * 1.0 - 1e-6 <= p["m_h"] <= 1.2 * 1.0 + 1e-6 and abs(entry["beta_deg"]) <= 30 + 1e-4
+        assert p["r"] == pytest.approx(0.18) and p["l"] == pytest.approx(0.14)  # exact parameters stay exact
+    assert (out / "worst.png").stat().st_size > 10_000
+    assert "rerun the worst: hoopjax simulate" in capsys.readouterr().out
+    rerun = tmp_path / "rerun.npz"
+    simulate_args = worst[0]["simulate"].split()[1:]
+    assert main([*simulate_args, "--out", str(rerun)]) == 0
+    assert float(np.load(rerun)["metric_ise"]) == worst[0]["ise"]
+    assert int(np.load(rerun)["metric_status"]) == worst[0]["status"]
+    # The search climbs: its worst is no better than the best of its own starting points.
+    from tuning.falsify import falsify
+
+    config = TuneConfig(T_train=1.5, dt_train=0.01, spread=0.2, beta_deg=30.0)
+    result = falsify(hj.Gains(), config, starts=2, iters=3)
+    assert np.nanmax(result.history[-1]) >= np.nanmax(result.history[0]) - 1e-6
+    assert result.worst[0]["cost"] == pytest.approx(worst[0]["cost"], rel=1e-6)
+    for bad, message in (
+        ({"starts": 0}, "starts must be a positive integer"),
+        ({"step": -1.0}, "step must be"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            falsify(hj.Gains(), config, **bad)

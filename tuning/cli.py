@@ -8,7 +8,7 @@ import json
 
 def register(sub, helpers) -> None:
     """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
-    from tuning.config import SCENARIOS, TuneConfig
+    from tuning.config import TuneConfig
 
     d = TuneConfig()
     p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
@@ -45,6 +45,45 @@ def register(sub, helpers) -> None:
         default=d.patience,
         help=f"stop after N iterations without a better training loss, 0 never (default {d.patience})",
     )
+    _add_problem_options(p, d)
+    p.add_argument(
+        "--T-train", type=float, default=d.T_train, help=f"training horizon, s (default {d.T_train:g})"
+    )
+    p.add_argument(
+        "--dt-train", type=float, default=d.dt_train, help=f"training RK4 step, s (default {d.dt_train:g})"
+    )
+    p.add_argument("--T-val", type=float, default=d.T_val, help=f"held-out horizon, s (default {d.T_val:g})")
+    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
+    p.add_argument("--force", action="store_true", help="start afresh over an existing run in DIR")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    helpers.add_device_options(p)
+    helpers.add_hardware_options(p)
+    p.add_argument("--out", required=True, help="output directory (checkpoint, gains.json, history, plots)")
+    p.set_defaults(run=lambda args: cmd_tune(args, helpers))
+
+    p = sub.add_parser("falsify", help="worst-case plant search: gradient ascent over the uncertainty box")
+    p.add_argument("--gains", default="16,7,4", help="kp,kd,ki to falsify (default 16,7,4)")
+    p.add_argument(
+        "--starts", type=int, default=16, help="searches run at once from random points (default 16)"
+    )
+    p.add_argument("--iters", type=int, default=20, help="ascent steps of each search (default 20)")
+    p.add_argument("--step", type=float, default=0.1, help="Adam step in the unit box (default 0.1)")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the starts, samples and sensor noise (default 0)"
+    )
+    _add_problem_options(p, d)
+    p.add_argument("--T", type=float, default=d.T_train, help=f"horizon, s (default {d.T_train:g})")
+    p.add_argument("--dt", type=float, default=d.dt_train, help=f"RK4 step, s (default {d.dt_train:g})")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    helpers.add_hardware_options(p)
+    p.add_argument("--out", required=True, help="output directory (worst.json, falsify.json, worst.png)")
+    p.set_defaults(run=lambda args: cmd_falsify(args, helpers))
+
+
+def _add_problem_options(p, d) -> None:
+    """The problem (box, reference, actuator) and the objective's weights, for tune and falsify."""
+    from tuning.config import SCENARIOS
+
     g = p.add_argument_group("the problem (default: the sweep's box and fixed point)")
     g.add_argument(
         "--spread",
@@ -62,13 +101,6 @@ def register(sub, helpers) -> None:
         "--scenario", choices=SCENARIOS, default=d.scenario, help=f"reference (default {d.scenario})"
     )
     g.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
-    g.add_argument(
-        "--T-train", type=float, default=d.T_train, help=f"training horizon, s (default {d.T_train:g})"
-    )
-    g.add_argument(
-        "--dt-train", type=float, default=d.dt_train, help=f"training RK4 step, s (default {d.dt_train:g})"
-    )
-    g.add_argument("--T-val", type=float, default=d.T_val, help=f"held-out horizon, s (default {d.T_val:g})")
     w = p.add_argument_group("objective weights (per rollout: capped ISE in m^2 s plus these terms)")
     w.add_argument(
         "--effort-weight",
@@ -100,23 +132,27 @@ def register(sub, helpers) -> None:
         default=d.failure_weight,
         help=f"divergence penalty, m^2 s at t = 0, falling to 0 at T (default {d.failure_weight:g})",
     )
-    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
-    p.add_argument("--force", action="store_true", help="start afresh over an existing run in DIR")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    helpers.add_device_options(p)
-    helpers.add_hardware_options(p)
-    p.add_argument("--out", required=True, help="output directory (checkpoint, gains.json, history, plots)")
-    p.set_defaults(run=lambda args: cmd_tune(args, helpers))
+
+
+def _config(args, **fields):
+    """A :class:`TuneConfig` of the problem and weight flags, plus ``fields``."""
+    from tuning.config import TuneConfig
+
+    weights = ("effort_weight", "torque_weight", "speed_weight", "tail_weight", "failure_weight")
+    names = ("spread", "beta_deg", "scenario", *weights)
+    config = TuneConfig(**{name: getattr(args, name) for name in names}, **fields)
+    config.validate()
+    return config
 
 
 def cmd_tune(args, helpers) -> int:
     helpers.configure_devices(args)
-    from tuning.config import TuneConfig
     from tuning.optimize import held_out, paired_difference, score, tune
     from tuning.plots import plot_history
 
     init = helpers.parse_floats(args.init, 3, "--init kp,kd,ki")
-    config = TuneConfig(
+    config = _config(
+        args,
         init=tuple(init),
         iters=args.iters,
         n_train=args.n_train,
@@ -130,16 +166,7 @@ def cmd_tune(args, helpers) -> int:
         validate_every=args.validate_every,
         patience=args.patience,
         T_val=args.T_val,
-        spread=args.spread,
-        beta_deg=args.beta_deg,
-        scenario=args.scenario,
-        effort_weight=args.effort_weight,
-        torque_weight=args.torque_weight,
-        speed_weight=args.speed_weight,
-        tail_weight=args.tail_weight,
-        failure_weight=args.failure_weight,
     )
-    config.validate()
     out = helpers.output_dir(args.out)
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
@@ -197,4 +224,59 @@ def cmd_tune(args, helpers) -> int:
         f"{d['mean_capped_ise_se']:.2g} m^2 s"
     )
     print(f"wrote gains.json, history.json and tuning.png to {out}")
+    return 0
+
+
+def cmd_falsify(args, helpers) -> int:
+    out = helpers.output_dir(args.out)
+    gains = helpers.parse_gains(args.gains)
+    for name in ("kp", "kd", "ki"):
+        if getattr(gains, name) <= 0:
+            raise helpers.UsageError(f"--gains: {name} must be positive, got {getattr(gains, name):g}")
+    for name in ("starts", "iters"):
+        if not 1 <= getattr(args, name) <= 100_000:
+            raise helpers.UsageError(f"--{name} must be between 1 and 100000, got {getattr(args, name)}")
+    if not 0 <= args.seed < 2**63:
+        raise helpers.UsageError(f"--seed must be in [0, 2^63), got {args.seed}")
+    settings, hardware, dt = helpers.resolve_hardware(args, args.dt)
+    config = _config(args, T_train=args.T, dt_train=dt)
+    nominal = helpers.nominal(settings)
+    from hoopjax import __version__, robot
+    from hoopjax.utils import ResultFiles
+    from tuning.falsify import falsify, simulate_command
+    from tuning.plots import plot_falsification
+
+    result = falsify(gains, config, nominal, hardware, starts=args.starts, iters=args.iters, step=args.step,
+                     seed=args.seed, progress=not args.no_progress)  # fmt: skip
+    extra = ["--seed", str(args.seed)]
+    for flag in ("robot", "motor"):
+        if getattr(args, flag):
+            extra += [f"--{flag}", getattr(args, flag)]
+    for entry in result.worst:
+        entry["simulate"] = "hoopjax " + " ".join(simulate_command(entry, gains, config, tuple(extra)))
+    report = {
+        "gains": {"kp": gains.kp, "kd": gains.kd, "ki": gains.ki},
+        "budget_rollouts": result.budget,
+        "starts": args.starts,
+        "iters": args.iters,
+        "worst": result.worst[0],
+        "random_sampling": result.random,
+        "problem": {"nominal": nominal.as_dict(), "hardware": robot.describe(settings, hardware, dt),
+                    "spread": config.spread, "beta_deg": config.beta_deg, "scenario": config.scenario,
+                    "T": config.T_train, "dt": config.dt_train, "seed": args.seed},
+        "hoopjax_version": __version__,
+    }  # fmt: skip
+    with ResultFiles(out) as files:
+        files.write_bytes("worst.json", (json.dumps(result.worst, indent=2) + "\n").encode())
+        files.write_bytes("falsify.json", (json.dumps(report, indent=2) + "\n").encode())
+        plot_falsification(result, files, config, nominal, hardware, gains, args.seed)
+    w, r = result.worst[0], result.random
+    print(
+        f"falsify: worst of {args.starts} searches: cost {w['cost']:.4g}, ISE {w['ise']:.4g} m^2 s"
+        f"{', diverged' if w['diverged'] else ''}, beta {w['beta_deg']:.3g} deg; random sampling, "
+        f"{result.budget} rollouts: cost {r['cost']:.4g}, ISE {r['ise']:.4g} m^2 s"
+        f"{', diverged' if r['diverged'] else ''}"
+    )
+    print(f"rerun the worst: {w['simulate']}")
+    print(f"wrote worst.json, falsify.json and worst.png to {out}")
     return 0

@@ -113,8 +113,14 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=No
 
     ``key``: the rollout's sensor-noise key (used only when the hardware has noise).
     """
+    cost, diverged, _ = gains_cost(objective, objective.parametrization(u), sample, reference, key)
+    return cost, diverged
+
+
+def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=None):
+    """(cost, diverged, metrics) of one rollout under ``gains`` (the cost of :func:`rollout_cost`)."""
     dtype = jnp.result_type(sample.beta)
-    gains = cast_floats(objective.parametrization(u), dtype)
+    gains = cast_floats(gains, dtype)
     controller = Controller(gains=gains, nominal=cast_floats(objective.nominal, dtype))
     reference = cast_floats(reference or SCENARIO_REFERENCES[objective.scenario](), dtype)
     crit = objective.criteria
@@ -167,7 +173,7 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=No
     # time of the speed bound is differentiable), so diverged rollouts steer the gradient too.
     lateness = jnp.clip(m.failure_time / T, 0.0, 1.0)
     failed = worst + objective.failure_weight * (1.0 - jnp.where(diverged, lateness, 1.0))
-    return jnp.where(diverged, failed, survivor), diverged
+    return jnp.where(diverged, failed, survivor), diverged, m
 
 
 def per_rollout_cost(objective: Objective, u, batch: Batch):

@@ -48,3 +48,57 @@ def plot_history(history: list, files, paper: dict | None = None) -> None:
     fig.tight_layout()
     files.savefig(fig, "tuning.png", dpi=120)
     plt.close(fig)
+
+
+def plot_falsification(result, files, config, nominal, hardware, gains, seed: int) -> None:
+    """``worst.png``: the worst cost found against rollouts spent (the search and random sampling at
+    the same budget), and the worst plant's trajectory."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from hoopjax.model import PARAM_FIELDS
+    from hoopjax.scenarios import paper_scenario
+
+    fig, (ax, ax_o, ax_w) = plt.subplots(1, 3, figsize=(14, 3.8))
+    history = np.asarray(result.history)
+    per_step = result.budget / max(history.shape[0] - 1, 1)
+    running = np.maximum.accumulate(np.nanmax(np.where(np.isfinite(history), history, -np.inf), axis=1))
+    ax.plot(
+        np.arange(history.shape[0]) * per_step, running, "o-", label="gradient ascent (best of the starts)"
+    )
+    ax.plot(np.arange(1, result.random_history.size + 1), result.random_history, label="random sampling")
+    ax.set_xscale("symlog", linthresh=10)
+    ax.set_xlabel("rollouts spent")
+    ax.set_ylabel("worst cost found")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    worst = result.worst[0]
+    scenario = paper_scenario(
+        config.scenario, beta_deg=worst["beta_deg"], plant_overrides=worst["plant"], plant_scale=1.0,
+        actuator=nominal.actuator, nominal_overrides={k: float(getattr(nominal, k)) for k in PARAM_FIELDS},
+        gains=gains, T=config.T_train, dt=config.dt_train, hardware=hardware,
+    )  # fmt: skip
+    tr = scenario.run(seed=seed)
+    t = np.asarray(tr.t)
+    ax_o.plot(t, np.asarray(tr.o_ref), label="reference")
+    ax_o.plot(t, np.asarray(tr.states.o), color="tab:red", label="worst plant")
+    ax_o.set_ylabel("hoop position o (m)")
+    ax_o.legend(fontsize=8)
+    ax_w.plot(t, np.asarray(tr.states.omega_a), color="tab:red")
+    ax_w.set_ylabel("actuator speed omega_a (rad/s)")
+    for a in (ax_o, ax_w):
+        a.set_xlabel("t (s)")
+        a.grid(alpha=0.3)
+    p = worst["plant"]
+    ax_o.set_title(f"m_h {p['m_h']:.3g}, I_h {p['I_h']:.3g}, m_a {p['m_a']:.3g}, I_a {p['I_a']:.3g}, "
+                   f"beta {worst['beta_deg']:.3g} deg", fontsize=9)  # fmt: skip
+    ax_w.set_title(f"ISE {worst['ise']:.3g} m$^2$ s, cost {worst['cost']:.3g}"
+                   + (" (diverged)" if worst["diverged"] else ""), fontsize=9)  # fmt: skip
+    title = f"worst case of gains ({gains.kp:g}, {gains.kd:g}, {gains.ki:g}) over the ±{config.spread:g} box"
+    fig.suptitle(f"{title}, |beta| <= {config.beta_deg:g} deg", fontsize=10)
+    fig.tight_layout()
+    files.savefig(fig, "worst.png", dpi=120)
+    plt.close(fig)

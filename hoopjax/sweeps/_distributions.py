@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hoopjax._pytree import cast_floats
 from hoopjax.model import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
 from hoopjax.simulation import PAPER_INITIAL_STATE, State
 
@@ -78,6 +79,22 @@ class Box:
         object.__setattr__(self, "x0", State(*(float(v) for v in self.x0)))
 
     size = None  #: unbounded: any number of draws
+
+    @property
+    def dimension(self) -> int:
+        """Coordinates of :meth:`at`: one per factor, then beta."""
+        return len(self.factors) + 1
+
+    def at(self, z, dtype=jnp.float32) -> Sample:
+        """The sample at unit-cube coordinates ``z`` (factors in order, then beta; 0 is each
+        range's low end, 1 its high end); the initial state is ``x0``. Differentiable in ``z``."""
+        z = jnp.asarray(z, dtype)
+        changes = {name: jnp.asarray(getattr(self.nominal, name), dtype) * (lo + (hi - lo) * z[i])
+                   for i, (name, (lo, hi)) in enumerate(self.factors)}  # fmt: skip
+        lo, hi = self.beta
+        beta = lo + (hi - lo) * z[len(self.factors)]
+        plant = cast_floats(self.nominal, dtype).replace(**changes)
+        return Sample(plant=plant, beta=beta, x0=State(*(jnp.asarray(v, dtype) for v in self.x0)))
 
     def draw(self, key, index, dtype=jnp.float32) -> Sample:
         keys = jax.random.split(jax.random.fold_in(key, index), len(PARAM_FIELDS) + 1 + len(STATE_FIELDS))

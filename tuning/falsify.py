@@ -1,0 +1,183 @@
+r"""Worst-case plant search: projected gradient ascent of the rollout cost over the uncertainty box.
+
+Given gains, find the plants and inclines in the box on which they do worst. The
+search runs in the unit cube ``z`` of :meth:`hoopjax.sweeps.Box.at` (one
+coordinate per uncertain factor, then beta): from ``starts`` random points at
+once (vmapped), each step takes the forward-mode gradient of the tuning cost
+(:func:`tuning.objective.gains_cost`, the cost the tuner minimizes) and moves up
+it with Adam, then projects back onto the cube (clip to [0, 1]). Adam's
+per-coordinate normalization keeps the step size sane where the chaotic loop
+makes the gradient's magnitude meaningless.
+
+Budget: a forward-mode gradient in d coordinates costs about d + 1 rollouts, so
+``starts x iters x (d + 1)`` rollout-equivalents; plain random sampling gets the
+same number of rollouts for comparison.
+
+Each reported plant is scored again with :func:`hoopjax.simulate`, the function
+``hoopjax simulate`` calls, from the JSON's own values: its ISE is what that
+command prints for the reported flags.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from hoopjax.control import Gains
+from hoopjax.model import PARAM_FIELDS
+from hoopjax.scenarios import paper_scenario
+from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, Hardware
+from hoopjax.sweeps import Sample
+from tuning.config import TuneConfig
+from tuning.objective import default_training_distribution, gains_cost
+from tuning.optimize import make_objective
+
+#: The plant parameters a worst case reports (g is never uncertain).
+REPORTED = ("m_h", "I_h", "r", "m_a", "I_a", "l")
+
+
+class FalsifyResult(NamedTuple):
+    worst: list  #: one entry per start, worst first: plant, beta_deg, cost, ise, diverged, status
+    random: dict  #: the worst of plain random sampling at the same budget
+    history: np.ndarray  #: (iters + 1, starts) cost of each start's iterate
+    random_history: np.ndarray  #: (rollouts,) running worst of the random samples, in draw order
+    budget: int  #: rollout-equivalents spent by the search (and by random sampling)
+
+
+def falsify(
+    gains: Gains,
+    config: TuneConfig = TuneConfig(),
+    nominal=None,
+    hardware: Hardware | None = None,
+    *,
+    starts: int = 16,
+    iters: int = 20,
+    step: float = 0.1,
+    seed: int = 0,
+    progress: bool = False,
+) -> FalsifyResult:
+    """Search the box of ``config`` (``spread``, ``beta_deg``, ``scenario``, horizon ``T_train``,
+    step ``dt_train``, the objective's weights) for the plants on which ``gains`` cost most.
+
+    ``seed`` draws the starts and the random samples and is the sensor-noise seed of every
+    rollout (``hoopjax simulate --seed``).
+    """
+    from tqdm.auto import tqdm
+
+    config.validate()
+    for name, value in (("starts", starts), ("iters", iters)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be positive and finite, got {step!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+    objective = make_objective(config, nominal, hardware)
+    box = default_training_distribution(objective.nominal, config.spread, config.beta_deg)
+    d = box.dimension
+    noise_key = jax.random.key(seed)
+    gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
+
+    def cost(z):
+        value, diverged, _ = gains_cost(objective, gains, box.at(z), key=noise_key)
+        return value, diverged
+
+    @jax.jit
+    def ascend(z, opt_state):
+        jac, (value, _) = jax.vmap(jax.jacfwd(lambda v: (cost(v)[0], cost(v)), has_aux=True))(z)
+        # Up the cost: Adam on its negative; a non-finite gradient moves nothing.
+        jac = jnp.where(jnp.isfinite(jac), jac, 0.0)
+        updates, opt_state = optimizer.update(-jac, opt_state, z)
+        return jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0), opt_state, value
+
+    evaluate = jax.jit(jax.vmap(cost))
+    optimizer = optax.adam(step)
+    key = jax.random.fold_in(jax.random.key(seed), 1)
+    z = jax.random.uniform(key, (starts, d), jnp.float32)
+    opt_state = optimizer.init(z)
+    best_z, best_cost = z, jnp.full((starts,), -jnp.inf)
+    history = []
+    for _ in tqdm(range(iters), disable=not progress, desc="falsify", unit="iter", leave=False):
+        z_before = z
+        z, opt_state, value = ascend(z, opt_state)
+        history.append(np.asarray(value))
+        better = value > best_cost
+        best_z = jnp.where(better[:, None], z_before, best_z)
+        best_cost = jnp.where(better, value, best_cost)
+    final, _ = evaluate(z)
+    history.append(np.asarray(final))
+    better = final > best_cost
+    best_z = jnp.where(better[:, None], z, best_z)
+    budget = starts * iters * (d + 1)
+
+    # Plain random sampling, the same number of rollouts, in chunks of at most 4096.
+    samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
+    random_costs = np.concatenate(
+        [np.asarray(evaluate(samples[i : i + 4096])[0]) for i in range(0, budget, 4096)]
+    )
+    i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
+
+    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed)
+    worst = sorted((scorer(box, best_z[i]) for i in range(starts)), key=lambda e: -e["cost"])
+    random_entry = scorer(box, samples[i_worst])
+    random_entry["rollouts"] = budget
+    return FalsifyResult(
+        worst=worst,
+        random=random_entry,
+        history=np.stack(history),
+        random_history=np.maximum.accumulate(random_costs),
+        budget=budget,
+    )
+
+
+class _Scorer:
+    """A cube point as a JSON entry, scored again from its own (rounded-trip) values."""
+
+    def __init__(self, gains, config, objective, hardware, seed):
+        self.gains = Gains(*(float(getattr(gains, k)) for k in ("kp", "kd", "ki")))
+        self.config, self.objective, self.hardware, self.seed = config, objective, hardware, seed
+
+    def __call__(self, box, z) -> dict:
+        sample = box.at(jnp.asarray(z))
+        plant = {name: float(getattr(sample.plant, name)) for name in REPORTED}
+        beta_deg = math.degrees(float(sample.beta))
+        # Exactly what `hoopjax simulate --plant ... --plant-scale 1 --beta-deg ...` runs.
+        nominal = self.objective.nominal
+        model = {k: float(getattr(nominal, k)) for k in PARAM_FIELDS}
+        scenario = paper_scenario(
+            self.config.scenario, beta_deg=beta_deg, plant_overrides=plant, plant_scale=1.0,
+            actuator=nominal.actuator, nominal_overrides=model,
+            gains=self.gains, T=self.config.T_train, dt=self.config.dt_train, hardware=self.hardware,
+        )  # fmt: skip
+        m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
+        as_sample = Sample(plant=scenario.system.plant, beta=jnp.asarray(scenario.system.beta, jnp.float32),
+                           x0=sample.x0)  # fmt: skip
+        cost, _, _ = gains_cost(self.objective, self.gains, as_sample, key=jax.random.key(self.seed))
+        return {
+            "plant": plant,
+            "beta_deg": beta_deg,
+            "cost": float(cost),
+            "ise": float(m.ise),
+            "diverged": bool(int(m.status) != 0),
+            "status": int(m.status),
+            "failure_time": float(m.failure_time) if math.isfinite(float(m.failure_time)) else None,
+            "z": [float(v) for v in np.asarray(z)],
+        }
+
+
+def simulate_command(entry: dict, gains: Gains, config: TuneConfig, extra: tuple = ()) -> list[str]:
+    """The ``hoopjax simulate`` arguments that rerun ``entry`` (its printed ISE is the entry's)."""
+    plant = ",".join(f"{k}={entry['plant'][k]!r}" for k in REPORTED)
+    return [
+        "simulate", "--scenario", config.scenario, f"--plant={plant}", "--plant-scale", "1",
+        f"--beta-deg={entry['beta_deg']!r}", f"--gains={gains.kp!r},{gains.kd!r},{gains.ki!r}",
+        "--T", repr(config.T_train), "--dt", repr(config.dt_train), *extra,
+    ]  # fmt: skip
+
+
+__all__ = ["REPORTED", "FalsifyResult", "falsify", "simulate_command"]
