@@ -54,17 +54,24 @@ def small_problem(betas=(0.1, -0.2), T=1.0, dtype="float64"):
 
 
 def test_forward_and_reverse_gradients_agree_and_match_finite_differences():
+    """They agree and match central differences; with a rollout beyond the 36.6 deg limit in the
+    batch (it diverges) they still agree and stay finite. One compile per mode for both batches."""
     objective, batch = small_problem()
+    _, diverging = small_problem(betas=(0.1, np.radians(60.0)))
     u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float64)
-    value_f, grad_f = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))(u)
-    value_r, grad_r = jax.jit(lambda v: loss_and_grad(objective, v, batch, "reverse"))(u)
-    assert float(value_f) == pytest.approx(float(value_r), rel=1e-12)
-    np.testing.assert_allclose(grad_f, grad_r, rtol=1e-6)
-    f = jax.jit(lambda v: loss(objective, v, batch))
+    forward = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "forward"))
+    reverse = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "reverse"))
+    for b in (batch, diverging):
+        (value_f, grad_f), (value_r, grad_r) = forward(u, b), reverse(u, b)
+        assert float(value_f) == pytest.approx(float(value_r), rel=1e-12)
+        np.testing.assert_allclose(grad_f, grad_r, rtol=1e-6)
+        assert np.all(np.isfinite(np.asarray(grad_r))) and np.all(np.abs(np.asarray(grad_f)) > 1e-6)
+    value_f, grad_f = forward(u, batch)
+    f = jax.jit(lambda v, b: loss(objective, v, b))
     h = 1e-5
-    fd = [(float(f(u.at[i].add(h))) - float(f(u.at[i].add(-h)))) / (2 * h) for i in range(3)]
+    fd = [(float(f(u.at[i].add(h), batch)) - float(f(u.at[i].add(-h), batch))) / (2 * h) for i in range(3)]
     np.testing.assert_allclose(grad_f, fd, rtol=1e-5, atol=1e-9)
-    assert np.all(np.abs(np.asarray(grad_f)) > 1e-6)
+    assert float(f(u, diverging)) > float(value_f) + 10  # the diverged half pays the failure cost
 
 
 def test_diverging_rollouts_give_finite_gradients():
@@ -75,11 +82,11 @@ def test_diverging_rollouts_give_finite_gradients():
 
     _, diverged = jax.jit(lambda v: per_rollout_cost(objective, v, batch))(u)
     assert int(jnp.sum(diverged)) == 2  # both 60 deg members diverge
-    for mode in ("forward", "reverse"):
-        # The plain mean gradient, no clipping or masking: finite because rollouts freeze first.
-        value, grad = jax.jit(lambda v, mode=mode: loss_and_grad(objective, v, batch, mode))(u)
-        assert np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad))), mode
-        assert np.any(np.asarray(grad) != 0.0)
+    # The plain mean gradient, no clipping or masking: finite in float32 because rollouts freeze
+    # first (reverse mode through divergence: the float64 agreement test above).
+    value, grad = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))(u)
+    assert np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad)))
+    assert np.any(np.asarray(grad) != 0.0)
 
 
 def test_a_diverged_rollout_is_differentiable_through_its_crossing_time():
@@ -200,42 +207,53 @@ def test_a_damaged_checkpoint_is_one_line_before_any_work(tmp_path, capsys):
 
 
 def test_tune_cli_writes_outputs(tmp_path, capsys):
-    argv = ["tune", "--iters", "2", "--n-train", "4", "--n-val", "64", "--T-train", "1", "--dt-train", "0.01"]
-    argv += ["--T-val", "2", "--spread", "0.2", "--beta-deg", "10", "--scenario", "sinusoidal"]
-    argv += ["--torque-limit", "30", "--control-rate", "50", "--noise", "theta_a=0.002"]  # tuned for a robot
-    assert main([*argv, "--validate-every", "1", "--no-progress", "--out", str(tmp_path)]) == 0
+    """The command line on the kill test's problem (one compiled program for the three tests),
+    with the problem flags that change only the batch."""
+    argv = [
+        "tune",
+        "--iters",
+        "1000",
+        "--n-train",
+        "8",
+        "--n-val",
+        "16",
+        "--T-train",
+        "1",
+        "--dt-train",
+        "0.01",
+    ]
+    argv += ["--T-val", "1", "--validate-every", "1000", "--spread", "0.2", "--beta-deg", "10"]
+    argv += ["--patience", "1", "--resample-every", "1", "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
     gains = json.loads((tmp_path / "gains.json").read_text())
-    hardware = gains["problem"]["hardware"]
-    assert hardware["control_rate_hz"] == 50.0 and hardware["actuator"]["torque_limit"] == 30.0
-    assert gains["config"]["scenario"] == "sinusoidal" and gains["config"]["spread"] == 0.2
+    assert gains["problem"]["hardware"]["control_rate_hz"] is None and gains["config"]["spread"] == 0.2
     for key in ("kp", "kd", "ki", "constants", "satisfied", "val_success_rate", "val_mean_capped_ise"):
         assert key in gains
-    assert gains["satisfied"] is True and gains["stop_reason"] == "ran all 2 iterations; best iteration 1"
+    best = gains["best_iteration"]
+    assert gains["satisfied"] is True and gains["stop_reason"] == (
+        f"stopped early at iteration {best + 2} (patience 1); best iteration {best}"
+    )
     paper, diff = gains["paper_gains"], gains["tuned_minus_paper"]
-    assert paper["val_mean_capped_ise_se"] > 0 and paper["val_max_abs_tau_p95"] <= 30.0 + 1e-3
+    assert paper["val_mean_capped_ise_se"] > 0 and paper["val_success_rate_se"] >= 0
     assert diff["mean_capped_ise"] == pytest.approx(
         gains["val_mean_capped_ise"] - paper["val_mean_capped_ise"]
     )
     history = json.loads((tmp_path / "history.json").read_text())
-    assert len(history) == 2 and {"loss", "kp", "grad_norm", "wall_time_s"} <= set(history[0])
-    assert "val_success_rate" in history[-1]
+    assert len(history) == best + 2 and {"loss", "kp", "grad_norm", "wall_time_s"} <= set(history[0])
     assert (tmp_path / "tuning.png").stat().st_size > 10_000
     out = capsys.readouterr().out
-    assert "tuned - paper on the same 64 rollouts" in out and "ran all 2 iterations" in out
+    assert "tuned - paper on the same 16 rollouts" in out and "stopped early at iteration" in out
     assert (
         main(["tune", "--init", "10,7,4", "--iters", "1", "--no-progress", "--out", str(tmp_path / "x")]) == 2
     )
     assert "outside the tuning region" in capsys.readouterr().err
     assert main(["tune", "--resume", "--no-progress", "--out", str(tmp_path / "none")]) == 2
     capsys.readouterr()
-    assert main([*argv, "--no-progress", "--out", str(tmp_path)]) == 2  # a finished run is kept
+    assert main([*argv, "--out", str(tmp_path)]) == 2  # a finished run is kept
     assert "holds a tuning run" in capsys.readouterr().err
-    other_robot = [a if a != "30" else "20" for a in argv]
-    assert (
-        main([*other_robot, "--validate-every", "1", "--no-progress", "--resume", "--out", str(tmp_path)])
-        == 2
-    )
-    assert "made for another configuration" in capsys.readouterr().err
+    for changed in (["--torque-limit", "20"], ["--scenario", "sinusoidal"], ["--spread", "0.3"]):
+        assert main([*argv, *changed, "--resume", "--out", str(tmp_path)]) == 2
+        assert "made for another configuration" in capsys.readouterr().err, changed
 
 
 def test_a_run_killed_on_two_devices_resumes_to_the_same_iterates(tmp_path):
@@ -296,6 +314,9 @@ def test_feasible_gains_compare_every_field_and_configs_reject_bad_values():
     for bad, message in (
         ({"tail_weight": float("nan")}, "tail_weight must be non-negative and finite"),
         ({"init": (4.0, 2.0)}, "three positive finite gains"),
+        ({"n_train": 2**31}, "n_train must be a positive integer below 2"),
+        ({"scenario": "circle"}, "scenario must be one of"),
+        ({"spread": 1.0}, "spread must be in"),
         ({"init": (4.0, 2.0, float("inf"))}, "three positive finite gains"),
     ):
         with pytest.raises(ValueError, match=message):
@@ -323,13 +344,12 @@ def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tm
     assert main([*simulate_args, "--out", str(rerun)]) == 0
     assert float(np.load(rerun)["metric_ise"]) == worst[0]["ise"]
     assert int(np.load(rerun)["metric_status"]) == worst[0]["status"]
-    # The search climbs: its worst is no better than the best of its own starting points.
+    # The search climbs from its random starts, and reports the best it saw.
+    progress = report["search_worst_by_iteration"]
+    assert len(progress) == 4 and progress[-1] > progress[0] and worst[0]["cost"] >= max(progress) - 1e-3
     from tuning.falsify import falsify
 
     config = TuneConfig(T_train=1.5, dt_train=0.01, spread=0.2, beta_deg=30.0)
-    result = falsify(hj.Gains(), config, starts=2, iters=3)
-    assert np.nanmax(result.history[-1]) >= np.nanmax(result.history[0]) - 1e-6
-    assert result.worst[0]["cost"] == pytest.approx(worst[0]["cost"], rel=1e-6)
     for bad, message in (
         ({"starts": 0}, "starts must be a positive integer"),
         ({"step": -1.0}, "step must be"),

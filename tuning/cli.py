@@ -241,6 +241,8 @@ def cmd_falsify(args, helpers) -> int:
     settings, hardware, dt = helpers.resolve_hardware(args, args.dt)
     config = _config(args, T_train=args.T, dt_train=dt)
     nominal = helpers.nominal(settings)
+    import numpy as np
+
     from hoopjax import __version__, robot
     from hoopjax.utils import ResultFiles
     from tuning.falsify import falsify, simulate_command
@@ -261,6 +263,8 @@ def cmd_falsify(args, helpers) -> int:
         "iters": args.iters,
         "worst": result.worst[0],
         "random_sampling": result.random,
+        # The highest cost among the starts' iterates at each step (the search's progress).
+        "search_worst_by_iteration": [float(np.nanmax(row)) for row in result.history],
         "problem": {"nominal": nominal.as_dict(), "hardware": robot.describe(settings, hardware, dt),
                     "spread": config.spread, "beta_deg": config.beta_deg, "scenario": config.scenario,
                     "T": config.T_train, "dt": config.dt_train, "seed": args.seed},

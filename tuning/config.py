@@ -50,8 +50,8 @@ class TuneConfig:
             raise ValueError(f"patience must be a non-negative integer, got {self.patience!r}")
         for name in ("iters", "n_train", "n_val", "validate_every", "checkpoint_every"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value < 2**31:
+                raise ValueError(f"{name} must be a positive integer below 2^31, got {value!r}")
         if self.seed < 0 or self.resample_every < 0:
             raise ValueError("seed and resample_every must be non-negative")
         if self.scenario not in SCENARIOS:

@@ -20,6 +20,7 @@ command prints for the reported flags.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -33,6 +34,7 @@ from hoopjax.model import PARAM_FIELDS
 from hoopjax.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, Hardware
 from hoopjax.sweeps import Sample
+from hoopjax.utils import cast_floats
 from tuning.config import TuneConfig
 from tuning.objective import default_training_distribution, gains_cost
 from tuning.optimize import make_objective
@@ -82,34 +84,23 @@ def falsify(
     d = box.dimension
     noise_key = jax.random.key(seed)
     gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
-
-    def cost(z):
-        value, diverged, _ = gains_cost(objective, gains, box.at(z), key=noise_key)
-        return value, diverged
-
-    @jax.jit
-    def ascend(z, opt_state):
-        jac, (value, _) = jax.vmap(jax.jacfwd(lambda v: (cost(v)[0], cost(v)), has_aux=True))(z)
-        # Up the cost: Adam on its negative; a non-finite gradient moves nothing.
-        jac = jnp.where(jnp.isfinite(jac), jac, 0.0)
-        updates, opt_state = optimizer.update(-jac, opt_state, z)
-        return jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0), opt_state, value
-
-    evaluate = jax.jit(jax.vmap(cost))
+    ascend, evaluate, _ = _programs(objective, box, float(step))
     optimizer = optax.adam(step)
     key = jax.random.fold_in(jax.random.key(seed), 1)
     z = jax.random.uniform(key, (starts, d), jnp.float32)
     opt_state = optimizer.init(z)
     best_z, best_cost = z, jnp.full((starts,), -jnp.inf)
     history = []
+    if progress:
+        tqdm.write(f"falsify: compiling the search for {starts} starts x {objective.n_steps} steps (10-60 s)")
     for _ in tqdm(range(iters), disable=not progress, desc="falsify", unit="iter", leave=False):
         z_before = z
-        z, opt_state, value = ascend(z, opt_state)
+        z, opt_state, value = ascend(gains, noise_key, z, opt_state)
         history.append(np.asarray(value))
         better = value > best_cost
         best_z = jnp.where(better[:, None], z_before, best_z)
         best_cost = jnp.where(better, value, best_cost)
-    final, _ = evaluate(z)
+    final, _ = evaluate(gains, noise_key, z)
     history.append(np.asarray(final))
     better = final > best_cost
     best_z = jnp.where(better[:, None], z, best_z)
@@ -118,11 +109,11 @@ def falsify(
     # Plain random sampling, the same number of rollouts, in chunks of at most 4096.
     samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
     random_costs = np.concatenate(
-        [np.asarray(evaluate(samples[i : i + 4096])[0]) for i in range(0, budget, 4096)]
+        [np.asarray(evaluate(gains, noise_key, samples[i : i + 4096])[0]) for i in range(0, budget, 4096)]
     )
     i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
 
-    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed)
+    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed, step)
     worst = sorted((scorer(box, best_z[i]) for i in range(starts)), key=lambda e: -e["cost"])
     random_entry = scorer(box, samples[i_worst])
     random_entry["rollouts"] = budget
@@ -135,12 +126,38 @@ def falsify(
     )
 
 
+@functools.lru_cache(maxsize=4)
+def _programs(objective, box, step: float):
+    """(ascend, evaluate, score), jitted once per problem: later searches reuse them."""
+    optimizer = optax.adam(step)
+
+    def cost(gains, key, z):
+        value, diverged, _ = gains_cost(objective, gains, box.at(z), key=key)
+        return value, diverged
+
+    def ascend(gains, key, z, opt_state):
+        one = jax.jacfwd(lambda v: (cost(gains, key, v)[0], cost(gains, key, v)), has_aux=True)
+        jac, (value, _) = jax.vmap(one)(z)
+        # Up the cost: Adam on its negative; a non-finite gradient moves nothing.
+        jac = jnp.where(jnp.isfinite(jac), jac, 0.0)
+        updates, opt_state = optimizer.update(-jac, opt_state, z)
+        return jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0), opt_state, value
+
+    def score(gains, key, sample):
+        value, diverged, _ = gains_cost(objective, gains, sample, key=key)
+        return value, diverged
+
+    evaluate = jax.vmap(cost, in_axes=(None, None, 0))
+    return jax.jit(ascend), jax.jit(evaluate), jax.jit(score)
+
+
 class _Scorer:
     """A cube point as a JSON entry, scored again from its own (rounded-trip) values."""
 
-    def __init__(self, gains, config, objective, hardware, seed):
+    def __init__(self, gains, config, objective, hardware, seed, step):
         self.gains = Gains(*(float(getattr(gains, k)) for k in ("kp", "kd", "ki")))
         self.config, self.objective, self.hardware, self.seed = config, objective, hardware, seed
+        self.step = float(step)
 
     def __call__(self, box, z) -> dict:
         sample = box.at(jnp.asarray(z))
@@ -157,7 +174,8 @@ class _Scorer:
         m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
         as_sample = Sample(plant=scenario.system.plant, beta=jnp.asarray(scenario.system.beta, jnp.float32),
                            x0=sample.x0)  # fmt: skip
-        cost, _, _ = gains_cost(self.objective, self.gains, as_sample, key=jax.random.key(self.seed))
+        _, _, score = _programs(self.objective, box, self.step)
+        cost, _ = score(cast_floats(self.gains, jnp.float32), jax.random.key(self.seed), as_sample)
         return {
             "plant": plant,
             "beta_deg": beta_deg,
