@@ -356,3 +356,51 @@ def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tm
     ):
         with pytest.raises(ValueError, match=message):
             falsify(hj.Gains(), config, **bad)
+
+
+def test_a_front_of_weightings_runs_as_one_batched_program(tmp_path, capsys):
+    """Two weightings at once: the point with the run's own weights reproduces the single run (the
+    vmapped step is the plain step per point); the weights span the range; the CLI writes the front.
+    (The patience test's problem: the single run's program is already compiled.)"""
+    from tuning.front import front_factors, tune_front
+
+    config = TuneConfig(**{**LONG_RUN, "patience": 1, "resample_every": 1})
+    front = tune_front(config, 2, progress=False, low=1.0, high=10.0)
+    np.testing.assert_allclose(front_factors(2), [0.1, 10.0])
+    same, heavy = front.points
+    assert same["weights"]["tail_weight"] == pytest.approx(1.0) and heavy["weights"][
+        "failure_weight"
+    ] == pytest.approx(200.0)
+    alone = tune(config, progress=False)
+    single = [float(getattr(alone.gains, k)) for k in ("kp", "kd", "ki")]
+    np.testing.assert_allclose([same["kp"], same["kd"], same["ki"]], single, rtol=1e-5)
+    assert same["best_iteration"] == alone.report["best_iteration"]
+    argv = [
+        "tune",
+        "--front",
+        "2",
+        "--iters",
+        "1000",
+        "--patience",
+        "1",
+        "--resample-every",
+        "1",
+        "--n-train",
+        "8",
+    ]
+    argv += ["--n-val", "16", "--T-train", "1", "--dt-train", "0.01", "--T-val", "1", "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    points = json.loads((tmp_path / "front.json").read_text())
+    assert len(points) == 2 and {
+        "kp",
+        "kd",
+        "ki",
+        "weights",
+        "val_success_rate",
+        "val_mean_capped_ise",
+    } <= set(points[0])
+    assert (
+        tmp_path / "front.png"
+    ).stat().st_size > 10_000 and "paper gains: success" in capsys.readouterr().out
+    assert main([*argv, "--resume", "--out", str(tmp_path)]) == 2
+    assert "not resumable" in capsys.readouterr().err

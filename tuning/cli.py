@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 
@@ -53,6 +54,11 @@ def register(sub, helpers) -> None:
         "--dt-train", type=float, default=d.dt_train, help=f"training RK4 step, s (default {d.dt_train:g})"
     )
     p.add_argument("--T-val", type=float, default=d.T_val, help=f"held-out horizon, s (default {d.T_val:g})")
+    p.add_argument(
+        "--front", type=int, default=None, metavar="K",
+        help="tune K weightings at once, from tracking first to success first, and write the trade-off "
+        "front (front.json, front.png; default: one run)",
+    )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
     p.add_argument("--force", action="store_true", help="start afresh over an existing run in DIR")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -168,6 +174,8 @@ def cmd_tune(args, helpers) -> int:
         T_val=args.T_val,
     )
     out = helpers.output_dir(args.out)
+    if args.front is not None:
+        return _cmd_front(args, helpers, config, out)
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
     if args.resume and args.force:
@@ -283,4 +291,57 @@ def cmd_falsify(args, helpers) -> int:
     )
     print(f"rerun the worst: {w['simulate']}")
     print(f"wrote worst.json, falsify.json and worst.png to {out}")
+    return 0
+
+
+def _cmd_front(args, helpers, config, out) -> int:
+    if not 1 <= args.front <= 64:
+        raise helpers.UsageError(f"--front must be between 1 and 64 weightings, got {args.front}")
+    if args.resume:
+        raise helpers.UsageError("--front runs are not resumable: drop --resume")
+    if (out / "front.json").exists() and not args.force:
+        raise helpers.UsageError(f"--out {args.out!r} holds a front (front.json): --force a new one")
+    import time
+
+    from hoopjax import __version__, robot
+    from hoopjax.control import Gains
+    from hoopjax.utils import ResultFiles
+    from tuning.front import dominates, tune_front
+    from tuning.optimize import held_out, score
+    from tuning.plots import plot_front
+
+    args.dt = args.dt_train
+    settings, hardware, _ = helpers.resolve_hardware(args, args.dt_train)
+    nominal = helpers.nominal(settings)
+    start = time.perf_counter()
+    result = tune_front(config, args.front, nominal=nominal, hardware=hardware, progress=not args.no_progress)
+    paper = {"kp": 16.0, "kd": 7.0, "ki": 4.0, **score(held_out(Gains(), config, nominal, hardware))}
+    wall = time.perf_counter() - start
+    for point in result.points:
+        point["dominates_paper_gains"] = dominates(point, paper)
+    report = {
+        "points": result.points,
+        "paper_gains": paper,
+        "wall_time_s": wall,
+        "iterations": int(result.history.shape[0]),
+        "config": dataclasses.asdict(config),
+        "problem": {
+            "nominal": nominal.as_dict(),
+            "hardware": robot.describe(settings, hardware, args.dt_train),
+        },
+        "hoopjax_version": __version__,
+    }
+    with ResultFiles(out) as files:
+        files.write_bytes("front.json", (json.dumps(result.points, indent=2) + "\n").encode())
+        files.write_bytes("front_report.json", (json.dumps(report, indent=2) + "\n").encode())
+        plot_front(result.points, paper, files)
+    for p in result.points:
+        mark = "  (as good as the paper's gains on both)" if p["dominates_paper_gains"] else ""
+        gains = f"kp {p['kp']:7.3f} kd {p['kd']:6.3f} ki {p['ki']:6.3f}"
+        print(f"x{p['weights']['factor']:<6.3g} {gains}: success {p['val_success_rate']:.3f}, "
+              f"mean capped ISE {p['val_mean_capped_ise']:.4g} m^2 s{mark}")  # fmt: skip
+    iterations = result.history.shape[0]
+    print(f"paper gains: success {paper['val_success_rate']:.3f}, mean capped ISE "
+          f"{paper['val_mean_capped_ise']:.4g} m^2 s; {iterations} iterations in {wall:.0f} s")  # fmt: skip
+    print(f"wrote front.json, front_report.json and front.png to {out}")
     return 0

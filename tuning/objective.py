@@ -82,6 +82,16 @@ def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
     return Batch(samples=samples, keys=keys)
 
 
+def replicate(tree):
+    """``tree`` placed on every device (as the outputs of a step over a sharded batch are), so the
+    jitted step sees the same input placement at its first call as at every later one and
+    compiles once (single-process; a no-op on one device)."""
+    devices = jax.devices()
+    if jax.process_count() != 1 or len(devices) == 1:
+        return tree
+    return jax.device_put(tree, NamedSharding(Mesh(np.array(devices), (AXIS,)), PartitionSpec()))
+
+
 @dataclasses.dataclass(frozen=True)
 class Objective:
     """Static description of the training cost (hashable: part of the jit key)."""
@@ -108,17 +118,27 @@ class Objective:
         return num_steps(self.T, self.dt)
 
 
-def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=None):
+class Weights(NamedTuple):
+    """The success-side weights, as traced values: a trade-off front vmaps over them."""
+
+    tail_weight: jnp.ndarray
+    failure_weight: jnp.ndarray
+
+
+def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=None, weights=None):
     """(cost, diverged) of one training rollout under gains ``parametrization(u)``.
 
     ``key``: the rollout's sensor-noise key (used only when the hardware has noise).
+    ``weights``: :class:`Weights` in place of the objective's own (default: those).
     """
-    cost, diverged, _ = gains_cost(objective, objective.parametrization(u), sample, reference, key)
+    cost, diverged, _ = gains_cost(objective, objective.parametrization(u), sample, reference, key, weights)
     return cost, diverged
 
 
-def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=None):
+def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=None, weights=None):
     """(cost, diverged, metrics) of one rollout under ``gains`` (the cost of :func:`rollout_cost`)."""
+    tail_weight = objective.tail_weight if weights is None else weights.tail_weight
+    failure_weight = objective.failure_weight if weights is None else weights.failure_weight
     dtype = jnp.result_type(sample.beta)
     gains = cast_floats(gains, dtype)
     controller = Controller(gains=gains, nominal=cast_floats(objective.nominal, dtype))
@@ -154,7 +174,7 @@ def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=
         jnp.minimum(m.ise, crit.ise_cap)
         + objective.energy_weight * m.actuator_speed_integral
         + barrier(m.max_abs_omega_a)
-        + objective.tail_weight * s * jnp.tanh(tail / s)
+        + tail_weight * s * jnp.tanh(tail / s)
         + objective.effort_weight * m.effort
         + objective.torque_weight * m.max_abs_tau
     )
@@ -164,7 +184,7 @@ def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=
         crit.ise_cap
         + objective.energy_weight * crit.omega_a_max**2 * T
         + barrier(crit.omega_a_max)
-        + objective.tail_weight * s
+        + tail_weight * s
         # The effort and peak-torque terms have no bound: a diverged rollout keeps its own.
         + objective.effort_weight * m.effort
         + objective.torque_weight * m.max_abs_tau
@@ -172,13 +192,13 @@ def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=
     # ... plus a term that falls as the divergence comes later (the interpolated crossing
     # time of the speed bound is differentiable), so diverged rollouts steer the gradient too.
     lateness = jnp.clip(m.failure_time / T, 0.0, 1.0)
-    failed = worst + objective.failure_weight * (1.0 - jnp.where(diverged, lateness, 1.0))
+    failed = worst + failure_weight * (1.0 - jnp.where(diverged, lateness, 1.0))
     return jnp.where(diverged, failed, survivor), diverged, m
 
 
-def per_rollout_cost(objective: Objective, u, batch: Batch):
+def per_rollout_cost(objective: Objective, u, batch: Batch, weights=None):
     """(cost_i, diverged_i) for every training rollout."""
-    return jax.vmap(lambda sample, key: rollout_cost(objective, u, sample, key=key))(
+    return jax.vmap(lambda sample, key: rollout_cost(objective, u, sample, key=key, weights=weights))(
         batch.samples, batch.keys
     )
 
@@ -189,17 +209,18 @@ def loss(objective: Objective, u, batch: Batch):
     return jnp.mean(cost)
 
 
-def per_rollout_jacobian(objective: Objective, u, batch: Batch, mode: str = "forward"):
+def per_rollout_jacobian(objective: Objective, u, batch: Batch, mode: str = "forward", weights=None):
     """(cost_i, d cost_i / d u) for every rollout, shape (n,) and (n, 3).
 
     forward: ``jacfwd`` of the vector of costs (three tangents through the scan);
     reverse: ``vmap`` over rollouts of ``value_and_grad`` (checkpointed scan).
     """
     if mode == "forward":
-        jac, cost = jax.jacfwd(lambda v: (per_rollout_cost(objective, v, batch)[0],) * 2, has_aux=True)(u)
+        costs = lambda v: (per_rollout_cost(objective, v, batch, weights)[0],) * 2  # noqa: E731
+        jac, cost = jax.jacfwd(costs, has_aux=True)(u)
         return cost, jac
     if mode == "reverse":
-        one = jax.value_and_grad(lambda v, sample, key: rollout_cost(objective, v, sample, key=key)[0])
+        one = jax.value_and_grad(lambda v, s, k: rollout_cost(objective, v, s, key=k, weights=weights)[0])
         return jax.vmap(one, in_axes=(None, 0, 0))(u, batch.samples, batch.keys)
     raise ValueError(f"grad mode must be one of {', '.join(GRAD_MODES)}, got {mode!r}")
 
@@ -218,7 +239,9 @@ class RobustGradient(NamedTuple):
     median_norm: jnp.ndarray  #: median per-rollout gradient norm (the clipping scale)
 
 
-def robust_gradient(objective: Objective, u, batch: Batch, mode: str = "forward", clip_factor: float = 3.0):
+def robust_gradient(
+    objective: Objective, u, batch: Batch, mode: str = "forward", clip_factor: float = 3.0, weights=None
+):
     """Training gradient: per-rollout gradients clipped to ``clip_factor`` x their median norm.
 
     The closed loop is chaotic where the actuator keeps swinging: there the
@@ -227,9 +250,10 @@ def robust_gradient(objective: Objective, u, batch: Batch, mode: str = "forward"
     90th percentile 350, the largest overflowing float32). Clipping each
     rollout's gradient to a multiple of the batch median, and dropping any
     non-finite one, keeps the step direction set by the well-conditioned
-    majority. The loss itself is not changed.
+    majority. The loss itself is not changed. ``weights``: :class:`Weights` in place of the
+    objective's own (traced: a front of weightings vmaps over them).
     """
-    cost, jac = per_rollout_jacobian(objective, u, batch, mode)
+    cost, jac = per_rollout_jacobian(objective, u, batch, mode, weights)
     finite = jnp.all(jnp.isfinite(jac), axis=1)
     jac = jnp.where(finite[:, None], jac, 0.0)
     norms = jnp.linalg.norm(jac, axis=1)

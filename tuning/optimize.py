@@ -29,7 +29,7 @@ from hoopjax.sweeps import DEFAULT_DT, sweep
 from hoopjax.utils import atomic_savez
 from tuning.config import TuneConfig
 from tuning.feasible import FeasibleGains
-from tuning.objective import Objective, default_training_distribution, draw_batch, robust_gradient
+from tuning.objective import Objective, default_training_distribution, draw_batch, replicate, robust_gradient
 
 CHECKPOINT = "checkpoint.npz"
 VALIDATION_SEED_OFFSET = 1_000_003  #: held-out rollouts come from another seed than any training batch
@@ -280,6 +280,7 @@ def tune(
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
 
     step = _train_step(objective, config)
+    u, opt_state = replicate((u, opt_state))  # placed as the step's outputs are: one compile
 
     batch, batch_draw = None, None
     t0 = time.perf_counter() - (history[-1]["wall_time_s"] if history else 0.0)

@@ -102,3 +102,31 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     fig.tight_layout()
     files.savefig(fig, "worst.png", dpi=120)
     plt.close(fig)
+
+
+def plot_front(points: list, paper: dict, files) -> None:
+    """``front.png``: held-out success against mean capped ISE and against p95 peak torque, for each
+    weighting of the front and for the paper's gains."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    factors = [p["weights"]["factor"] for p in points]
+    for ax, key, label in ((axes[0], "val_mean_capped_ise", "mean capped ISE (m$^2$ s)"),
+                           (axes[1], "val_max_abs_tau_p95", "p95 peak torque (N m)")):  # fmt: skip
+        xs = [p[key] for p in points]
+        ax.plot(xs, [p["val_success_rate"] for p in points], "-", color="0.7", zorder=0)
+        sc = ax.scatter(xs, [p["val_success_rate"] for p in points], c=factors, cmap="viridis", norm="log",
+                        label="front (colour: success-weight factor)")  # fmt: skip
+        ax.plot([paper[key]], [paper["val_success_rate"]], "r*", ms=14, label="paper (16, 7, 4)")
+        ax.set_xlabel(label)
+        ax.set_ylabel("held-out success rate")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.colorbar(sc, ax=axes[1], label="success-weight factor")
+    fig.suptitle("trade-off front: one batched run, scored on the held-out rollouts", fontsize=10)
+    fig.tight_layout()
+    files.savefig(fig, "front.png", dpi=120)
+    plt.close(fig)

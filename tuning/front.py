@@ -1,0 +1,134 @@
+r"""The success / tracking trade-off front in one run: K weightings of the objective at once.
+
+Point i of the front minimizes the tuning loss with the success-side weights
+(``tail_weight`` and ``failure_weight``) multiplied by ``f_i``, the factors
+log-spaced from ``low`` (tracking first: the capped ISE dominates) to ``high``
+(success first: settling in the band and not diverging dominate). The K
+iterates, their optax states and their weights are stacked along a leading
+axis and one jitted, vmapped step updates all of them: one compiled program,
+its training batch sharded over the devices like the sweeps. Each point keeps
+the iterate with its lowest training loss; a point whose loss has not improved
+for ``patience`` iterations is frozen, and the run ends when all are. The
+reported gains are then scored on the held-out batch.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from hoopjax.simulation import Hardware
+from tuning.config import TuneConfig
+from tuning.objective import Weights, replicate, robust_gradient
+from tuning.optimize import held_out, make_objective, make_optimizer, score, training_batch
+
+
+class FrontResult(NamedTuple):
+    points: list  #: one dict per weighting: gains, weights, held-out scores
+    history: np.ndarray  #: (iterations, K) training loss of each point
+
+
+def front_factors(k: int, low: float = 0.1, high: float = 10.0) -> np.ndarray:
+    """The K multipliers of the success-side weights, log-spaced (1 when K = 1)."""
+    if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 64:
+        raise ValueError(f"a front needs between 1 and 64 points, got {k!r}")
+    return np.ones(1) if k == 1 else np.geomspace(low, high, k)
+
+
+@functools.lru_cache(maxsize=4)
+def _front_step(objective, grad: str, clip_factor: float, optimizer_settings: tuple):
+    optimizer = make_optimizer(TuneConfig(**dict(optimizer_settings)))
+
+    def one(u, opt_state, batch, weights, frozen):
+        g = robust_gradient(objective, u, batch, grad, clip_factor, weights)
+        updates, new_state = optimizer.update(g.grad, opt_state, u)
+        new_u = optax.apply_updates(u, updates)
+        keep = lambda new, old: jnp.where(frozen, old, new)  # noqa: E731
+        return keep(new_u, u), jax.tree_util.tree_map(keep, new_state, opt_state), g.loss
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, None, 0, 0))), jax.jit(jax.vmap(optimizer.init))
+
+
+def tune_front(
+    config: TuneConfig = TuneConfig(),
+    k: int = 8,
+    *,
+    nominal=None,
+    hardware: Hardware | None = None,
+    progress: bool = True,
+    low: float = 0.1,
+    high: float = 10.0,
+) -> FrontResult:
+    """Run the K weightings of ``config``'s problem as one batched optimization (see the module)."""
+    from tqdm.auto import tqdm
+
+    config.validate()
+    factors = front_factors(k, low, high)
+    objective = make_objective(config, nominal, hardware)
+    parametrization = objective.parametrization
+    from hoopjax.control import Gains
+
+    u0 = parametrization.inverse(Gains(*config.init))
+    settings = tuple((name, getattr(config, name)) for name in ("learning_rate", "iters", "clip_norm"))
+    step, init = _front_step(objective, config.grad, config.clip_factor, settings)
+    dtype = jnp.result_type(u0)
+    U = jnp.tile(u0[None, :], (k, 1))
+    states = init(U)
+    weights = Weights(
+        tail_weight=jnp.asarray(config.tail_weight * factors, dtype),
+        failure_weight=jnp.asarray(config.failure_weight * factors, dtype),
+    )
+    U, states, weights = replicate((U, states, weights))
+    best_u, best_loss = U, np.full(k, np.inf)
+    best_iter = np.full(k, -1)
+    frozen = np.zeros(k, bool)
+    history = []
+    batch, batch_draw = None, None
+    if progress:
+        tqdm.write(f"tune: compiling the front's step for {k} weightings x {config.n_train} rollouts "
+                   f"x {objective.n_steps} steps (10-60 s)", file=sys.stderr)  # fmt: skip
+    with tqdm(total=config.iters, disable=not progress, desc="front", unit="iter", leave=False) as bar:
+        for it in range(config.iters):
+            draw = it // config.resample_every if config.resample_every else 0
+            if draw != batch_draw:
+                batch, batch_draw = training_batch(config, draw, objective.nominal), draw
+            U_before = U
+            U, states, losses = step(U, states, batch, weights, replicate(jnp.asarray(frozen)))
+            losses = np.asarray(losses)
+            history.append(losses)
+            better = (losses < best_loss) & ~frozen
+            best_u = jnp.where(jnp.asarray(better)[:, None], U_before, best_u)
+            best_loss = np.where(better, losses, best_loss)
+            best_iter = np.where(better, it, best_iter)
+            if config.patience:
+                frozen |= it - best_iter >= config.patience
+            bar.set_postfix(frozen=int(frozen.sum()))
+            bar.update(1)
+            if frozen.all():
+                break
+    points = []
+    for i in range(k):
+        gains = parametrization(best_u[i])
+        scores = score(held_out(gains, config, objective.nominal, hardware))
+        point_weights = {name: float(value[i]) for name, value in weights._asdict().items()}
+        points.append({
+            "kp": float(gains.kp), "kd": float(gains.kd), "ki": float(gains.ki),
+            "weights": {**point_weights, "factor": float(factors[i])},
+            "best_iteration": int(best_iter[i]), "training_loss": float(best_loss[i]),
+            **scores,
+        })  # fmt: skip
+    return FrontResult(points=points, history=np.stack(history))
+
+
+def dominates(a: dict, b: dict) -> bool:
+    """Whether held-out point ``a`` is at least as good as ``b`` on success and capped ISE."""
+    return (
+        a["val_success_rate"] >= b["val_success_rate"]
+        and a["val_mean_capped_ise"] <= b["val_mean_capped_ise"]
+    )
