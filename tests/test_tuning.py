@@ -77,16 +77,15 @@ def test_forward_and_reverse_gradients_agree_and_match_finite_differences():
 def test_diverging_rollouts_give_finite_gradients():
     """Beyond the 36.6 deg limit the actuator runs away; the gradient stays finite in both modes."""
     objective, batch = small_problem(betas=(0.1, np.radians(60.0)), T=1.5, dtype="float32")
+    _, calm = small_problem(betas=(0.1, 0.2), T=1.5, dtype="float32")
     u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float32)
-    from tuning.objective import per_rollout_cost
-
-    _, diverged = jax.jit(lambda v: per_rollout_cost(objective, v, batch))(u)
-    assert int(jnp.sum(diverged)) == 2  # both 60 deg members diverge
     # The plain mean gradient, no clipping or masking: finite in float32 because rollouts freeze
     # first (reverse mode through divergence: the float64 agreement test above).
-    value, grad = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))(u)
+    forward = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "forward"))
+    value, grad = forward(u, batch)
     assert np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad)))
     assert np.any(np.asarray(grad) != 0.0)
+    assert float(value) > float(forward(u, calm)[0]) + 10  # the 60 deg pair diverged and pays for it
 
 
 def test_a_diverged_rollout_is_differentiable_through_its_crossing_time():

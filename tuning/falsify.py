@@ -33,8 +33,6 @@ from hoopjax.control import Gains
 from hoopjax.model import PARAM_FIELDS
 from hoopjax.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, Hardware
-from hoopjax.sweeps import Sample
-from hoopjax.utils import cast_floats
 from tuning.config import TuneConfig
 from tuning.objective import default_training_distribution, gains_cost
 from tuning.optimize import make_objective
@@ -84,7 +82,7 @@ def falsify(
     d = box.dimension
     noise_key = jax.random.key(seed)
     gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
-    ascend, evaluate, _ = _programs(objective, box, float(step))
+    ascend, evaluate = _programs(objective, box, float(step))
     optimizer = optax.adam(step)
     key = jax.random.fold_in(jax.random.key(seed), 1)
     z = jax.random.uniform(key, (starts, d), jnp.float32)
@@ -104,18 +102,20 @@ def falsify(
     history.append(np.asarray(final))
     better = final > best_cost
     best_z = jnp.where(better[:, None], z, best_z)
+    best_cost = np.asarray(jnp.where(better, final, best_cost))
     budget = starts * iters * (d + 1)
 
-    # Plain random sampling, the same number of rollouts, in chunks of at most 4096.
+    # Plain random sampling, the same number of rollouts, in chunks of `starts` (the program
+    # compiled for the search's evaluation; budget is a whole number of them).
     samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
     random_costs = np.concatenate(
-        [np.asarray(evaluate(gains, noise_key, samples[i : i + 4096])[0]) for i in range(0, budget, 4096)]
+        [np.asarray(evaluate(gains, noise_key, samples[i : i + starts])[0]) for i in range(0, budget, starts)]
     )
     i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
 
-    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed, step)
-    worst = sorted((scorer(box, best_z[i]) for i in range(starts)), key=lambda e: -e["cost"])
-    random_entry = scorer(box, samples[i_worst])
+    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed)
+    worst = sorted((scorer(box, best_z[i], best_cost[i]) for i in range(starts)), key=lambda e: -e["cost"])
+    random_entry = scorer(box, samples[i_worst], random_costs[i_worst])
     random_entry["rollouts"] = budget
     return FalsifyResult(
         worst=worst,
@@ -128,7 +128,7 @@ def falsify(
 
 @functools.lru_cache(maxsize=4)
 def _programs(objective, box, step: float):
-    """(ascend, evaluate, score), jitted once per problem: later searches reuse them."""
+    """(ascend, evaluate), jitted once per problem: later searches reuse them."""
     optimizer = optax.adam(step)
 
     def cost(gains, key, z):
@@ -143,23 +143,19 @@ def _programs(objective, box, step: float):
         updates, opt_state = optimizer.update(-jac, opt_state, z)
         return jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0), opt_state, value
 
-    def score(gains, key, sample):
-        value, diverged, _ = gains_cost(objective, gains, sample, key=key)
-        return value, diverged
-
     evaluate = jax.vmap(cost, in_axes=(None, None, 0))
-    return jax.jit(ascend), jax.jit(evaluate), jax.jit(score)
+    return jax.jit(ascend), jax.jit(evaluate)
 
 
 class _Scorer:
-    """A cube point as a JSON entry, scored again from its own (rounded-trip) values."""
+    """A cube point as a JSON entry: its cost from the search, its ISE and status from
+    :func:`hoopjax.simulate` of the entry's own (printed) values."""
 
-    def __init__(self, gains, config, objective, hardware, seed, step):
+    def __init__(self, gains, config, objective, hardware, seed):
         self.gains = Gains(*(float(getattr(gains, k)) for k in ("kp", "kd", "ki")))
         self.config, self.objective, self.hardware, self.seed = config, objective, hardware, seed
-        self.step = float(step)
 
-    def __call__(self, box, z) -> dict:
+    def __call__(self, box, z, cost) -> dict:
         sample = box.at(jnp.asarray(z))
         plant = {name: float(getattr(sample.plant, name)) for name in REPORTED}
         beta_deg = math.degrees(float(sample.beta))
@@ -172,10 +168,6 @@ class _Scorer:
             gains=self.gains, T=self.config.T_train, dt=self.config.dt_train, hardware=self.hardware,
         )  # fmt: skip
         m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
-        as_sample = Sample(plant=scenario.system.plant, beta=jnp.asarray(scenario.system.beta, jnp.float32),
-                           x0=sample.x0)  # fmt: skip
-        _, _, score = _programs(self.objective, box, self.step)
-        cost, _ = score(cast_floats(self.gains, jnp.float32), jax.random.key(self.seed), as_sample)
         return {
             "plant": plant,
             "beta_deg": beta_deg,
