@@ -28,20 +28,10 @@ def _permissions(directory: bool = False) -> int:
 
 
 def atomic_write_bytes(path, data: bytes) -> None:
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, _permissions())
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def read_npz(path) -> dict:
@@ -60,9 +50,10 @@ def read_npz(path) -> dict:
     if path.stat().st_size == 0:
         raise ValueError("the file is empty")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            if not hasattr(data, "files"):
-                raise ValueError("a single array, not an npz archive")
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError("a single array, not an npz archive")
+        with data:
             return {name: np.asarray(data[name]) for name in data.files}
     except zipfile.BadZipFile:
         raise ValueError("not an npz archive, or truncated") from None
@@ -140,15 +131,30 @@ class ResultFiles:
     are not available, each file is replaced atomically on its own.
     """
 
-    def __init__(self, directory):
+    def __init__(self, directory, kind: str = "result"):
         self.directory = pathlib.Path(directory)
+        self.kind = kind
         self.names: list[str] = []
-        self._root = self.directory / RESULTS_DIR
+        self._root = self.directory / RESULTS_DIR / kind
         self._stage: pathlib.Path | None = None
 
+    @staticmethod
+    def ensure_free(directory, kind: str) -> None:
+        """Refuse, before any work, a folder that holds another command's result: their names
+        could overlap (summary.json) and a mix would follow. One-line ``ValueError``."""
+        root = pathlib.Path(directory) / RESULTS_DIR
+        others = (
+            sorted(p.name for p in root.iterdir() if p.is_dir() and p.name != kind) if root.is_dir() else []
+        )
+        if others:
+            raise ValueError(f"{directory} holds a {others[0]} result; give another output folder")
+
     def __enter__(self) -> ResultFiles:
+        if pathlib.Path(self.kind).name != self.kind or self.kind in ("", ".", ".."):
+            raise ValueError(f"a result kind needs a plain name, got {self.kind!r}")
         self._root.mkdir(parents=True, exist_ok=True)
-        self._stage = pathlib.Path(tempfile.mkdtemp(prefix="run-", dir=self._root))
+        # The writer's pid names its stage: a later commit removes the stages of dead writers only.
+        self._stage = pathlib.Path(tempfile.mkdtemp(prefix=f"run-{os.getpid()}-", dir=self._root))
         os.chmod(self._stage, _permissions(directory=True))
         return self
 
@@ -194,7 +200,7 @@ class ResultFiles:
         return self._stage / name
 
     def _link_target(self, name: str) -> str:
-        return f"{RESULTS_DIR}/{_CURRENT}/{name}"
+        return f"{RESULTS_DIR}/{self.kind}/{_CURRENT}/{name}"
 
     def _is_linked(self, name: str) -> bool:
         path = self.directory / name
@@ -218,12 +224,13 @@ class ResultFiles:
                 # Files from elsewhere (an older version) stand where links go: first make them
                 # part of a committed snapshot, then turn them into links one at a time; every
                 # name resolves to the same bytes throughout.
-                snapshot = pathlib.Path(tempfile.mkdtemp(prefix="run-", dir=self._root))
-                for name in previous:
-                    os.link(current / name, snapshot / name)
-                for name in stray:
-                    if (self.directory / name).is_file() and not (snapshot / name).exists():
+                snapshot = pathlib.Path(tempfile.mkdtemp(prefix=f"run-{os.getpid()}-", dir=self._root))
+                for name in stray:  # what a reader sees now, first
+                    if (self.directory / name).is_file():
                         os.link(self.directory / name, snapshot / name)
+                for name in previous:
+                    if not (snapshot / name).exists():
+                        os.link(current / name, snapshot / name)
                 _fsync_dir(snapshot)
                 self._switch(snapshot)
                 previous = sorted(os.listdir(snapshot))
@@ -239,22 +246,46 @@ class ResultFiles:
             return
         _fsync_dir(self.directory)
         self._switch(self._stage)  # the commit
-        for name in previous:
-            if name not in self.names and self._is_linked(name):
-                os.unlink(self.directory / name)
+        self._clean()
+
+    def _clean(self) -> None:
+        """Links to names the current result lacks (a kill may have left some), and the stages of
+        writers that are gone; another live writer's stage is left alone."""
+        prefix = f"{RESULTS_DIR}/{self.kind}/{_CURRENT}/"
+        for entry in self.directory.iterdir():
+            if entry.is_symlink() and os.readlink(entry).startswith(prefix) and entry.name not in self.names:
+                os.unlink(entry)
         for entry in os.listdir(self._root):
-            if entry != _CURRENT and entry != self._stage.name:
-                path = self._root / entry
-                if path.is_symlink() or not path.is_dir():
-                    os.unlink(path)
-                else:
-                    shutil.rmtree(path, ignore_errors=True)
+            path = self._root / entry
+            if entry in (_CURRENT, self._stage.name):
+                continue
+            if path.is_symlink() or not path.is_dir():
+                os.unlink(path)
+            elif not _alive(entry):
+                shutil.rmtree(path, ignore_errors=True)
 
     def _switch(self, target: pathlib.Path) -> None:
         tmp = self._root / f".{_CURRENT}-{uuid.uuid4().hex}"
         os.symlink(target.name, tmp)
         os.replace(tmp, self._root / _CURRENT)
         _fsync_dir(self._root)
+
+
+def _alive(stage: str) -> bool:
+    """Whether the writer whose pid names ``stage`` (``run-PID-...``) is another live process."""
+    try:
+        pid = int(stage.split("-")[1])
+    except (IndexError, ValueError):
+        return False
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
 
 
 _NO_LINKS = {errno.EPERM, errno.EOPNOTSUPP, errno.ENOSYS, errno.EXDEV, errno.EMLINK}

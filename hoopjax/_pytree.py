@@ -19,19 +19,6 @@ def pytree_dataclass(cls):
     return jax.tree_util.register_dataclass(cls)
 
 
-def integers_as_floats(obj) -> None:
-    """In ``__post_init__``: turn integer leaves (``Gains(16, 7, 4)``) into floats, so that the
-    object can be differentiated; floats, arrays of floats and tracers pass unchanged."""
-    for field in dataclasses.fields(obj):
-        value = getattr(obj, field.name)
-        if isinstance(value, (bool, np.bool_)) or field.metadata.get("static"):
-            continue
-        if isinstance(value, (int, np.integer)):
-            object.__setattr__(obj, field.name, float(value))
-        elif isinstance(value, (np.ndarray, jax.Array)) and jnp.issubdtype(value.dtype, jnp.integer):
-            object.__setattr__(obj, field.name, jnp.asarray(value, jnp.result_type(float)))
-
-
 def static_field(default=dataclasses.MISSING):
     """A dataclass field that is static under jit (hashable metadata)."""
     return dataclasses.field(default=default, metadata={"static": True})

@@ -32,6 +32,13 @@ def load_run(path) -> tuple[dict, dict]:
     missing = [name for name in ("t", "o", "theta_a", "o_ref", "config") if name not in arrays]
     if missing:
         raise ValueError(f"{path} is not a hoopjax simulate file: it lacks {', '.join(missing)}")
+    lengths = {name: arrays[name].shape for name in ("t", "o", "theta_a", "o_ref")}
+    if any(len(s) != 1 or s[0] < 2 for s in lengths.values()) or len(set(lengths.values())) != 1:
+        raise ValueError(
+            f"{path}: t, o, theta_a and o_ref must be 1-D of one length (2 or more), got {lengths}"
+        )
+    if not all(np.issubdtype(arrays[name].dtype, np.number) for name in lengths):
+        raise ValueError(f"{path}: t, o, theta_a and o_ref must be numbers")
     try:
         config = json.loads(str(arrays.pop("config")))
         config["plant"]["r"], config["plant"]["l"], config["beta_deg"]

@@ -89,7 +89,7 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
         "--robot",
         metavar="FILE.toml",
         default=None,
-        help="robot TOML file with any of the settings below; flags override it",
+        help="robot TOML file with any of the settings below; flags override it (default: none)",
     )
     g.add_argument(
         "--motor",
@@ -125,7 +125,8 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
         "--noise",
         metavar="CH=STD,...",
         default=None,
-        help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S (needs --control-rate)",
+        help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S "
+        "(default none; needs --control-rate)",
     )
     g.add_argument(
         "--encoder-counts",
@@ -150,7 +151,8 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--friction", metavar="NAME=VALUE,...", default=None,
-        help="joint friction and rolling resistance: viscous=N*M*S/RAD,coulomb=N*M,rolling=C_RR",
+        help="joint friction and rolling resistance: viscous=N*M*S/RAD,coulomb=N*M,rolling=C_RR "
+        "(default none)",
     )  # fmt: skip
 
 
@@ -614,10 +616,11 @@ def cmd_animate(args) -> int:
 def cmd_reproduce(args) -> int:
 
     from hoopjax import __version__, robot
+    from hoopjax._io import ResultFiles
     from hoopjax.reproduce import reproduce
     from hoopjax.scenarios import SCENARIOS, paper_scenario
 
-    output_dir(args.out)
+    ResultFiles.ensure_free(output_dir(args.out), "reproduce")
     dtype = _dtype(args)
     kwargs, settings = _scenario_kwargs(args)
     scenarios = {name: paper_scenario(name, **kwargs) for name in SCENARIOS}
@@ -658,6 +661,7 @@ def cmd_sweep(args) -> int:
     if not 0 <= args.seed < 2**63:
         raise UsageError(f"--seed must be non-negative and below 2^63, got {args.seed}")
     out = output_dir(args.out)
+    ResultFiles.ensure_free(out, "sweep")
     window = Criteria().tail_window
     if math.isfinite(args.T) and 0 < args.T < 4 * window:
         _warn(f"--T {args.T:g} s is short: success needs |o_e| <= {Criteria().tolerance:g} m over the final "
@@ -701,7 +705,7 @@ def cmd_sweep(args) -> int:
         hoopjax_version=__version__,
     )
     summary = rounded(summary)
-    with ResultFiles(out) as files:  # committed together: a kill leaves the old pair or the new one
+    with ResultFiles(out, "sweep") as files:  # committed together: a kill leaves the old pair or the new one
         files.write_bytes("summary.json", (json.dumps(summary, indent=2) + "\n").encode())
         files.savez("results.npz", **result.metrics, **result.samples)
     n = summary["n"]

@@ -79,7 +79,7 @@ def reproduce(
     steps = len(scenarios) * (2 if animate else 1) + len(QUANTITIES)
     runs, summary = {}, {}
     bar = tqdm(total=steps, disable=not progress, desc="reproduce", leave=False)
-    with ResultFiles(out) as files, bar:
+    with ResultFiles(out, "reproduce") as files, bar:
         for name, scenario in scenarios.items():
             bar.set_postfix_str(f"simulating {name}")
             trajectory = scenario.run(dtype=dtype)

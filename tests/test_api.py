@@ -96,19 +96,23 @@ def test_vmap_equals_python_loop():
             hj.utils.batch(system(), bad)
 
 
-def test_integer_gains_and_parameters_can_be_differentiated():
-    nominal = hj.PlantParams(m_h=1, m_a=3)  # integers, as a user may type them
+def test_integer_gains_are_refused_by_grad_with_the_reason_and_vmap_axes_stay_integers():
+    """jax.grad needs floating inputs: Gains(16, 7, 4) is refused with JAX's reason (use floats);
+    the integers of an in_axes tree of Gains are left alone, so vmap over one gain works."""
+    nominal = hj.pendulum()
 
-    def speed(gains, plant):
-        return hj.make_step(plant, hj.Controller(gains, nominal), hj.fixed_point(), 0.0, 1e-2)(X0, 0.0).omega
+    def speed(gains):
+        return hj.make_step(nominal, hj.Controller(gains, nominal), hj.fixed_point(), 0.0, 1e-2)(
+            X0, 0.0
+        ).omega
 
-    d_gains, d_plant = jax.grad(speed, argnums=(0, 1))(hj.Gains(16, 7, 4), nominal)
-    floats = hj.Gains(16.0, 7.0, 4.0), hj.PlantParams(m_h=1.0, m_a=3.0)
-    want_gains, want_plant = jax.grad(speed, argnums=(0, 1))(*floats)
-    assert float(d_gains.kp) == float(want_gains.kp) != 0.0 and float(d_plant.m_a) == float(want_plant.m_a)
-    assert (
-        isinstance(hj.Gains(16, 7, 4).kp, float) and hj.Gains(True, 7, 4).kp is True
-    )  # bool is not an integer gain
+    with pytest.raises(TypeError, match="real- or complex-valued inputs"):
+        jax.grad(speed)(hj.Gains(16, 7, 4))
+    assert float(jax.grad(speed)(hj.Gains(16.0, 7.0, 4.0)).kp) != 0.0
+    kps = jnp.array([8.0, 16.0], F64)
+    batch = hj.Gains(kp=kps, kd=7.0, ki=4.0)
+    speeds = jax.vmap(speed, in_axes=(hj.Gains(kp=0, kd=None, ki=None),))(batch)
+    np.testing.assert_allclose(speeds, [speed(hj.Gains(float(k), 7.0, 4.0)) for k in kps], rtol=1e-12)
 
 
 def test_use_cpu_cores_splits_the_cpu_before_jax_starts():

@@ -141,9 +141,7 @@ def test_every_option_states_its_default():
         for action in sub._actions:
             if not action.option_strings or action.nargs == 0 or action.required:
                 continue  # --help, on/off switches and required options have no default to state
-            group = action.container  # a group's title may state the defaults of all its options
-            text = f"{action.help or ''} {getattr(group, 'title', '') or ''}"
-            if "default" not in text:
+            if "default" not in (action.help or ""):
                 missing.append(f"{name} {action.option_strings[0]}")
     assert not missing, missing
 

@@ -91,7 +91,7 @@ for prepare in (legacy, committed):
         if code == 0:
             break
     commit(directory, "later")  # a later commit cleans up what a kill left behind
-    seen.append(sorted(os.listdir(directory / ".hoopjax-results")))
+    seen.append(sorted(os.listdir(directory / ".hoopjax-results" / "result")))
     report[prepare.__name__] = seen
 print(json.dumps(report))
 """
@@ -132,6 +132,10 @@ def test_a_failed_result_keeps_the_previous_one(tmp_path):
         files.write_bytes("a.txt", b"2")
         raise RuntimeError("plot failed")
     assert (tmp_path / "a.txt").read_bytes() == b"1"
-    assert len(os.listdir(tmp_path / ".hoopjax-results")) == 2
+    assert len(os.listdir(tmp_path / ".hoopjax-results" / "result")) == 2
+    # A folder holds one kind of result: another command refuses it before any work.
+    ResultFiles.ensure_free(tmp_path, "result")
+    with pytest.raises(ValueError, match="holds a result result; give another output folder"):
+        ResultFiles.ensure_free(tmp_path, "sweep")
     with pytest.raises(ValueError, match="plain file name"), ResultFiles(tmp_path) as files:
         files.write_bytes("../escape.txt", b"x")

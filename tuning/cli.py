@@ -173,7 +173,10 @@ def cmd_tune(args, helpers) -> int:
         patience=args.patience,
         T_val=args.T_val,
     )
+    from hoopjax.utils import ResultFiles
+
     out = helpers.output_dir(args.out)
+    ResultFiles.ensure_free(out, "tune" if args.front is None else "front")
     if args.front is not None:
         return _cmd_front(args, helpers, config, out)
     if args.resume and not (out / "checkpoint.npz").exists():
@@ -202,18 +205,22 @@ def cmd_tune(args, helpers) -> int:
         hardware=hardware,
         problem=problem,
     )
+    import jax
+
     from hoopjax.control import Gains
 
     paper_run = held_out(Gains(), config, nominal, hardware)
+    if jax.process_index() != 0:  # process 0 writes the result
+        return 0
     paper = score(paper_run)
     report = dict(result.report)
-    report["paper_gains"] = {"kp": 16.0, "kd": 7.0, "ki": 4.0, **paper}
+    report["paper_gains"] = {**_gains_dict(Gains()), **paper}
     # Tuned minus paper on the same held-out rollouts (paired standard errors).
     report["tuned_minus_paper"] = paired_difference(result.held_out, paper_run)
     report.update(version)
     from hoopjax.utils import ResultFiles
 
-    with ResultFiles(out) as files:  # committed together: a kill leaves the old set or the new one
+    with ResultFiles(out, "tune") as files:  # committed together: a kill leaves the old set or the new one
         files.write_bytes("gains.json", (json.dumps(report, indent=2) + "\n").encode())
         files.write_bytes("history.json", (json.dumps(result.history, indent=1) + "\n").encode())
         plot_history(result.history, files, paper)
@@ -236,7 +243,10 @@ def cmd_tune(args, helpers) -> int:
 
 
 def cmd_falsify(args, helpers) -> int:
+    from hoopjax.utils import ResultFiles
+
     out = helpers.output_dir(args.out)
+    ResultFiles.ensure_free(out, "falsify")
     gains = helpers.parse_gains(args.gains)
     for name in ("kp", "kd", "ki"):
         if getattr(gains, name) <= 0:
@@ -258,10 +268,12 @@ def cmd_falsify(args, helpers) -> int:
 
     result = falsify(gains, config, nominal, hardware, starts=args.starts, iters=args.iters, step=args.step,
                      seed=args.seed, progress=not args.no_progress)  # fmt: skip
-    extra = ["--seed", str(args.seed)]
-    for flag in ("robot", "motor"):
-        if getattr(args, flag):
-            extra += [f"--{flag}", getattr(args, flag)]
+    # Every flag that shapes the system, so the printed simulate command reruns the same one.
+    extra = ["--seed", str(args.seed)] + (["--smooth-limit"] if args.smooth_limit else [])
+    for dest in ("actuator", "robot", "motor", "torque_limit", "control_rate", "delay", "noise",
+                 "encoder_counts", "velocity", "velocity_filter", "friction"):  # fmt: skip
+        if getattr(args, dest) is not None:
+            extra += [f"--{dest.replace('_', '-')}={getattr(args, dest)!s}"]
     for entry in result.worst:
         entry["simulate"] = "hoopjax " + " ".join(simulate_command(entry, gains, config, tuple(extra)))
     report = {
@@ -278,7 +290,7 @@ def cmd_falsify(args, helpers) -> int:
                     "T": config.T_train, "dt": config.dt_train, "seed": args.seed},
         "hoopjax_version": __version__,
     }  # fmt: skip
-    with ResultFiles(out) as files:
+    with ResultFiles(out, "falsify") as files:
         files.write_bytes("worst.json", (json.dumps(result.worst, indent=2) + "\n").encode())
         files.write_bytes("falsify.json", (json.dumps(report, indent=2) + "\n").encode())
         plot_falsification(result, files, config, nominal, hardware, gains, args.seed)
@@ -315,8 +327,12 @@ def _cmd_front(args, helpers, config, out) -> int:
     nominal = helpers.nominal(settings)
     start = time.perf_counter()
     result = tune_front(config, args.front, nominal=nominal, hardware=hardware, progress=not args.no_progress)
-    paper = {"kp": 16.0, "kd": 7.0, "ki": 4.0, **score(held_out(Gains(), config, nominal, hardware))}
+    paper = {**_gains_dict(Gains()), **score(held_out(Gains(), config, nominal, hardware))}
     wall = time.perf_counter() - start
+    import jax
+
+    if jax.process_index() != 0:  # process 0 writes the result
+        return 0
     for point in result.points:
         point["dominates_paper_gains"] = dominates(point, paper)
     report = {
@@ -331,7 +347,7 @@ def _cmd_front(args, helpers, config, out) -> int:
         },
         "hoopjax_version": __version__,
     }
-    with ResultFiles(out) as files:
+    with ResultFiles(out, "front") as files:
         files.write_bytes("front.json", (json.dumps(result.points, indent=2) + "\n").encode())
         files.write_bytes("front_report.json", (json.dumps(report, indent=2) + "\n").encode())
         plot_front(result.points, paper, files)
@@ -345,3 +361,7 @@ def _cmd_front(args, helpers, config, out) -> int:
           f"{paper['val_mean_capped_ise']:.4g} m^2 s; {iterations} iterations in {wall:.0f} s")  # fmt: skip
     print(f"wrote front.json, front_report.json and front.png to {out}")
     return 0
+
+
+def _gains_dict(gains) -> dict:
+    return {"kp": float(gains.kp), "kd": float(gains.kd), "ki": float(gains.ki)}

@@ -33,7 +33,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from hoopjax._pytree import integers_as_floats, pytree_dataclass
+from hoopjax._pytree import pytree_dataclass
 from hoopjax._validate import require_positive
 from hoopjax.model import PlantParams, dynamics, pendulum, trig
 
@@ -45,9 +45,6 @@ class Gains:
     kp: float = 16.0
     kd: float = 7.0
     ki: float = 4.0
-
-    def __post_init__(self):
-        integers_as_floats(self)  # Gains(16, 7, 4) can be differentiated
 
 
 class PIDState(NamedTuple):

@@ -15,7 +15,7 @@ import warnings
 
 import numpy as np
 
-from hoopjax._pytree import integers_as_floats, is_concrete, pytree_dataclass, static_field
+from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
 from hoopjax._validate import describe, require_positive
 
 #: Parameters that a model-error scale multiplies (masses and inertias).
@@ -50,9 +50,6 @@ class PlantParams:
     l: float = 0.14
     g: float = 9.81
     actuator: str = static_field("pendulum")
-
-    def __post_init__(self):
-        integers_as_floats(self)  # PlantParams(m_h=2) can be differentiated
 
     def replace(self, **changes) -> PlantParams:
         return dataclasses.replace(self, **changes)
