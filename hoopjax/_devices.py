@@ -7,6 +7,8 @@ import sys
 import warnings
 
 FLAG = "xla_force_host_platform_device_count"
+#: More CPU devices than this only slows XLA down (each is a thread pool and a program copy).
+MAX_CPU_DEVICES = 256
 
 
 def backends_started() -> bool:
@@ -28,8 +30,10 @@ def use_cpu_cores(count: int | None = None) -> int:
     does a JAX that has already started (a warning says so: restart Python and call this first).
     """
     wanted = (os.cpu_count() or 1) if count is None else count
-    if isinstance(wanted, bool) or not isinstance(wanted, int) or not 1 <= wanted <= 256:
-        raise ValueError(f"count must be a whole number of devices between 1 and 256, got {count!r}")
+    if isinstance(wanted, bool) or not isinstance(wanted, int) or not 1 <= wanted <= MAX_CPU_DEVICES:
+        raise ValueError(
+            f"count must be a whole number of devices between 1 and {MAX_CPU_DEVICES}, got {count!r}"
+        )
     if backends_started():
         import jax
 

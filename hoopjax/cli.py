@@ -15,6 +15,8 @@ import re
 import sys
 import warnings
 
+from hoopjax._devices import MAX_CPU_DEVICES
+
 EXIT_USAGE = 2
 
 
@@ -378,10 +380,6 @@ def _add_device_options(p: argparse.ArgumentParser) -> None:
         help=f"how long to wait for the other processes to join, or for a lost one, s "
         f"(default {DEFAULT_PEER_TIMEOUT})",
     )  # fmt: skip
-
-
-#: More CPU devices than this only slows XLA down (each is a thread pool and a program copy).
-MAX_CPU_DEVICES = 256
 
 
 def configure_devices(args) -> None:

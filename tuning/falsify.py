@@ -159,14 +159,8 @@ class _Scorer:
         sample = box.at(jnp.asarray(z))
         plant = {name: float(getattr(sample.plant, name)) for name in REPORTED}
         beta_deg = math.degrees(float(sample.beta))
-        # Exactly what `hoopjax simulate --plant ... --plant-scale 1 --beta-deg ...` runs.
-        nominal = self.objective.nominal
-        model = {k: float(getattr(nominal, k)) for k in PARAM_FIELDS}
-        scenario = paper_scenario(
-            self.config.scenario, beta_deg=beta_deg, plant_overrides=plant, plant_scale=1.0,
-            actuator=nominal.actuator, nominal_overrides=model,
-            gains=self.gains, T=self.config.T_train, dt=self.config.dt_train, hardware=self.hardware,
-        )  # fmt: skip
+        entry = {"plant": plant, "beta_deg": beta_deg}
+        scenario = worst_scenario(entry, self.gains, self.config, self.objective.nominal, self.hardware)
         m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
         return {
             "plant": plant,
@@ -180,6 +174,16 @@ class _Scorer:
         }
 
 
+def worst_scenario(entry: dict, gains: Gains, config: TuneConfig, nominal, hardware: Hardware):
+    """The closed loop of a reported entry: exactly what ``hoopjax simulate --plant ... --plant-scale 1
+    --beta-deg ...`` (:func:`simulate_command`) runs."""
+    return paper_scenario(
+        config.scenario, beta_deg=entry["beta_deg"], plant_overrides=entry["plant"], plant_scale=1.0,
+        actuator=nominal.actuator, nominal_overrides={k: float(getattr(nominal, k)) for k in PARAM_FIELDS},
+        gains=gains, T=config.T_train, dt=config.dt_train, hardware=hardware,
+    )  # fmt: skip
+
+
 def simulate_command(entry: dict, gains: Gains, config: TuneConfig, extra: tuple = ()) -> list[str]:
     """The ``hoopjax simulate`` arguments that rerun ``entry`` (its printed ISE is the entry's)."""
     plant = ",".join(f"{k}={entry['plant'][k]!r}" for k in REPORTED)
@@ -190,4 +194,4 @@ def simulate_command(entry: dict, gains: Gains, config: TuneConfig, extra: tuple
     ]  # fmt: skip
 
 
-__all__ = ["REPORTED", "FalsifyResult", "falsify", "simulate_command"]
+__all__ = ["REPORTED", "FalsifyResult", "falsify", "simulate_command", "worst_scenario"]

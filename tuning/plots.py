@@ -59,8 +59,7 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from hoopjax.model import PARAM_FIELDS
-    from hoopjax.scenarios import paper_scenario
+    from tuning.falsify import worst_scenario
 
     fig, (ax, ax_o, ax_w) = plt.subplots(1, 3, figsize=(14, 3.8))
     history = np.asarray(result.history)
@@ -76,12 +75,7 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     worst = result.worst[0]
-    scenario = paper_scenario(
-        config.scenario, beta_deg=worst["beta_deg"], plant_overrides=worst["plant"], plant_scale=1.0,
-        actuator=nominal.actuator, nominal_overrides={k: float(getattr(nominal, k)) for k in PARAM_FIELDS},
-        gains=gains, T=config.T_train, dt=config.dt_train, hardware=hardware,
-    )  # fmt: skip
-    tr = scenario.run(seed=seed)
+    tr = worst_scenario(worst, gains, config, nominal, hardware).run(seed=seed)
     t = np.asarray(tr.t)
     ax_o.plot(t, np.asarray(tr.o_ref), label="reference")
     ax_o.plot(t, np.asarray(tr.states.o), color="tab:red", label="worst plant")
