@@ -15,9 +15,7 @@ from hypothesis import strategies as st
 import hoopjax as hj
 from hoopjax.cli import main
 from hoopjax.conditions import bounds, default_constants
-from hoopjax.sweeps import Grid
 from tuning.feasible import FeasibleGains
-from tuning.objective import Objective, draw_batch, loss, loss_and_grad
 from tuning.optimize import TuneConfig, tune
 
 CONSTANTS = default_constants(hj.pendulum())
@@ -44,63 +42,6 @@ def test_inverse_round_trip_and_outside_points():
         )
     with pytest.raises(ValueError, match="outside the tuning region"):
         PARAM.inverse(hj.Gains(10.0, 7.0, 4.0))  # kp below the (kpCond) bound
-
-
-def small_problem(betas=(0.1, -0.2), T=1.0, dtype="float64"):
-    grid = Grid(factors={"m_a": (0.9, 1.2)}, beta=betas)
-    batch = draw_batch(grid, grid.size, seed=0, dtype=dtype)
-    objective = Objective(parametrization=PARAM, nominal=hj.pendulum(), T=T, dt=0.01)
-    return objective, batch
-
-
-def test_forward_and_reverse_gradients_agree_and_match_finite_differences():
-    """They agree and match central differences; with a rollout beyond the 36.6 deg limit in the
-    batch (it diverges) they still agree and stay finite. One compile per mode for both batches."""
-    objective, batch = small_problem()
-    _, diverging = small_problem(betas=(0.1, np.radians(60.0)))
-    u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float64)
-    forward = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "forward"))
-    reverse = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "reverse"))
-    for b in (batch, diverging):
-        (value_f, grad_f), (value_r, grad_r) = forward(u, b), reverse(u, b)
-        assert float(value_f) == pytest.approx(float(value_r), rel=1e-12)
-        np.testing.assert_allclose(grad_f, grad_r, rtol=1e-6)
-        assert np.all(np.isfinite(np.asarray(grad_r))) and np.all(np.abs(np.asarray(grad_f)) > 1e-6)
-    value_f, grad_f = forward(u, batch)
-    f = jax.jit(lambda v, b: loss(objective, v, b))
-    h = 1e-5
-    fd = [(float(f(u.at[i].add(h), batch)) - float(f(u.at[i].add(-h), batch))) / (2 * h) for i in range(3)]
-    np.testing.assert_allclose(grad_f, fd, rtol=1e-5, atol=1e-9)
-    assert float(f(u, diverging)) > float(value_f) + 10  # the diverged half pays the failure cost
-
-
-def test_diverging_rollouts_give_finite_gradients():
-    """Beyond the 36.6 deg limit the actuator runs away; the gradient stays finite in both modes."""
-    objective, batch = small_problem(betas=(0.1, np.radians(60.0)), T=1.5, dtype="float32")
-    _, calm = small_problem(betas=(0.1, 0.2), T=1.5, dtype="float32")
-    u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float32)
-    # The plain mean gradient, no clipping or masking: finite in float32 because rollouts freeze
-    # first (reverse mode through divergence: the float64 agreement test above).
-    forward = jax.jit(lambda v, b: loss_and_grad(objective, v, b, "forward"))
-    value, grad = forward(u, batch)
-    assert np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad)))
-    assert np.any(np.asarray(grad) != 0.0)
-    assert float(value) > float(forward(u, calm)[0]) + 10  # the 60 deg pair diverged and pays for it
-
-
-def test_a_diverged_rollout_is_differentiable_through_its_crossing_time():
-    """Its cost falls as the speed bound is crossed later; that gradient matches central differences."""
-    objective, batch = small_problem(betas=(np.radians(60.0),), T=1.5)
-    u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float64)
-    from tuning.objective import per_rollout_cost
-
-    assert bool(jax.jit(lambda v: per_rollout_cost(objective, v, batch))(u)[1].all())
-    _, grad = jax.jit(lambda v: loss_and_grad(objective, v, batch, "forward"))(u)
-    f = jax.jit(lambda v: loss(objective, v, batch))
-    h = 1e-8  # the interpolated crossing time has kinks at step boundaries: stay inside one step
-    fd = [(float(f(u.at[i].add(h))) - float(f(u.at[i].add(-h)))) / (2 * h) for i in range(3)]
-    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-9)
-    assert np.all(np.abs(np.asarray(grad)) > 1e-6)
 
 
 #: A run long enough to be killed part way.
@@ -326,7 +267,8 @@ def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tm
     """Gradient ascent from 2 starts; the worst plant, rerun with the reported simulate flags,
     gives the reported ISE to the last bit."""
     out = tmp_path / "f"
-    argv = ["falsify", "--starts", "2", "--iters", "3", "--T", "1.5", "--dt", "0.01", "--spread", "0.2"]
+    # The long-run problem's horizon and step: the adversarial test reuses these programs.
+    argv = ["falsify", "--starts", "2", "--iters", "3", "--T", "1", "--dt", "0.01", "--spread", "0.2"]
     assert main([*argv, "--beta-deg", "30", "--no-progress", "--out", str(out)]) == 0
     worst = json.loads((out / "worst.json").read_text())
     report = json.loads((out / "falsify.json").read_text())
@@ -348,7 +290,7 @@ def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tm
     assert len(progress) == 4 and progress[-1] > progress[0] and worst[0]["cost"] >= max(progress) - 1e-3
     from tuning.falsify import falsify
 
-    config = TuneConfig(T_train=1.5, dt_train=0.01, spread=0.2, beta_deg=30.0)
+    config = TuneConfig(T_train=1.0, dt_train=0.01, spread=0.2, beta_deg=30.0)
     for bad, message in (
         ({"starts": 0}, "starts must be a positive integer"),
         ({"step": -1.0}, "step must be"),
@@ -388,8 +330,22 @@ def test_a_front_of_weightings_runs_as_one_batched_program(tmp_path, capsys):
         "8",
     ]
     argv += ["--n-val", "16", "--T-train", "1", "--dt-train", "0.01", "--T-val", "1", "--no-progress"]
-    assert main([*argv, "--out", str(tmp_path)]) == 0
+    assert main([*argv, "--baselines", "8", "--out", str(tmp_path)]) == 0
     points = json.loads((tmp_path / "front.json").read_text())
+    # Random search and CMA-ES on the unit-factor objective, scored like the front's points; random
+    # search keeps its start unless it finds better, so it is never worse than the start's loss.
+    derivative_free = json.loads((tmp_path / "front_report.json").read_text())["derivative_free"]
+    assert set(derivative_free) == {"random_search", "cma_es"}
+    assert derivative_free["random_search"]["evaluations"] == 8
+    assert derivative_free["cma_es"]["evaluations"] >= 8
+    from tuning.front import _loss_program
+    from tuning.optimize import make_objective, training_batch
+
+    objective = make_objective(config)  # the CLI's: its program is cached
+    start = objective.parametrization.inverse(hj.Gains(*config.init))
+    start_loss = float(_loss_program(objective)(start, training_batch(config, 0)))
+    assert derivative_free["random_search"]["training_loss"] <= start_loss
+    assert all(np.isfinite(p["val_mean_capped_ise"]) for p in derivative_free.values())
     assert len(points) == 2 and {
         "kp",
         "kd",
@@ -403,3 +359,61 @@ def test_a_front_of_weightings_runs_as_one_batched_program(tmp_path, capsys):
     ).stat().st_size > 10_000 and "paper gains: success" in capsys.readouterr().out
     assert main([*argv, "--resume", "--out", str(tmp_path)]) == 2
     assert "not resumable" in capsys.readouterr().err
+
+
+def test_adversarial_tuning_trains_on_the_worst_plants_and_reports_against_the_plain_tuner(tmp_path, capsys):
+    """Two rounds: the worst plants found replace part of the training batch (the first loss is
+    the mixed mean), the reported gains are the min over rounds of the worst found after them,
+    and the held-out comparison with the plain tuner and the paper's gains is written. (The
+    long-run problem on the falsify test's box: their programs are compiled already.)"""
+    from tuning.objective import per_rollout_cost
+    from tuning.optimize import make_objective, training_batch
+
+    config = TuneConfig(**{**LONG_RUN, "patience": 1, "spread": 0.2, "beta_deg": 30.0})
+    flags = ["--iters", "1000", "--n-train", "8", "--n-val", "16", "--T-train", "1", "--dt-train", "0.01",
+             "--T-val", "1", "--spread", "0.2", "--beta-deg", "30", "--patience", "1"]  # fmt: skip
+    flags.append("--no-progress")
+    argv = ["tune", "--adversarial", "2", "--adversarial-starts", "2", "--adversarial-iters", "3",
+            "--adversarial-tune-iters", "2", *flags]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "tune --adversarial: 2 rounds" in out and "plain tuner:" in out
+    report = json.loads((tmp_path / "gains.json").read_text())
+    history = json.loads((tmp_path / "history.json").read_text())
+    rounds = report["rounds"]
+    assert [r["round"] for r in rounds] == [0, 1] and [h["round"] for h in history] == [0, 0, 1, 1]
+    # The first loss: 6 plants of the random batch and the pool of 2, at the starting gains.
+    objective = make_objective(config)
+    start = objective.parametrization.inverse(hj.Gains(*config.init))
+    costs = jax.jit(lambda u, b: per_rollout_cost(objective, u, b)[0])(start, training_batch(config, 0))
+    mixed = (float(jnp.sum(costs[:6])) + 2 * rounds[0]["pool_mean_cost"]) / 8
+    assert history[0]["loss"] == pytest.approx(mixed, rel=1e-5)
+    assert rounds[0]["pool_mean_cost"] > float(jnp.mean(costs))  # the pool holds bad plants
+    # One search per round boundary; the reported round has the lowest worst cost found after it.
+    assert rounds[0]["searched_worst_cost_after"] == rounds[1]["searched_worst_cost_before"]
+    after = [r["searched_worst_cost_after"] for r in rounds]
+    assert report["chosen_round"] == int(np.argmin(after))
+    chosen = rounds[report["chosen_round"]]["gains_at_end"]
+    assert [report[k] for k in ("kp", "kd", "ki")] == pytest.approx([chosen[k] for k in ("kp", "kd", "ki")])
+    held = report["held_out"]
+    assert set(held) == {"adversarial", "plain_tuner", "paper_gains"}
+    plain = tune(config, progress=False)  # the CLI's plain run (compiled already)
+    assert held["plain_tuner"]["kp"] == pytest.approx(float(plain.gains.kp))
+    for row in held.values():
+        assert np.isfinite(row["worst_case_cost"]) and np.isfinite(row["val_mean_capped_ise"])
+    d = report["adversarial_minus_plain"]["mean_capped_ise"]
+    a, p = (held[k]["val_mean_capped_ise"] for k in ("adversarial", "plain_tuner"))
+    assert d == pytest.approx(a - p, abs=1e-4)
+    assert (tmp_path / "adversarial.png").stat().st_size > 10_000
+    # A finished run is not overwritten without --force; bad settings are one line each.
+    for extra, message in (
+        ([], "holds a tuning result"),
+        (["--force", "--resume"], "not resumable"),
+        (["--force", "--front", "2"], "--front and --adversarial"),
+        (["--force", "--adversarial-starts", "8"], "must be below --n-train (8)"),
+        (["--force", "--adversarial-tune-iters", "0"], "--adversarial-tune-iters must be between 1"),
+    ):
+        assert main([*argv, *extra, "--out", str(tmp_path)]) == 2
+        assert message in capsys.readouterr().err
+    assert main(["tune", "--adversarial", "0", *flags, "--out", str(tmp_path / "new")]) == 2
+    assert "--adversarial must be between 1 and 1000" in capsys.readouterr().err

@@ -9,7 +9,7 @@ import json
 
 def register(sub, helpers) -> None:
     """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
-    from tuning.config import TuneConfig
+    from tuning.config import GRADIENTS, TuneConfig
 
     d = TuneConfig()
     p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
@@ -22,6 +22,20 @@ def register(sub, helpers) -> None:
     p.add_argument(
         "--grad", choices=("forward", "reverse"), default=d.grad, help=f"autodiff mode (default {d.grad})"
     )
+    p.add_argument(
+        "--gradient", choices=GRADIENTS, default=d.gradient,
+        help="training-gradient estimator: exact per-rollout gradients clipped at 3x the batch median, "
+        "the same with the sensitivity cut every --window s, or the Gaussian-smoothed cost's by "
+        f"antithetic differences of scale --sigma (default {d.gradient})",
+    )  # fmt: skip
+    p.add_argument(
+        "--window", type=float, default=d.window,
+        help=f"windowed gradient: s between sensitivity cuts (default {d.window:g})",
+    )  # fmt: skip
+    p.add_argument(
+        "--sigma", type=float, default=d.sigma,
+        help=f"smoothed gradient: perturbation scale, unconstrained gains (default {d.sigma:g})",
+    )  # fmt: skip
     p.add_argument(
         "--lr",
         type=float,
@@ -58,6 +72,28 @@ def register(sub, helpers) -> None:
         "--front", type=int, default=None, metavar="K",
         help="tune K weightings at once, from tracking first to success first, and write the trade-off "
         "front (front.json, front.png; default: one run)",
+    )  # fmt: skip
+    p.add_argument(
+        "--baselines", type=int, default=128, metavar="N",
+        help="with --front: random search and CMA-ES, N loss evaluations each, on the same axes "
+        "(default 128; 0: none)",
+    )  # fmt: skip
+    p.add_argument(
+        "--adversarial", type=int, default=None, metavar="R",
+        help="min-max tuning: R rounds of a worst-case plant search, each followed by tuning with the "
+        "worst plants found added to the batch; compared with the plain tuner (default: plain tuning)",
+    )  # fmt: skip
+    p.add_argument(
+        "--adversarial-starts", type=int, default=16, metavar="A",
+        help="with --adversarial: searches per round, and worst plants kept in the batch (default 16)",
+    )  # fmt: skip
+    p.add_argument(
+        "--adversarial-iters", type=int, default=10, metavar="I",
+        help="with --adversarial: ascent steps of each search (default 10; the held-out search: 2I)",
+    )  # fmt: skip
+    p.add_argument(
+        "--adversarial-tune-iters", type=int, default=None, metavar="N",
+        help="with --adversarial: tuning iterations after each search (default --iters / R)",
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz")
     p.add_argument("--force", action="store_true", help="start afresh over an existing run in DIR")
@@ -165,6 +201,9 @@ def cmd_tune(args, helpers) -> int:
         n_val=args.n_val,
         seed=args.seed,
         grad=args.grad,
+        gradient=args.gradient,
+        window=args.window,
+        sigma=args.sigma,
         learning_rate=args.lr,
         resample_every=args.resample_every,
         T_train=args.T_train,
@@ -176,9 +215,14 @@ def cmd_tune(args, helpers) -> int:
     from hoopjax.utils import ResultFiles
 
     out = helpers.output_dir(args.out)
-    ResultFiles.ensure_free(out, "tune" if args.front is None else "front")
+    if args.front is not None and args.adversarial is not None:
+        raise helpers.UsageError("--front and --adversarial are different runs: give one")
+    kind = "front" if args.front is not None else "adversarial" if args.adversarial is not None else "tune"
+    ResultFiles.ensure_free(out, kind)
     if args.front is not None:
         return _cmd_front(args, helpers, config, out)
+    if args.adversarial is not None:
+        return _cmd_adversarial(args, helpers, config, out)
     if args.resume and not (out / "checkpoint.npz").exists():
         raise helpers.UsageError(f"--resume: no checkpoint.npz in {args.out!r}")
     if args.resume and args.force:
@@ -311,6 +355,8 @@ def _cmd_front(args, helpers, config, out) -> int:
         raise helpers.UsageError(f"--front must be between 1 and 64 weightings, got {args.front}")
     if args.resume:
         raise helpers.UsageError("--front runs are not resumable: drop --resume")
+    if not 0 <= args.baselines <= 100_000:
+        raise helpers.UsageError(f"--baselines must be between 0 and 100000, got {args.baselines}")
     if (out / "front.json").exists() and not args.force:
         raise helpers.UsageError(f"--out {args.out!r} holds a front (front.json): --force a new one")
     import time
@@ -318,7 +364,7 @@ def _cmd_front(args, helpers, config, out) -> int:
     from hoopjax import __version__, robot
     from hoopjax.control import Gains
     from hoopjax.utils import ResultFiles
-    from tuning.front import dominates, tune_front
+    from tuning.front import derivative_free_points, dominates, tune_front
     from tuning.optimize import held_out, score
     from tuning.plots import plot_front
 
@@ -329,6 +375,10 @@ def _cmd_front(args, helpers, config, out) -> int:
     result = tune_front(config, args.front, nominal=nominal, hardware=hardware, progress=not args.no_progress)
     paper = {**_gains_dict(Gains()), **score(held_out(Gains(), config, nominal, hardware))}
     wall = time.perf_counter() - start
+    baselines = {}
+    if args.baselines:
+        baselines = derivative_free_points(config, args.baselines, nominal=nominal, hardware=hardware,
+                                           seed=config.seed)  # fmt: skip
     import jax
 
     if jax.process_index() != 0:  # process 0 writes the result
@@ -338,6 +388,7 @@ def _cmd_front(args, helpers, config, out) -> int:
     report = {
         "points": result.points,
         "paper_gains": paper,
+        "derivative_free": baselines,
         "wall_time_s": wall,
         "iterations": int(result.history.shape[0]),
         "config": dataclasses.asdict(config),
@@ -350,7 +401,7 @@ def _cmd_front(args, helpers, config, out) -> int:
     with ResultFiles(out, "front") as files:
         files.write_bytes("front.json", (json.dumps(result.points, indent=2) + "\n").encode())
         files.write_bytes("front_report.json", (json.dumps(report, indent=2) + "\n").encode())
-        plot_front(result.points, paper, files)
+        plot_front(result.points, paper, files, baselines)
     for p in result.points:
         mark = "  (as good as the paper's gains on both)" if p["dominates_paper_gains"] else ""
         gains = f"kp {p['kp']:7.3f} kd {p['kd']:6.3f} ki {p['ki']:6.3f}"
@@ -359,7 +410,100 @@ def _cmd_front(args, helpers, config, out) -> int:
     iterations = result.history.shape[0]
     print(f"paper gains: success {paper['val_success_rate']:.3f}, mean capped ISE "
           f"{paper['val_mean_capped_ise']:.4g} m^2 s; {iterations} iterations in {wall:.0f} s")  # fmt: skip
+    for name, p in baselines.items():
+        print(f"{name.replace('_', ' ')} ({p['evaluations']} loss evaluations): kp {p['kp']:.3f} "
+              f"kd {p['kd']:.3f} ki {p['ki']:.3f}: success {p['val_success_rate']:.3f}, mean capped ISE "
+              f"{p['val_mean_capped_ise']:.4g} m^2 s")  # fmt: skip
     print(f"wrote front.json, front_report.json and front.png to {out}")
+    return 0
+
+
+def _cmd_adversarial(args, helpers, config, out) -> int:
+    for flag, value, top in (("--adversarial", args.adversarial, 1000),
+                             ("--adversarial-starts", args.adversarial_starts, 4096),
+                             ("--adversarial-iters", args.adversarial_iters, 10_000)):  # fmt: skip
+        if not 1 <= value <= top:
+            raise helpers.UsageError(f"{flag} must be between 1 and {top}, got {value}")
+    if args.adversarial_tune_iters is not None and not 1 <= args.adversarial_tune_iters <= args.iters:
+        raise helpers.UsageError(f"--adversarial-tune-iters must be between 1 and --iters ({args.iters}), "
+                                 f"got {args.adversarial_tune_iters}")  # fmt: skip
+    if args.adversarial_starts >= args.n_train:
+        raise helpers.UsageError(
+            f"--adversarial-starts ({args.adversarial_starts}) must be below --n-train ({args.n_train}): "
+            "the worst plants replace that many"
+        )
+    if args.resume:
+        raise helpers.UsageError("--adversarial runs are not resumable: drop --resume")
+    if (out / "gains.json").exists() and not args.force:
+        raise helpers.UsageError(f"--out {args.out!r} holds a tuning result (gains.json): --force a new one")
+    import time
+
+    from hoopjax import __version__, robot
+    from hoopjax.control import Gains
+    from hoopjax.utils import ResultFiles
+    from tuning.adversarial import tune_adversarial
+    from tuning.falsify import falsify
+    from tuning.optimize import VALIDATION_SEED_OFFSET, held_out, paired_difference, score, tune
+    from tuning.plots import plot_adversarial
+
+    args.dt = args.dt_train
+    settings, hardware, _ = helpers.resolve_hardware(args, args.dt_train)
+    nominal = helpers.nominal(settings)
+    progress = not args.no_progress
+    start = time.perf_counter()
+    result = tune_adversarial(config, rounds=args.adversarial, starts=args.adversarial_starts,
+                              search_iters=args.adversarial_iters, nominal=nominal, hardware=hardware,
+                              iters_per_round=args.adversarial_tune_iters, progress=progress)  # fmt: skip
+    wall_adversarial = time.perf_counter() - start
+    plain = tune(config, progress=progress, nominal=nominal, hardware=hardware)
+    wall_plain = time.perf_counter() - start - wall_adversarial
+    runs, held = {}, {}
+    for name, gains in (
+        ("adversarial", result.gains),
+        ("plain_tuner", plain.gains),
+        ("paper_gains", Gains()),
+    ):
+        runs[name] = held_out(gains, config, nominal, hardware)
+        # The held-out worst case: a fresh search (other starts, other noise), twice as long.
+        worst = falsify(gains, config, nominal, hardware, starts=args.adversarial_starts,
+                        iters=2 * args.adversarial_iters, seed=config.seed + VALIDATION_SEED_OFFSET,
+                        compare_random=False).worst[0]  # fmt: skip
+        held[name] = {**_gains_dict(gains), **score(runs[name]), "worst_case_cost": worst["cost"],
+                      "worst_case_ise": worst["ise"], "worst_case_diverged": worst["diverged"],
+                      "worst_case": {"plant": worst["plant"], "beta_deg": worst["beta_deg"]}}  # fmt: skip
+    import jax
+
+    if jax.process_index() != 0:  # process 0 writes the result
+        return 0
+    report = {
+        **held["adversarial"],
+        "chosen_round": result.chosen_round,
+        "rounds": result.rounds,
+        "held_out": held,
+        "adversarial_minus_plain": paired_difference(runs["adversarial"], runs["plain_tuner"]),
+        "adversarial_minus_paper": paired_difference(runs["adversarial"], runs["paper_gains"]),
+        "wall_time_s": {"adversarial": wall_adversarial, "plain_tuner": wall_plain},
+        "search": {"rounds": args.adversarial, "starts": args.adversarial_starts,
+                   "tune_iters_per_round": len(result.history) // args.adversarial,
+                   "iters": args.adversarial_iters, "held_out_iters": 2 * args.adversarial_iters},
+        "config": dataclasses.asdict(config),
+        "problem": {"nominal": nominal.as_dict(), "actuator_preset": nominal.actuator,
+                    "hardware": robot.describe(settings, hardware, args.dt_train)},
+        "hoopjax_version": __version__,
+    }  # fmt: skip
+    with ResultFiles(out, "adversarial") as files:
+        files.write_bytes("gains.json", (json.dumps(report, indent=2) + "\n").encode())
+        files.write_bytes("history.json", (json.dumps(result.history, indent=1) + "\n").encode())
+        plot_adversarial(result.rounds, held, files)
+    print(f"tune --adversarial: {args.adversarial} rounds in {wall_adversarial:.0f} s (plain tuner "
+          f"{wall_plain:.0f} s); reported: round {result.chosen_round}")  # fmt: skip
+    for name, row in held.items():
+        print(f"{name.replace('_', ' ')}: kp {row['kp']:.4g}, kd {row['kd']:.4g}, ki {row['ki']:.4g}; "
+              f"held-out success {row['val_success_rate']:.3f}, mean capped ISE "
+              f"{row['val_mean_capped_ise']:.4g} m^2 s; "
+              f"worst case found: cost {row['worst_case_cost']:.4g}, ISE {row['worst_case_ise']:.4g} m^2 s"
+              f"{', diverged' if row['worst_case_diverged'] else ''}")  # fmt: skip
+    print(f"wrote gains.json, history.json and adversarial.png to {out}")
     return 0
 
 

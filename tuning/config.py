@@ -7,6 +7,8 @@ import dataclasses
 import numpy as np
 
 GRAD_MODES = ("forward", "reverse")
+#: The training-gradient estimators (tuning.gradients).
+GRADIENTS = ("clipped", "windowed", "smoothed")
 #: The references a run can track (hoopjax.control.SCENARIO_REFERENCES, equal by test).
 SCENARIOS = ("fixed_point", "linear_velocity", "sinusoidal")
 #: The sweep's RK4 step (hoopjax.sweeps.DEFAULT_DT, equal by test), the held-out score's step.
@@ -23,6 +25,9 @@ class TuneConfig:
     n_val: int = 2048
     seed: int = 0
     grad: str = "forward"
+    gradient: str = "smoothed"  #: the estimator: clipped, windowed or smoothed (tuning.gradients)
+    window: float = 5.0  #: s, windowed: between cuts of the state's sensitivity
+    sigma: float = 0.2  #: smoothed: Gaussian perturbation of the unconstrained gains
     learning_rate: float = 0.1
     clip_norm: float = 1.0
     clip_factor: float = 3.0
@@ -46,6 +51,8 @@ class TuneConfig:
     def validate(self) -> None:
         if self.grad not in GRAD_MODES:
             raise ValueError(f"grad must be one of {', '.join(GRAD_MODES)}, got {self.grad!r}")
+        if self.gradient not in GRADIENTS:
+            raise ValueError(f"gradient must be one of {', '.join(GRADIENTS)}, got {self.gradient!r}")
         if isinstance(self.patience, bool) or not isinstance(self.patience, int) or self.patience < 0:
             raise ValueError(f"patience must be a non-negative integer, got {self.patience!r}")
         for name in ("iters", "n_train", "n_val", "validate_every", "checkpoint_every"):
@@ -60,7 +67,8 @@ class TuneConfig:
             raise ValueError(f"spread must be in [0, 1), got {self.spread!r}")
         if not (np.isfinite(self.beta_deg) and 0 <= self.beta_deg < 90):
             raise ValueError(f"beta_deg must be in [0, 90), got {self.beta_deg!r}")
-        for name in ("learning_rate", "clip_norm", "clip_factor", "T_train", "dt_train", "T_val"):
+        for name in ("learning_rate", "clip_norm", "clip_factor", "T_train", "dt_train", "T_val", "window",
+                     "sigma"):  # fmt: skip
             if not np.isfinite(getattr(self, name)) or getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive and finite, got {getattr(self, name)!r}")
         for name in ("energy_weight", "effort_weight", "torque_weight", "speed_weight", "tail_weight",

@@ -60,15 +60,15 @@ def falsify(
     step: float = 0.1,
     seed: int = 0,
     progress: bool = False,
+    compare_random: bool = True,
 ) -> FalsifyResult:
     """Search the box of ``config`` (``spread``, ``beta_deg``, ``scenario``, horizon ``T_train``,
     step ``dt_train``, the objective's weights) for the plants on which ``gains`` cost most.
 
     ``seed`` draws the starts and the random samples and is the sensor-noise seed of every
-    rollout (``hoopjax simulate --seed``).
+    rollout (``hoopjax simulate --seed``). ``compare_random=False`` skips the random sampling
+    (``random`` is then None).
     """
-    from tqdm.auto import tqdm
-
     config.validate()
     for name, value in (("starts", starts), ("iters", iters)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -82,10 +82,46 @@ def falsify(
     d = box.dimension
     noise_key = jax.random.key(seed)
     gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
+    _, evaluate = _programs(objective, box, float(step))
+    best_z, best_cost, history = search(
+        gains, objective, box, starts=starts, iters=iters, step=step, seed=seed, progress=progress
+    )
+    budget = starts * iters * (d + 1)
+    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed)
+    worst = sorted((scorer(box, best_z[i], best_cost[i]) for i in range(starts)), key=lambda e: -e["cost"])
+    if not compare_random:
+        return FalsifyResult(
+            worst=worst, random=None, history=history, random_history=np.zeros(0), budget=budget
+        )
+
+    # Plain random sampling, the same number of rollouts, in chunks of `starts` (the program
+    # compiled for the search's evaluation; budget is a whole number of them).
+    samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
+    random_costs = np.concatenate(
+        [np.asarray(evaluate(gains, noise_key, samples[i : i + starts])[0]) for i in range(0, budget, starts)]
+    )
+    i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
+    random_entry = scorer(box, samples[i_worst], random_costs[i_worst])
+    random_entry["rollouts"] = budget
+    return FalsifyResult(
+        worst=worst,
+        random=random_entry,
+        history=history,
+        random_history=np.maximum.accumulate(random_costs),
+        budget=budget,
+    )
+
+
+def search(gains: Gains, objective, box, *, starts: int, iters: int, step: float, seed: int, progress=False):
+    """The ascent itself: (best cube point of each start (starts, d), its cost (starts,), the
+    cost of every start's iterate at each step (iters + 1, starts)). ``seed``: the starts'
+    draw and the sensor-noise key of every rollout."""
+    from tqdm.auto import tqdm
+
+    noise_key = jax.random.key(seed)
     ascend, evaluate = _programs(objective, box, float(step))
     optimizer = optax.adam(step)
-    key = jax.random.fold_in(jax.random.key(seed), 1)
-    z = jax.random.uniform(key, (starts, d), jnp.float32)
+    z = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 1), (starts, box.dimension), jnp.float32)
     opt_state = optimizer.init(z)
     best_z, best_cost = z, jnp.full((starts,), -jnp.inf)
     history = []
@@ -102,28 +138,14 @@ def falsify(
     history.append(np.asarray(final))
     better = final > best_cost
     best_z = jnp.where(better[:, None], z, best_z)
-    best_cost = np.asarray(jnp.where(better, final, best_cost))
-    budget = starts * iters * (d + 1)
+    return best_z, np.asarray(jnp.where(better, final, best_cost)), np.stack(history)
 
-    # Plain random sampling, the same number of rollouts, in chunks of `starts` (the program
-    # compiled for the search's evaluation; budget is a whole number of them).
-    samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
-    random_costs = np.concatenate(
-        [np.asarray(evaluate(gains, noise_key, samples[i : i + starts])[0]) for i in range(0, budget, starts)]
-    )
-    i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
 
-    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed)
-    worst = sorted((scorer(box, best_z[i], best_cost[i]) for i in range(starts)), key=lambda e: -e["cost"])
-    random_entry = scorer(box, samples[i_worst], random_costs[i_worst])
-    random_entry["rollouts"] = budget
-    return FalsifyResult(
-        worst=worst,
-        random=random_entry,
-        history=np.stack(history),
-        random_history=np.maximum.accumulate(random_costs),
-        budget=budget,
-    )
+def point_costs(gains: Gains, objective, box, z, seed: int, step: float = 0.1) -> np.ndarray:
+    """The tuning cost of ``gains`` at cube points ``z`` (one rollout each, sensor noise from
+    ``seed``), by the search's own compiled evaluation (``step``: the search's)."""
+    _, evaluate = _programs(objective, box, float(step))
+    return np.asarray(evaluate(gains, jax.random.key(seed), z)[0])
 
 
 @functools.lru_cache(maxsize=4)
@@ -194,4 +216,12 @@ def simulate_command(entry: dict, gains: Gains, config: TuneConfig, extra: tuple
     ]  # fmt: skip
 
 
-__all__ = ["REPORTED", "FalsifyResult", "falsify", "simulate_command", "worst_scenario"]
+__all__ = [
+    "REPORTED",
+    "FalsifyResult",
+    "falsify",
+    "point_costs",
+    "search",
+    "simulate_command",
+    "worst_scenario",
+]

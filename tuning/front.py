@@ -25,8 +25,17 @@ import optax
 
 from hoopjax.simulation import Hardware
 from tuning.config import TuneConfig
-from tuning.objective import Weights, replicate, robust_gradient
-from tuning.optimize import held_out, make_objective, make_optimizer, score, training_batch
+from tuning.gradients import estimator_for
+from tuning.objective import Weights, loss, replicate
+from tuning.optimize import (
+    gradient_noise,
+    held_out,
+    make_objective,
+    make_optimizer,
+    noise_key,
+    score,
+    training_batch,
+)
 
 
 class FrontResult(NamedTuple):
@@ -42,17 +51,17 @@ def front_factors(k: int, low: float = 0.1, high: float = 10.0) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=4)
-def _front_step(objective, grad: str, clip_factor: float, optimizer_settings: tuple):
+def _front_step(objective, estimator, optimizer_settings: tuple):
     optimizer = make_optimizer(TuneConfig(**dict(optimizer_settings)))
 
-    def one(u, opt_state, batch, weights, frozen):
-        g = robust_gradient(objective, u, batch, grad, clip_factor, weights)
+    def one(u, opt_state, batch, weights, frozen, noise):
+        g = estimator(objective, u, batch, noise_key(noise), weights)
         updates, new_state = optimizer.update(g.grad, opt_state, u)
         new_u = optax.apply_updates(u, updates)
         keep = lambda new, old: jnp.where(frozen, old, new)  # noqa: E731
         return keep(new_u, u), jax.tree_util.tree_map(keep, new_state, opt_state), g.loss
 
-    return jax.jit(jax.vmap(one, in_axes=(0, 0, None, 0, 0))), jax.jit(jax.vmap(optimizer.init))
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, None, 0, 0, None))), jax.jit(jax.vmap(optimizer.init))
 
 
 def tune_front(
@@ -76,7 +85,7 @@ def tune_front(
 
     u0 = parametrization.inverse(Gains(*config.init))
     settings = tuple((name, getattr(config, name)) for name in ("learning_rate", "iters", "clip_norm"))
-    step, init = _front_step(objective, config.grad, config.clip_factor, settings)
+    step, init = _front_step(objective, estimator_for(config), settings)
     dtype = jnp.result_type(u0)
     U = jnp.tile(u0[None, :], (k, 1))
     states = init(U)
@@ -99,7 +108,8 @@ def tune_front(
             if draw != batch_draw:
                 batch, batch_draw = training_batch(config, draw, objective.nominal), draw
             U_before = U
-            U, states, losses = step(U, states, batch, weights, replicate(jnp.asarray(frozen)))
+            noise = gradient_noise(config, it)  # every weighting sees the same perturbations
+            U, states, losses = step(U, states, batch, weights, replicate(jnp.asarray(frozen)), noise)
             losses = np.asarray(losses)
             history.append(losses)
             better = (losses < best_loss) & ~frozen
@@ -124,6 +134,44 @@ def tune_front(
             **scores,
         })  # fmt: skip
     return FrontResult(points=points, history=np.stack(history))
+
+
+@functools.lru_cache(maxsize=4)
+def _loss_program(objective):
+    return jax.jit(lambda u, batch: loss(objective, u, batch))
+
+
+def derivative_free_points(
+    config: TuneConfig, evaluations: int, *, nominal=None, hardware: Hardware | None = None, seed: int = 0
+) -> dict:
+    """Random search and CMA-ES (:mod:`tuning.search`) on the front's unit-factor objective and
+    training batch, from ``config.init``, ``evaluations`` loss evaluations each; name -> held-out
+    point (as the front's). CMA-ES is left out, with a warning, when ``cma`` is not installed."""
+    import importlib.util
+    import warnings
+
+    from hoopjax.control import Gains
+    from tuning.search import cma_es, random_search
+
+    objective = make_objective(config, nominal, hardware)
+    parametrization = objective.parametrization
+    batch = training_batch(config, 0, objective.nominal)
+    program = _loss_program(objective)
+    u0 = parametrization.inverse(Gains(*config.init))
+    f = lambda u: float(program(jnp.asarray(u, u0.dtype), batch))  # noqa: E731
+    searches = {"random_search": random_search, "cma_es": cma_es}
+    if importlib.util.find_spec("cma") is None:
+        warnings.warn("CMA-ES left out of the front: pip install cma", stacklevel=2)
+        del searches["cma_es"]
+    points = {}
+    for name, run in searches.items():
+        *_, (done, u, best) = run(f, np.asarray(u0), evaluations=evaluations, seed=seed)
+        gains = parametrization(jnp.asarray(u, u0.dtype))
+        points[name] = {
+            "kp": float(gains.kp), "kd": float(gains.kd), "ki": float(gains.ki), "evaluations": int(done),
+            "training_loss": float(best), **score(held_out(gains, config, objective.nominal, hardware)),
+        }  # fmt: skip
+    return points
 
 
 def dominates(a: dict, b: dict) -> bool:

@@ -75,11 +75,17 @@ def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
     samples = jax.vmap(lambda i: distribution.draw(key, i, dtype))(indices)
     # The sweep's noise keys, so a training rollout is the held-out score's rollout with its index.
     keys = jax.vmap(lambda i: jax.random.fold_in(jax.random.fold_in(key, SENSOR_STREAM), i))(indices)
+    return shard(Batch(samples=samples, keys=keys))
+
+
+def shard(batch: Batch) -> Batch:
+    """``batch`` split over every device of this (single-process) run when its size divides
+    evenly (otherwise as it is)."""
     devices = jax.devices()
-    if jax.process_count() == 1 and len(devices) > 1 and n % len(devices) == 0:
+    if jax.process_count() == 1 and len(devices) > 1 and batch.size % len(devices) == 0:
         mesh = Mesh(np.array(devices), (AXIS,))
-        samples, keys = jax.device_put((samples, keys), NamedSharding(mesh, PartitionSpec(AXIS)))
-    return Batch(samples=samples, keys=keys)
+        return jax.device_put(batch, NamedSharding(mesh, PartitionSpec(AXIS)))
+    return batch
 
 
 def replicate(tree):
@@ -112,6 +118,8 @@ class Objective:
     scenario: str = "fixed_point"  #: the reference (a key of hoopjax.control.SCENARIO_REFERENCES)
     criteria: Criteria = Criteria()
     hardware: Hardware = Hardware()  #: the robot's actuator, sensors, friction and timing
+    #: s between cuts of the state's sensitivity (0: none); changes the gradient, not the cost
+    gradient_window: float = 0.0
 
     @property
     def n_steps(self) -> int:
@@ -158,6 +166,7 @@ def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=
         tail_start=jnp.asarray(tail_start, dtype),
         remat=True,
         key=key,
+        gradient_window=window_steps(objective),
     )
     diverged = m.status != STATUS_OK
     T = objective.n_steps * objective.dt
@@ -194,6 +203,13 @@ def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=
     lateness = jnp.clip(m.failure_time / T, 0.0, 1.0)
     failed = worst + failure_weight * (1.0 - jnp.where(diverged, lateness, 1.0))
     return jnp.where(diverged, failed, survivor), diverged, m
+
+
+def window_steps(objective: Objective) -> int:
+    """Steps between cuts of the state's sensitivity (0: none)."""
+    if not objective.gradient_window:
+        return 0
+    return max(round(objective.gradient_window / objective.dt), 1)
 
 
 def per_rollout_cost(objective: Objective, u, batch: Batch, weights=None):

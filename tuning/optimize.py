@@ -29,10 +29,12 @@ from hoopjax.sweeps import DEFAULT_DT, sweep
 from hoopjax.utils import atomic_savez
 from tuning.config import TuneConfig
 from tuning.feasible import FeasibleGains
-from tuning.objective import Objective, default_training_distribution, draw_batch, replicate, robust_gradient
+from tuning.gradients import GradientEstimator, estimator_for
+from tuning.objective import Objective, default_training_distribution, draw_batch, replicate
 
 CHECKPOINT = "checkpoint.npz"
 VALIDATION_SEED_OFFSET = 1_000_003  #: held-out rollouts come from another seed than any training batch
+GRADIENT_SEED_OFFSET = 2_000_003  #: a smoothed gradient's perturbations, apart from every batch
 
 
 class TuneResult(NamedTuple):
@@ -75,25 +77,37 @@ def make_optimizer(config: TuneConfig) -> optax.GradientTransformation:
     return optax.chain(optax.clip_by_global_norm(config.clip_norm), optax.adam(schedule))
 
 
-def _train_step(objective: Objective, config: TuneConfig):
-    """The jitted optimizer step, shared by every run (and resume) with the same objective,
-    gradient and optimizer settings (the others, seed or patience, do not change the program)."""
+def train_step(objective: Objective, config: TuneConfig):
+    """The jitted optimizer step ``step(u, opt_state, batch, noise) -> (u, opt_state, gradient)``,
+    shared by every run (and resume) with the same objective, estimator and optimizer settings
+    (the others, seed or patience, do not change the program). ``noise``: :func:`gradient_noise`."""
     optimizer_settings = {k: getattr(config, k) for k in ("learning_rate", "iters", "clip_norm")}
-    return _compiled_train_step(objective, config.grad, config.clip_factor, tuple(optimizer_settings.items()))
+    return _compiled_train_step(objective, estimator_for(config), tuple(optimizer_settings.items()))
 
 
 @functools.lru_cache(maxsize=8)
-def _compiled_train_step(objective: Objective, grad: str, clip_factor: float, optimizer_settings: tuple):
+def _compiled_train_step(objective: Objective, estimator: GradientEstimator, optimizer_settings: tuple):
     config = TuneConfig(**dict(optimizer_settings))
     optimizer = make_optimizer(config)
 
     @jax.jit
-    def step(u, opt_state, batch):
-        g = robust_gradient(objective, u, batch, grad, clip_factor)
+    def step(u, opt_state, batch, noise):
+        g = estimator(objective, u, batch, noise_key(noise))
         updates, opt_state = optimizer.update(g.grad, opt_state, u)
         return optax.apply_updates(u, updates), opt_state, g
 
     return step
+
+
+def gradient_noise(config: TuneConfig, iteration: int):
+    """The (seed, iteration) pair a stochastic estimator draws its perturbations from, placed
+    as the step's outputs are (a traced argument: every iteration runs the same program)."""
+    return replicate(jnp.asarray([(config.seed + GRADIENT_SEED_OFFSET) % 2**32, iteration], jnp.uint32))
+
+
+def noise_key(noise):
+    """The PRNG key of :func:`gradient_noise` (inside the jitted step)."""
+    return jax.random.fold_in(jax.random.key(noise[0]), noise[1])
 
 
 def held_out(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware | None = None):
@@ -279,7 +293,7 @@ def tune(
     if checkpoint is not None:
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
 
-    step = _train_step(objective, config)
+    step = train_step(objective, config)
     u, opt_state = replicate((u, opt_state))  # placed as the step's outputs are: one compile
 
     batch, batch_draw = None, None
@@ -303,7 +317,7 @@ def tune(
                 batch, batch_draw = training_batch(config, draw, nominal), draw
             gains = parametrization(u)
             u_before = u
-            u, opt_state, g = step(u, opt_state, batch)
+            u, opt_state, g = step(u, opt_state, batch, gradient_noise(config, it))
             if float(g.loss) < best[1]:
                 best = (u_before, float(g.loss))
             row = {

@@ -98,9 +98,10 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     plt.close(fig)
 
 
-def plot_front(points: list, paper: dict, files) -> None:
+def plot_front(points: list, paper: dict, files, baselines: dict | None = None) -> None:
     """``front.png``: held-out success against mean capped ISE and against p95 peak torque, for each
-    weighting of the front and for the paper's gains."""
+    weighting of the front, for the paper's gains and for ``baselines`` (name -> held-out point of
+    a derivative-free search, e.g. random search and CMA-ES)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -115,6 +116,9 @@ def plot_front(points: list, paper: dict, files) -> None:
         sc = ax.scatter(xs, [p["val_success_rate"] for p in points], c=factors, cmap="viridis", norm="log",
                         label="front (colour: success-weight factor)")  # fmt: skip
         ax.plot([paper[key]], [paper["val_success_rate"]], "r*", ms=14, label="paper (16, 7, 4)")
+        for (name, point), marker in zip((baselines or {}).items(), "DPXv", strict=False):
+            ax.plot([point[key]], [point["val_success_rate"]], marker, ms=9, mfc="none", mew=1.5,
+                    label=f"{name.replace('_', ' ')} ({point['evaluations']} loss evaluations)")  # fmt: skip
         ax.set_xlabel(label)
         ax.set_ylabel("held-out success rate")
         ax.grid(alpha=0.3)
@@ -123,4 +127,35 @@ def plot_front(points: list, paper: dict, files) -> None:
     fig.suptitle("trade-off front: one batched run, scored on the held-out rollouts", fontsize=10)
     fig.tight_layout()
     files.savefig(fig, "front.png", dpi=120)
+    plt.close(fig)
+
+
+def plot_adversarial(rounds: list, held: dict, files) -> None:
+    """``adversarial.png``: the searched worst cost at each round's start (and after the last), and
+    the held-out mean capped ISE and searched worst cost of each gain set in ``held``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    worst = [r["searched_worst_cost_before"] for r in rounds] + [rounds[-1]["searched_worst_cost_after"]]
+    axes[0].plot(range(len(worst)), worst, "o-", label="worst plant found")
+    axes[0].plot(range(len(rounds)), [r["pool_mean_cost"] for r in rounds], "s--", label="pool mean")
+    axes[0].set_xlabel("round (search before its tuning)")
+    axes[0].set_ylabel("cost (training objective)")
+    axes[0].set_title("min-max rounds")
+    axes[0].legend(fontsize=8)
+    names = list(held)
+    for ax, key, label in ((axes[1], "val_mean_capped_ise", "held-out mean capped ISE (m$^2$ s)"),
+                           (axes[2], "worst_case_cost", "worst cost found, fresh search")):  # fmt: skip
+        values = [held[n][key] for n in names]
+        errors = [held[n].get(f"{key}_se") or 0.0 for n in names]
+        ax.bar(range(len(names)), values, yerr=errors, color=["C0", "C1", "C3"][: len(names)], capsize=3)
+        ax.set_xticks(range(len(names)), [n.replace("_", " ") for n in names], fontsize=8)
+        ax.set_title(label, fontsize=9)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    files.savefig(fig, "adversarial.png", dpi=120)
     plt.close(fig)

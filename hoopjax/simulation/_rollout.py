@@ -129,6 +129,7 @@ def rollout(
     remat: bool = False,
     key=None,
     monitors: tuple = (),
+    gradient_window: int = 0,
 ):
     """Run one closed-loop rollout; returns ``(Trajectory or None, Metrics)``.
 
@@ -144,6 +145,11 @@ def rollout(
     static, vmap it over any leaf of ``system`` or ``x0``, differentiate it.
     ``remat=True`` wraps the step in ``jax.checkpoint``, so reverse-mode
     gradients store only the carried state per step, not every intermediate.
+    ``gradient_window=W > 0`` (static) cuts the state's sensitivity every W steps: the
+    loop's floating-point state passes through ``lax.stop_gradient`` at steps W, 2W, ...,
+    so a derivative of the metrics sums, over windows, the sensitivity of each window's
+    contributions to the state it started from, treated as given (truncated sensitivity:
+    bounded where the loop is chaotic). Values are unchanged.
     """
     s0 = init_loop_state(system, x0, key)
     dtype = jnp.result_type(s0.plant.o)
@@ -158,6 +164,8 @@ def rollout(
     def body(carry, k):
         s, acc, status, failure_time = carry
         s = s._replace(k=k)
+        if gradient_window:
+            s = _cut_sensitivity(s, k % gradient_window == 0)
         t = k.astype(dtype) * dt
         candidate, signals = loop_step(system, s, dt)
         alive = status == STATUS_OK
@@ -222,7 +230,20 @@ def rollout(
     return trajectory, metrics
 
 
-_rollout_jit = jax.jit(rollout, static_argnames=("n_steps", "record", "unroll", "remat", "monitors"))
+def _cut_sensitivity(s: LoopState, cut) -> LoopState:
+    """``s`` with no derivative in its floating-point leaves where ``cut`` (values unchanged)."""
+
+    def leaf(x):
+        if not jnp.issubdtype(jnp.result_type(x), jnp.inexact):
+            return x  # step counts and PRNG keys carry no derivative
+        return jnp.where(cut, jax.lax.stop_gradient(x), x)
+
+    return jax.tree_util.tree_map(leaf, s)
+
+
+_rollout_jit = jax.jit(
+    rollout, static_argnames=("n_steps", "record", "unroll", "remat", "monitors", "gradient_window")
+)
 
 
 #: Step counts are int32 inside the rollout.
