@@ -16,8 +16,16 @@ from hoopjax.simulation import ClosedLoop, rollout
 from hoopjax.sweeps import Grid
 from tuning.config import TuneConfig
 from tuning.feasible import FeasibleGains
-from tuning.gradients import GradientEstimator, estimator_for
-from tuning.objective import Objective, draw_batch, loss, loss_and_grad, per_rollout_jacobian, window_steps
+from tuning.gradients import GradientEstimator, estimator_for, smoothed_gradient
+from tuning.objective import (
+    Objective,
+    draw_batch,
+    loss,
+    loss_and_grad,
+    per_rollout_cost,
+    per_rollout_jacobian,
+    window_steps,
+)
 
 PARAM = FeasibleGains(default_constants(hj.pendulum()))
 DT, WINDOW, WINDOWS = 0.01, 25, 4  # four windows of a quarter second
@@ -118,23 +126,35 @@ def test_windowed_sensitivity_is_the_sum_of_each_windows_own():
 
 
 def test_smoothed_gradient_is_its_first_order_expansion_and_estimators_are_checked():
-    """With a small sigma the antithetic estimate is (1/n) sum eps_i eps_i^T grad J_i, the exact
-    per-rollout gradients (forward mode) and the same draws; bad estimator names are refused."""
+    """The antithetic estimate is, rollout by rollout, (J_i(u + s e_i) - J_i(u - s e_i)) / 2s e_i
+    (each J_i evaluated here on its own), and tends for small s to (1/n) sum e_i e_i^T grad J_i
+    through the exact per-rollout gradients and the same draws. The windowed estimate is the same
+    in both autodiff modes through the training cost; with no clipping the clipped one is the exact
+    mean gradient; bad settings are refused."""
     objective, batch = small_problem()
     u = PARAM.inverse(hj.Gains(16.0, 7.0, 4.0)).astype(jnp.float64)
     key = jax.random.key(3)
-    sigma = 1e-5
 
     @jax.jit
-    def estimates(v):
-        smoothed = GradientEstimator("smoothed", sigma=sigma)(objective, v, batch, key)
-        return smoothed, per_rollout_jacobian(objective, v, batch)
+    def estimates(v, sigma):
+        smoothed = smoothed_gradient(objective, v, batch, key, sigma)
+        windowed = [GradientEstimator("windowed", m, 1e9, 0.25)(objective, v, batch, key).grad
+                    for m in ("forward", "reverse")]  # fmt: skip
+        clipped = GradientEstimator("clipped", clip_factor=1e9)(objective, v, batch, key).grad
+        return smoothed, per_rollout_jacobian(objective, v, batch), windowed, clipped
 
-    smoothed, (cost, jac) = estimates(u)
+    (smoothed, (cost, jac), windowed, clipped), (coarse, *_) = (estimates(u, s) for s in (1e-5, 0.2))
     eps = jax.random.normal(key, (batch.size, 3), jnp.float64)
     expected = jnp.mean(eps * jnp.sum(eps * jac, axis=1, keepdims=True), axis=0)
     np.testing.assert_allclose(smoothed.grad, expected, rtol=1e-5)
     assert float(smoothed.loss) == pytest.approx(float(jnp.mean(cost)), rel=1e-12)
+    costs = jax.jit(lambda v: per_rollout_cost(objective, v, batch)[0])
+    slopes = [(costs(u + 0.2 * e)[i] - costs(u - 0.2 * e)[i]) / 0.4 for i, e in enumerate(eps)]
+    np.testing.assert_allclose(coarse.grad, jnp.mean(jnp.stack(slopes)[:, None] * eps, axis=0), rtol=1e-9)
+    assert not np.allclose(coarse.grad, expected, rtol=1e-2)  # a sigma that smooths
+    np.testing.assert_allclose(windowed[0], windowed[1], rtol=1e-6)
+    assert not np.allclose(windowed[0], clipped, rtol=1e-3)
+    np.testing.assert_allclose(clipped, jnp.mean(jac, axis=0), rtol=1e-12)
     # The windowed estimator cuts its objective's sensitivity every round(window / dt) steps.
     assert window_steps(dataclasses.replace(objective, gradient_window=0.25)) == 25
     assert window_steps(dataclasses.replace(objective, gradient_window=1e-9)) == 1
@@ -146,3 +166,9 @@ def test_smoothed_gradient_is_its_first_order_expansion_and_estimators_are_check
         TuneConfig(window=0.0).validate()
     with pytest.raises(ValueError, match="sigma must be positive"):
         TuneConfig(sigma=float("nan")).validate()
+    with pytest.raises(ValueError, match="sigma must be positive"):
+        GradientEstimator("smoothed", sigma=0.0)
+    with pytest.raises(ValueError, match="window must be at least dt_train"):
+        TuneConfig(gradient="windowed", window=50.0).validate()
+    with pytest.raises(ValueError, match="gradient_window must be a non-negative whole number"):
+        rollout(_system(hj.Gains()), hj.PAPER_INITIAL_STATE, DT, 4, gradient_window=2.5)

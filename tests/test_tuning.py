@@ -1,4 +1,5 @@
-"""Gain tuning: feasibility by construction, gradients, finiteness under divergence, resume."""
+"""Gain tuning: feasibility by construction, resume, the command line, fronts, worst-case search
+and min-max tuning (gradients: test_gradients.py)."""
 
 import json
 import re
@@ -338,14 +339,11 @@ def test_a_front_of_weightings_runs_as_one_batched_program(tmp_path, capsys):
     assert set(derivative_free) == {"random_search", "cma_es"}
     assert derivative_free["random_search"]["evaluations"] == 8
     assert derivative_free["cma_es"]["evaluations"] >= 8
-    from tuning.front import _loss_program
-    from tuning.optimize import make_objective, training_batch
+    from tuning.optimize import held_out_score
 
-    objective = make_objective(config)  # the CLI's: its program is cached
-    start = objective.parametrization.inverse(hj.Gains(*config.init))
-    start_loss = float(_loss_program(objective)(start, training_batch(config, 0)))
-    assert derivative_free["random_search"]["training_loss"] <= start_loss
-    assert all(np.isfinite(p["val_mean_capped_ise"]) for p in derivative_free.values())
+    for point in derivative_free.values():  # each point's scores are its gains' (compiled already)
+        again = held_out_score(hj.Gains(point["kp"], point["kd"], point["ki"]), config)
+        assert point["val_mean_capped_ise"] == pytest.approx(again["val_mean_capped_ise"], rel=1e-5)
     assert len(points) == 2 and {
         "kp",
         "kd",
@@ -382,17 +380,31 @@ def test_adversarial_tuning_trains_on_the_worst_plants_and_reports_against_the_p
     history = json.loads((tmp_path / "history.json").read_text())
     rounds = report["rounds"]
     assert [r["round"] for r in rounds] == [0, 1] and [h["round"] for h in history] == [0, 0, 1, 1]
-    # The first loss: 6 plants of the random batch and the pool of 2, at the starting gains.
+    # The first loss is the mean over 6 plants of the random batch and the 2 reported pool plants,
+    # rebuilt here from the report's cube points, at the starting gains.
+    from tuning.objective import Batch, default_training_distribution
+
     objective = make_objective(config)
     start = objective.parametrization.inverse(hj.Gains(*config.init))
-    costs = jax.jit(lambda u, b: per_rollout_cost(objective, u, b)[0])(start, training_batch(config, 0))
-    mixed = (float(jnp.sum(costs[:6])) + 2 * rounds[0]["pool_mean_cost"]) / 8
-    assert history[0]["loss"] == pytest.approx(mixed, rel=1e-5)
-    assert rounds[0]["pool_mean_cost"] > float(jnp.mean(costs))  # the pool holds bad plants
-    # One search per round boundary; the reported round has the lowest worst cost found after it.
+    box = default_training_distribution(None, 0.2, 30.0)
+    random = training_batch(config, 0)
+    pool = [box.at(jnp.asarray(p["z"])) for p in rounds[0]["pool"]]
+    samples = jax.tree_util.tree_map(
+        lambda a, *b: jnp.concatenate([a[:6], jnp.stack(b)]), random.samples, *pool
+    )
+    costs = jax.jit(lambda u, b: per_rollout_cost(objective, u, b)[0])(start, Batch(samples, random.keys))
+    assert history[0]["loss"] == pytest.approx(float(jnp.mean(costs)), rel=1e-5)
+    assert rounds[0]["pool_mean_cost"] == pytest.approx(float(jnp.mean(costs[6:])), rel=1e-5)
+    assert float(jnp.mean(costs[6:])) > float(jnp.mean(costs[:6]))  # the pool holds bad plants
+    for p in rounds[0]["pool"]:
+        assert 0.8 - 1e-6 <= p["plant"]["m_h"] <= 1.2 + 1e-6 and abs(p["beta_deg"]) <= 30 + 1e-4
+    # One search per round boundary; the reported round has the lowest worst cost over all the
+    # plants found.
     assert rounds[0]["searched_worst_cost_after"] == rounds[1]["searched_worst_cost_before"]
-    after = [r["searched_worst_cost_after"] for r in rounds]
-    assert report["chosen_round"] == int(np.argmin(after))
+    worst = [r["worst_cost_over_all_found"] for r in rounds]
+    assert report["chosen_round"] == int(np.argmin(worst))
+    for r in rounds:  # the plants the search after a round found are among them (ideal sensors)
+        assert r["worst_cost_over_all_found"] >= r["searched_worst_cost_after"] - 1e-4
     chosen = rounds[report["chosen_round"]]["gains_at_end"]
     assert [report[k] for k in ("kp", "kd", "ki")] == pytest.approx([chosen[k] for k in ("kp", "kd", "ki")])
     held = report["held_out"]
@@ -412,8 +424,13 @@ def test_adversarial_tuning_trains_on_the_worst_plants_and_reports_against_the_p
         (["--force", "--front", "2"], "--front and --adversarial"),
         (["--force", "--adversarial-starts", "8"], "must be below --n-train (8)"),
         (["--force", "--adversarial-tune-iters", "0"], "--adversarial-tune-iters must be between 1"),
+        (["--force", "--resample-every", "2"], "resample_every must be 0"),
+        (["--force", "--sigma", "0.1", "--gradient", "clipped"], "--sigma applies to --gradient smoothed"),
+        (["--force", "--baselines", "4"], "--baselines applies to --front only"),
     ):
         assert main([*argv, *extra, "--out", str(tmp_path)]) == 2
         assert message in capsys.readouterr().err
     assert main(["tune", "--adversarial", "0", *flags, "--out", str(tmp_path / "new")]) == 2
     assert "--adversarial must be between 1 and 1000" in capsys.readouterr().err
+    assert main(["tune", "--adversarial-starts", "2", *flags, "--out", str(tmp_path / "new")]) == 2
+    assert "--adversarial-starts applies to --adversarial only" in capsys.readouterr().err

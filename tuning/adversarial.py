@@ -7,16 +7,17 @@ Round r = 0, ..., R - 1:
    the search of ``hoopjax falsify``);
 2. the *pool*: the ``starts`` worst plants among those found and the previous
    pool, all scored at the current gains;
-3. tune for ``ceil(iters / R)`` iterations on the random training batch with
+3. tune for ``iters // R`` iterations on the random training batch with
    its last ``starts`` plants replaced by the pool, continuing Adam's state and
    schedule: the same number of rollouts per iteration as the plain tuner, so
    the same compiled step, and the worst plants found weigh
    ``starts / n_train`` of the loss. The round's result is its iterate with
    the lowest training loss, from which the next round continues.
 
-After the last round one more search scores the last result. The reported
-gains are the round result whose searched worst cost is lowest: the minimum
-over the rounds of the maximum over the plants found.
+After the last round one more search looks at the last result. Every round
+result is then scored against every plant any of the searches found, and
+the reported gains are the round result whose worst cost there is lowest:
+the minimum over the rounds of the maximum over the plants found.
 """
 
 from __future__ import annotations
@@ -32,15 +33,22 @@ import numpy as np
 from hoopjax.control import Gains
 from hoopjax.simulation import Hardware
 from tuning.config import TuneConfig
-from tuning.falsify import point_costs, search
+from tuning.falsify import REPORTED, point_costs, search
 from tuning.objective import Batch, default_training_distribution, replicate, shard
-from tuning.optimize import gradient_noise, make_objective, make_optimizer, train_step, training_batch
+from tuning.optimize import (
+    gains_dict,
+    gradient_noise,
+    make_objective,
+    make_optimizer,
+    train_step,
+    training_batch,
+)
 
 SEARCH_SEED_OFFSET = 3_000_017  #: the rounds' searches draw their starts apart from every batch
 
 
 class AdversarialResult(NamedTuple):
-    gains: Gains  #: the round result with the lowest searched worst cost
+    gains: Gains  #: the round result with the lowest worst cost over all the plants found
     rounds: list  #: per round: gains at its start and end, searched worst costs, pool cost
     history: list  #: per iteration, as :func:`tuning.optimize.tune`'s
     chosen_round: int
@@ -70,21 +78,28 @@ def tune_adversarial(
 ) -> AdversarialResult:
     """Alternate worst-case search and tuning (see the module) for ``config``'s problem.
 
-    ``iters_per_round``: tuning iterations after each search (default ``ceil(config.iters /
-    rounds)``; all of them together at most ``config.iters``, the optimizer's schedule)."""
+    ``iters_per_round``: tuning iterations after each search (default ``config.iters //
+    rounds``; all of them together at most ``config.iters``, the length of the optimizer's
+    schedule). Adam's moments carry on from each round's last iterate while the next round
+    starts from its best. Every round result is scored against every plant any search found
+    (one sensor-noise key for all), so the choice between rounds does not depend on which
+    search happened to look where.
+    """
     from tqdm.auto import tqdm
 
     config.validate()
-    per_round = math.ceil(config.iters / rounds) if iters_per_round is None else iters_per_round
-    checks = (
-        ("rounds", rounds),
-        ("starts", starts),
-        ("search_iters", search_iters),
-        ("iters_per_round", per_round),
-    )
-    for name, value in checks:
+    if config.resample_every:
+        raise ValueError("min-max tuning keeps one training batch: resample_every must be 0")
+    if iters_per_round is None and isinstance(rounds, int) and rounds > config.iters:
+        raise ValueError(f"rounds ({rounds}) exceed iters ({config.iters}): a round needs an iteration")
+    per_round = config.iters // rounds if iters_per_round is None else iters_per_round
+    checks = {"rounds": rounds, "starts": starts, "search_iters": search_iters, "iters_per_round": per_round}
+    for name, value in checks.items():
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100_000:
             raise ValueError(f"{name} must be an integer between 1 and 100000, got {value!r}")
+    if rounds * per_round > config.iters:
+        raise ValueError(f"{rounds} rounds of {per_round} iterations exceed iters ({config.iters}), the "
+                         "optimizer's schedule")  # fmt: skip
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"step must be positive and finite, got {step!r}")
     if starts >= config.n_train:
@@ -99,7 +114,16 @@ def tune_adversarial(
     train = train_step(objective, config)
     u, opt_state = replicate((u, opt_state))
     base = training_batch(config, 0, objective.nominal)
-    pool_z, log, history, candidates_done = None, [], [], []
+    noise_seed = config.seed + SEARCH_SEED_OFFSET
+
+    def costs_at(gains, points):
+        """Costs of ``gains`` at cube points (in chunks of ``starts``: the search's own program);
+        a non-finite cost counts as the worst there is."""
+        values = np.concatenate([point_costs(gains, objective, box, points[i : i + starts], noise_seed, step)
+                                 for i in range(0, points.shape[0], starts)])  # fmt: skip
+        return np.where(np.isfinite(values), values, np.inf)
+
+    pool_z, found, log, history, results = None, [], [], [], []
     it = 0
     if progress:
         tqdm.write(f"tune: {rounds} rounds of a worst-case search ({starts} starts x {search_iters} steps) "
@@ -108,46 +132,52 @@ def tune_adversarial(
     bar = tqdm(total=rounds, disable=not progress, desc="adversarial", unit="round", leave=False)
     for r in range(rounds + 1):
         gains = param(u)
-        seed = config.seed + SEARCH_SEED_OFFSET + r
-        z, cost, _ = search(gains, objective, box, starts=starts, iters=search_iters, step=step, seed=seed)
-        worst = float(np.max(cost))
+        z, cost, _ = search(gains, objective, box, starts=starts, iters=search_iters, step=step,
+                            seed=noise_seed + r)  # fmt: skip
+        found.append(z)
+        worst = float(np.max(np.where(np.isfinite(cost), cost, np.inf)))
         if r > 0:
             log[-1]["searched_worst_cost_after"] = worst
-            candidates_done.append((worst, r - 1, u))
         if r == rounds:
             break
         points = z if pool_z is None else jnp.concatenate([pool_z, z])
-        scores = np.concatenate([point_costs(gains, objective, box, points[i : i + starts], seed, step)
-                                 for i in range(0, points.shape[0], starts)])  # fmt: skip
-        pool_z = points[np.argsort(-np.where(np.isfinite(scores), scores, np.inf))[:starts]]
-        batch = with_pool(base, box, pool_z, jax.random.key(seed))
-        start_gains = {k: float(getattr(gains, k)) for k in ("kp", "kd", "ki")}
+        scores = costs_at(gains, points)
+        # The worst plants, a non-finite cost last: such a plant would poison the loss.
+        order = np.argsort(-np.where(np.isfinite(scores), scores, -np.inf), kind="stable")[:starts]
+        pool_z = points[order]
+        batch = with_pool(base, box, pool_z, jax.random.key(noise_seed))
+        start_gains = gains_dict(gains)
         best = (u, float("inf"))
         for _ in range(per_round):
-            if it >= config.iters:
-                break
             u_before = u
             u, opt_state, g = train(u, opt_state, batch, gradient_noise(config, it))
             if float(g.loss) < best[1]:
                 best = (u_before, float(g.loss))
-            current = param(u_before)
-            history.append({"iter": it, "round": r, "loss": float(g.loss),
-                            **{k: float(getattr(current, k)) for k in ("kp", "kd", "ki")},
+            history.append({"iter": it, "round": r, "loss": float(g.loss), **gains_dict(param(u_before)),
                             "grad_norm": float(jnp.linalg.norm(g.grad))})  # fmt: skip
             it += 1
         u = best[0]
-        end = param(u)
+        results.append(u)
         log.append({
-            "round": r, "gains_at_start": start_gains,
-            "gains_at_end": {k: float(getattr(end, k)) for k in ("kp", "kd", "ki")},
-            "searched_worst_cost_before": worst,
-            "pool_mean_cost": float(np.mean(np.sort(scores)[::-1][:starts])),
+            "round": r, "gains_at_start": start_gains, "gains_at_end": gains_dict(param(u)),
+            "searched_worst_cost_before": worst, "pool_mean_cost": float(np.mean(scores[order])),
+            "pool": [box_point(box, point) for point in np.asarray(pool_z)],
             "best_training_loss": best[1],
         })  # fmt: skip
         bar.update(1)
     bar.close()
-    _, chosen, u_chosen = min(candidates_done, key=lambda c: c[0])
-    return AdversarialResult(gains=param(u_chosen), rounds=log, history=history, chosen_round=chosen)
+    everything = jnp.concatenate(found)
+    for entry, u_r in zip(log, results, strict=True):
+        entry["worst_cost_over_all_found"] = float(np.max(costs_at(param(u_r), everything)))
+    chosen = min(range(rounds), key=lambda i: log[i]["worst_cost_over_all_found"])
+    return AdversarialResult(gains=param(results[chosen]), rounds=log, history=history, chosen_round=chosen)
+
+
+def box_point(box, z) -> dict:
+    """A cube point as the plant factors and incline it stands for (``z`` kept, for reruns)."""
+    sample = box.at(jnp.asarray(z))
+    return {"plant": {name: float(getattr(sample.plant, name)) for name in REPORTED},
+            "beta_deg": math.degrees(float(sample.beta)), "z": [float(v) for v in z]}  # fmt: skip
 
 
 __all__ = ["AdversarialResult", "tune_adversarial", "with_pool"]

@@ -20,7 +20,10 @@ def register(sub, helpers) -> None:
     p.add_argument("--n-val", type=int, default=d.n_val, help=f"held-out rollouts (default {d.n_val})")
     p.add_argument("--seed", type=int, default=d.seed, help=f"seed of the batches (default {d.seed})")
     p.add_argument(
-        "--grad", choices=("forward", "reverse"), default=d.grad, help=f"autodiff mode (default {d.grad})"
+        "--grad",
+        choices=("forward", "reverse"),
+        default=d.grad,
+        help=f"autodiff mode of the clipped and windowed gradients (default {d.grad})",
     )
     p.add_argument(
         "--gradient", choices=GRADIENTS, default=d.gradient,
@@ -29,11 +32,11 @@ def register(sub, helpers) -> None:
         f"antithetic differences of scale --sigma (default {d.gradient})",
     )  # fmt: skip
     p.add_argument(
-        "--window", type=float, default=d.window,
+        "--window", type=float, default=None,
         help=f"windowed gradient: s between sensitivity cuts (default {d.window:g})",
     )  # fmt: skip
     p.add_argument(
-        "--sigma", type=float, default=d.sigma,
+        "--sigma", type=float, default=None,
         help=f"smoothed gradient: perturbation scale, unconstrained gains (default {d.sigma:g})",
     )  # fmt: skip
     p.add_argument(
@@ -74,7 +77,7 @@ def register(sub, helpers) -> None:
         "front (front.json, front.png; default: one run)",
     )  # fmt: skip
     p.add_argument(
-        "--baselines", type=int, default=128, metavar="N",
+        "--baselines", type=int, default=None, metavar="N",
         help="with --front: random search and CMA-ES, N loss evaluations each, on the same axes "
         "(default 128; 0: none)",
     )  # fmt: skip
@@ -84,11 +87,11 @@ def register(sub, helpers) -> None:
         "worst plants found added to the batch; compared with the plain tuner (default: plain tuning)",
     )  # fmt: skip
     p.add_argument(
-        "--adversarial-starts", type=int, default=16, metavar="A",
+        "--adversarial-starts", type=int, default=None, metavar="A",
         help="with --adversarial: searches per round, and worst plants kept in the batch (default 16)",
     )  # fmt: skip
     p.add_argument(
-        "--adversarial-iters", type=int, default=10, metavar="I",
+        "--adversarial-iters", type=int, default=None, metavar="I",
         help="with --adversarial: ascent steps of each search (default 10; the held-out search: 2I)",
     )  # fmt: skip
     p.add_argument(
@@ -176,6 +179,33 @@ def _add_problem_options(p, d) -> None:
     )
 
 
+#: Flags that apply to one mode only: (flag, dest, the mode's dest, the mode's value or None for
+#: "given", the default).
+MODE_FLAGS = (
+    ("--window", "window", "gradient", "windowed", None),
+    ("--sigma", "sigma", "gradient", "smoothed", None),
+    ("--baselines", "baselines", "front", None, 128),
+    ("--adversarial-starts", "adversarial_starts", "adversarial", None, 16),
+    ("--adversarial-iters", "adversarial_iters", "adversarial", None, 10),
+    ("--adversarial-tune-iters", "adversarial_tune_iters", "adversarial", None, None),
+)
+
+
+def _resolve_mode_flags(args, helpers) -> None:
+    """Refuse a flag given without its mode (it would be ignored); fill in the defaults."""
+    from tuning.config import TuneConfig
+
+    for flag, dest, mode, value, default in MODE_FLAGS:
+        mode_value = getattr(args, mode)
+        active = mode_value is not None if value is None else mode_value == value
+        given = getattr(args, dest)
+        if given is not None and not active:
+            needs = f"--{mode.replace('_', '-')} {value}" if value else f"--{mode.replace('_', '-')}"
+            raise helpers.UsageError(f"{flag} applies to {needs} only")
+        if given is None:
+            setattr(args, dest, getattr(TuneConfig, dest) if hasattr(TuneConfig, dest) else default)
+
+
 def _config(args, **fields):
     """A :class:`TuneConfig` of the problem and weight flags, plus ``fields``."""
     from tuning.config import TuneConfig
@@ -189,9 +219,10 @@ def _config(args, **fields):
 
 def cmd_tune(args, helpers) -> int:
     helpers.configure_devices(args)
-    from tuning.optimize import held_out, paired_difference, score, tune
+    from tuning.optimize import gains_dict, held_out, paired_difference, score, tune
     from tuning.plots import plot_history
 
+    _resolve_mode_flags(args, helpers)
     init = helpers.parse_floats(args.init, 3, "--init kp,kd,ki")
     config = _config(
         args,
@@ -258,7 +289,7 @@ def cmd_tune(args, helpers) -> int:
         return 0
     paper = score(paper_run)
     report = dict(result.report)
-    report["paper_gains"] = {**_gains_dict(Gains()), **paper}
+    report["paper_gains"] = {**gains_dict(Gains()), **paper}
     # Tuned minus paper on the same held-out rollouts (paired standard errors).
     report["tuned_minus_paper"] = paired_difference(result.held_out, paper_run)
     report.update(version)
@@ -365,7 +396,7 @@ def _cmd_front(args, helpers, config, out) -> int:
     from hoopjax.control import Gains
     from hoopjax.utils import ResultFiles
     from tuning.front import derivative_free_points, dominates, tune_front
-    from tuning.optimize import held_out, score
+    from tuning.optimize import gains_dict, held_out, score
     from tuning.plots import plot_front
 
     args.dt = args.dt_train
@@ -373,7 +404,7 @@ def _cmd_front(args, helpers, config, out) -> int:
     nominal = helpers.nominal(settings)
     start = time.perf_counter()
     result = tune_front(config, args.front, nominal=nominal, hardware=hardware, progress=not args.no_progress)
-    paper = {**_gains_dict(Gains()), **score(held_out(Gains(), config, nominal, hardware))}
+    paper = {**gains_dict(Gains()), **score(held_out(Gains(), config, nominal, hardware))}
     wall = time.perf_counter() - start
     baselines = {}
     if args.baselines:
@@ -443,7 +474,7 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
     from hoopjax.utils import ResultFiles
     from tuning.adversarial import tune_adversarial
     from tuning.falsify import falsify
-    from tuning.optimize import VALIDATION_SEED_OFFSET, held_out, paired_difference, score, tune
+    from tuning.optimize import VALIDATION_SEED_OFFSET, gains_dict, held_out, paired_difference, score, tune
     from tuning.plots import plot_adversarial
 
     args.dt = args.dt_train
@@ -468,7 +499,7 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
         worst = falsify(gains, config, nominal, hardware, starts=args.adversarial_starts,
                         iters=2 * args.adversarial_iters, seed=config.seed + VALIDATION_SEED_OFFSET,
                         compare_random=False).worst[0]  # fmt: skip
-        held[name] = {**_gains_dict(gains), **score(runs[name]), "worst_case_cost": worst["cost"],
+        held[name] = {**gains_dict(gains), **score(runs[name]), "worst_case_cost": worst["cost"],
                       "worst_case_ise": worst["ise"], "worst_case_diverged": worst["diverged"],
                       "worst_case": {"plant": worst["plant"], "beta_deg": worst["beta_deg"]}}  # fmt: skip
     import jax
@@ -505,7 +536,3 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
               f"{', diverged' if row['worst_case_diverged'] else ''}")  # fmt: skip
     print(f"wrote gains.json, history.json and adversarial.png to {out}")
     return 0
-
-
-def _gains_dict(gains) -> dict:
-    return {"kp": float(gains.kp), "kd": float(gains.kd), "ki": float(gains.ki)}

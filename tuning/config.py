@@ -76,6 +76,9 @@ class TuneConfig:
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
+        if self.gradient == "windowed" and not self.dt_train <= self.window < self.T_train:
+            raise ValueError(f"window must be at least dt_train ({self.dt_train:g} s) and shorter than "
+                             f"T_train ({self.T_train:g} s), got {self.window!r}")  # fmt: skip
         init = tuple(self.init)
         if len(init) != 3 or not all(np.isfinite(float(x)) and float(x) > 0 for x in init):
             raise ValueError(f"init must be three positive finite gains (kp, kd, ki), got {self.init!r}")

@@ -80,9 +80,7 @@ def falsify(
     objective = make_objective(config, nominal, hardware)
     box = default_training_distribution(objective.nominal, config.spread, config.beta_deg)
     d = box.dimension
-    noise_key = jax.random.key(seed)
     gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
-    _, evaluate = _programs(objective, box, float(step))
     best_z, best_cost, history = search(
         gains, objective, box, starts=starts, iters=iters, step=step, seed=seed, progress=progress
     )
@@ -98,7 +96,10 @@ def falsify(
     # compiled for the search's evaluation; budget is a whole number of them).
     samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
     random_costs = np.concatenate(
-        [np.asarray(evaluate(gains, noise_key, samples[i : i + starts])[0]) for i in range(0, budget, starts)]
+        [
+            point_costs(gains, objective, box, samples[i : i + starts], seed, step)
+            for i in range(0, budget, starts)
+        ]
     )
     i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
     random_entry = scorer(box, samples[i_worst], random_costs[i_worst])

@@ -150,6 +150,8 @@ def derivative_free_points(
     import importlib.util
     import warnings
 
+    if isinstance(evaluations, bool) or not isinstance(evaluations, int) or evaluations < 1:
+        raise ValueError(f"evaluations must be a positive integer, got {evaluations!r}")
     from hoopjax.control import Gains
     from tuning.search import cma_es, random_search
 

@@ -34,11 +34,12 @@ heavy-tailed (docs/tuning.md). Three remedies, each behind one call
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
 
-from tuning.config import GRADIENTS
+from tuning.config import GRADIENTS, TuneConfig
 from tuning.objective import Objective, RobustGradient, robust_gradient, rollout_cost
 
 
@@ -46,15 +47,19 @@ from tuning.objective import Objective, RobustGradient, robust_gradient, rollout
 class GradientEstimator:
     """Static description of a gradient estimator (hashable: part of the jit key)."""
 
-    kind: str = "clipped"
-    mode: str = "forward"  #: autodiff mode of clipped and windowed
-    clip_factor: float = 3.0  #: clipped and windowed: per-rollout norm cap, x the batch median
-    window: float = 5.0  #: windowed: s between sensitivity cuts
-    sigma: float = 0.2  #: smoothed: perturbation scale in the unconstrained coordinates
+    kind: str = TuneConfig.gradient
+    mode: str = TuneConfig.grad  #: autodiff mode of clipped and windowed
+    clip_factor: float = TuneConfig.clip_factor  #: clipped, windowed: norm cap, x the batch median
+    window: float = TuneConfig.window  #: windowed: s between sensitivity cuts
+    sigma: float = TuneConfig.sigma  #: smoothed: perturbation scale in the unconstrained coordinates
 
     def __post_init__(self):
         if self.kind not in GRADIENTS:
             raise ValueError(f"gradient must be one of {', '.join(GRADIENTS)}, got {self.kind!r}")
+        for name in ("clip_factor", "window", "sigma"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be positive and finite, got {value!r}")
 
     def __call__(self, objective: Objective, u, batch, key, weights=None) -> RobustGradient:
         if self.kind == "clipped":
@@ -63,11 +68,6 @@ class GradientEstimator:
             windowed = dataclasses.replace(objective, gradient_window=self.window)
             return robust_gradient(windowed, u, batch, self.mode, self.clip_factor, weights)
         return smoothed_gradient(objective, u, batch, key, self.sigma, weights)
-
-    @property
-    def rollouts_per_sample(self) -> int | None:
-        """Forward rollouts per training sample (smoothed: 3); None for autodiff (measured)."""
-        return 3 if self.kind == "smoothed" else None
 
 
 def smoothed_gradient(objective: Objective, u, batch, key, sigma: float, weights=None) -> RobustGradient:
@@ -98,13 +98,16 @@ def smoothed_gradient(objective: Objective, u, batch, key, sigma: float, weights
 
 
 def estimator_for(config) -> GradientEstimator:
-    """The estimator a :class:`tuning.config.TuneConfig` asks for."""
+    """The estimator a :class:`tuning.config.TuneConfig` asks for; settings that do not apply to
+    its kind keep their defaults, so that they do not make another compiled step."""
+    d = GradientEstimator(kind=config.gradient)
+    autodiff = config.gradient != "smoothed"
     return GradientEstimator(
         kind=config.gradient,
-        mode=config.grad,
-        clip_factor=float(config.clip_factor),
-        window=float(config.window),
-        sigma=float(config.sigma),
+        mode=config.grad if autodiff else d.mode,
+        clip_factor=float(config.clip_factor) if autodiff else d.clip_factor,
+        window=float(config.window) if config.gradient == "windowed" else d.window,
+        sigma=float(config.sigma) if not autodiff else d.sigma,
     )
 
 

@@ -261,9 +261,9 @@ def robust_gradient(
     """Training gradient: per-rollout gradients clipped to ``clip_factor`` x their median norm.
 
     The closed loop is chaotic where the actuator keeps swinging: there the
-    sensitivity of a 10-s cost to the gains grows exponentially (measured on
-    the default box at the paper's gains: median per-rollout gradient norm 7,
-    90th percentile 350, the largest overflowing float32). Clipping each
+    sensitivity of a 40-s cost to the gains grows exponentially (measured on
+    256 rollouts of the default box at the paper's gains: median per-rollout
+    gradient norm 8, 99th percentile 4,200, largest 9e8; docs/tuning.md). Clipping each
     rollout's gradient to a multiple of the batch median, and dropping any
     non-finite one, keeps the step direction set by the well-conditioned
     majority. The loss itself is not changed. ``weights``: :class:`Weights` in place of the

@@ -35,6 +35,8 @@ from tuning.objective import Objective, default_training_distribution, draw_batc
 CHECKPOINT = "checkpoint.npz"
 VALIDATION_SEED_OFFSET = 1_000_003  #: held-out rollouts come from another seed than any training batch
 GRADIENT_SEED_OFFSET = 2_000_003  #: a smoothed gradient's perturbations, apart from every batch
+#: The estimator settings of a checkpoint written before they existed (resumable with these).
+PRE_ESTIMATOR_SETTINGS = {"gradient": "clipped", "window": 5.0, "sigma": 0.2}
 
 
 class TuneResult(NamedTuple):
@@ -173,8 +175,17 @@ def held_out_score(gains: Gains, config: TuneConfig, nominal=None, hardware: Har
     return score(held_out(gains, config, nominal, hardware))
 
 
-def _gains_dict(g: Gains) -> dict:
+def gains_dict(g: Gains) -> dict:
+    """``{"kp", "kd", "ki"}`` as floats (the form of every report)."""
     return {"kp": float(g.kp), "kd": float(g.kd), "ki": float(g.ki)}
+
+
+def describe_gradient(config: TuneConfig) -> str:
+    """The estimator in words, for progress lines."""
+    if config.gradient == "smoothed":
+        return f"smoothed gradient, sigma {config.sigma:g}"
+    window = f", cut every {config.window:g} s" if config.gradient == "windowed" else ""
+    return f"{config.grad}-mode gradient{window}, clipped at {config.clip_factor:g}x the median"
 
 
 def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, history, best, problem) -> None:
@@ -219,6 +230,9 @@ def _load_checkpoint(path: pathlib.Path, config: TuneConfig, u_template, templat
         raise corrupt("its configuration or history is not JSON") from None
     if not isinstance(saved_config, dict) or not isinstance(history, list):
         raise corrupt("its configuration or history has the wrong form")
+    # Checkpoints from before the choice of estimator were made with the clipped gradient.
+    for name, value in PRE_ESTIMATOR_SETTINGS.items():
+        saved_config.setdefault(name, value)
     if saved_problem != json.loads(json.dumps(problem)):
         raise ValueError(
             f"checkpoint {path} was made for another configuration (the robot or the problem differs)"
@@ -300,8 +314,8 @@ def tune(
     t0 = time.perf_counter() - (history[-1]["wall_time_s"] if history else 0.0)
     end = config.iters if stop_after is None else min(config.iters, start + stop_after)
     if progress and start < end:
-        tqdm.write(f"tune: compiling the training step for {config.n_train} rollouts x "
-                   f"{objective.n_steps} steps ({config.grad} mode; 10-60 s)", file=sys.stderr)  # fmt: skip
+        tqdm.write(f"tune: compiling the training step for {config.n_train} rollouts x {objective.n_steps} "
+                   f"steps ({describe_gradient(config)}; 10-60 s)", file=sys.stderr)  # fmt: skip
     with tqdm(
         total=config.iters, initial=start, disable=not progress, desc="tune", unit="iter", leave=False
     ) as bar:
@@ -323,7 +337,7 @@ def tune(
             row = {
                 "iter": it,
                 "loss": float(g.loss),
-                **_gains_dict(gains),
+                **gains_dict(gains),
                 "grad_norm": float(jnp.linalg.norm(g.grad)),
                 "median_rollout_grad_norm": float(g.median_norm),
                 "masked_rollouts": int(g.masked),
@@ -332,7 +346,7 @@ def tune(
             }
             if (it + 1) % config.validate_every == 0 or it + 1 == config.iters:
                 row.update(held_out_score(parametrization(u), config, nominal, hardware))
-                row["val_gains"] = _gains_dict(parametrization(u))
+                row["val_gains"] = gains_dict(parametrization(u))
             history.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}")
             bar.update(1)
@@ -362,7 +376,7 @@ def _report(gains: Gains, constants, config: TuneConfig, history, scores: dict, 
     else:
         stop = f"ran all {config.iters} iterations; best iteration {best_iter}"
     return {
-        **_gains_dict(gains),
+        **gains_dict(gains),
         "constants": {k: float(v) for k, v in constants._asdict().items()},
         "satisfied": bool(b.satisfied),
         "ki_max": float(b.ki_max),

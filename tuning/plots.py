@@ -142,6 +142,7 @@ def plot_adversarial(rounds: list, held: dict, files) -> None:
     worst = [r["searched_worst_cost_before"] for r in rounds] + [rounds[-1]["searched_worst_cost_after"]]
     axes[0].plot(range(len(worst)), worst, "o-", label="worst plant found")
     axes[0].plot(range(len(rounds)), [r["pool_mean_cost"] for r in rounds], "s--", label="pool mean")
+    axes[0].set_xticks(range(len(worst)))
     axes[0].set_xlabel("round (search before its tuning)")
     axes[0].set_ylabel("cost (training objective)")
     axes[0].set_title("min-max rounds")
@@ -151,7 +152,10 @@ def plot_adversarial(rounds: list, held: dict, files) -> None:
                            (axes[2], "worst_case_cost", "worst cost found, fresh search")):  # fmt: skip
         values = [held[n][key] for n in names]
         errors = [held[n].get(f"{key}_se") or 0.0 for n in names]
-        ax.bar(range(len(names)), values, yerr=errors, color=["C0", "C1", "C3"][: len(names)], capsize=3)
+        bars = ax.bar(
+            range(len(names)), values, yerr=errors, color=["C0", "C1", "C3"][: len(names)], capsize=3
+        )
+        ax.bar_label(bars, labels=[f"{v:.4g}" for v in values], fontsize=8, label_type="center", color="w")
         ax.set_xticks(range(len(names)), [n.replace("_", " ") for n in names], fontsize=8)
         ax.set_title(label, fontsize=9)
     for ax in axes:

@@ -151,6 +151,10 @@ def rollout(
     contributions to the state it started from, treated as given (truncated sensitivity:
     bounded where the loop is chaotic). Values are unchanged.
     """
+    if isinstance(gradient_window, bool) or not isinstance(gradient_window, int) or gradient_window < 0:
+        raise ValueError(
+            f"gradient_window must be a non-negative whole number of steps, got {gradient_window!r}"
+        )
     s0 = init_loop_state(system, x0, key)
     dtype = jnp.result_type(s0.plant.o)
     dt = jnp.asarray(dt, dtype)
@@ -165,7 +169,7 @@ def rollout(
         s, acc, status, failure_time = carry
         s = s._replace(k=k)
         if gradient_window:
-            s = _cut_sensitivity(s, k % gradient_window == 0)
+            s = _cut_sensitivity(s, (k > 0) & (k % gradient_window == 0))
         t = k.astype(dtype) * dt
         candidate, signals = loop_step(system, s, dt)
         alive = status == STATUS_OK
