@@ -79,12 +79,10 @@ def smoothed_gradient(objective: Objective, u, batch, key, sigma: float, weights
     # float32 run whether or not float64 is enabled in the process.
     eps = jax.random.normal(key, (n, jnp.shape(u)[0]), jnp.result_type(batch.samples.beta))
     eps = eps.astype(jnp.result_type(u))
-    points = jnp.concatenate([jnp.broadcast_to(u, eps.shape), u + sigma * eps, u - sigma * eps])
-    samples, keys = jax.tree_util.tree_map(lambda x: jnp.concatenate([x] * 3), (batch.samples, batch.keys))
-    cost = jax.vmap(lambda v, s, k: rollout_cost(objective, v, s, key=k, weights=weights)[0])(
-        points, samples, keys
-    )
-    centre, plus, minus = cost[:n], cost[n : 2 * n], cost[2 * n :]
+    points = jnp.stack([jnp.broadcast_to(u, eps.shape), u + sigma * eps, u - sigma * eps])
+    # An outer vmap over the three points keeps the batch axis, and its split over the devices.
+    per_sample = jax.vmap(lambda v, s, k: rollout_cost(objective, v, s, key=k, weights=weights)[0])
+    centre, plus, minus = jax.vmap(lambda p: per_sample(p, batch.samples, batch.keys))(points)
     slope = (plus - minus) / (2.0 * sigma)
     finite = jnp.isfinite(slope)
     per_rollout = jnp.where(finite, slope, 0.0)[:, None] * eps
