@@ -119,8 +119,7 @@ def tune_adversarial(
     def costs_at(gains, points):
         """Costs of ``gains`` at cube points (in chunks of ``starts``: the search's own program);
         a non-finite cost counts as the worst there is."""
-        values = np.concatenate([point_costs(gains, objective, box, points[i : i + starts], noise_seed, step)
-                                 for i in range(0, points.shape[0], starts)])  # fmt: skip
+        values = point_costs(gains, objective, box, points, noise_seed, step, chunk=starts)
         return np.where(np.isfinite(values), values, np.inf)
 
     pool_z, found, log, history, results = None, [], [], [], []

@@ -95,12 +95,7 @@ def falsify(
     # Plain random sampling, the same number of rollouts, in chunks of `starts` (the program
     # compiled for the search's evaluation; budget is a whole number of them).
     samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
-    random_costs = np.concatenate(
-        [
-            point_costs(gains, objective, box, samples[i : i + starts], seed, step)
-            for i in range(0, budget, starts)
-        ]
-    )
+    random_costs = point_costs(gains, objective, box, samples, seed, step, chunk=starts)
     i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
     random_entry = scorer(box, samples[i_worst], random_costs[i_worst])
     random_entry["rollouts"] = budget
@@ -142,11 +137,18 @@ def search(gains: Gains, objective, box, *, starts: int, iters: int, step: float
     return best_z, np.asarray(jnp.where(better, final, best_cost)), np.stack(history)
 
 
-def point_costs(gains: Gains, objective, box, z, seed: int, step: float = 0.1) -> np.ndarray:
+def point_costs(gains: Gains, objective, box, z, seed: int, step: float = 0.1, chunk: int | None = None):
     """The tuning cost of ``gains`` at cube points ``z`` (one rollout each, sensor noise from
-    ``seed``), by the search's own compiled evaluation (``step``: the search's)."""
+    ``seed``), by the search's own compiled evaluation (``step``: the search's), as a numpy
+    array. ``chunk``: evaluate ``chunk`` points at a time (the search's number of starts, so
+    that its compiled program serves any number of points that is a multiple of it)."""
     _, evaluate = _programs(objective, box, float(step))
-    return np.asarray(evaluate(gains, jax.random.key(seed), z)[0])
+    key = jax.random.key(seed)
+    size = int(jnp.shape(z)[0])
+    chunk = chunk or size
+    return np.concatenate(
+        [np.asarray(evaluate(gains, key, z[i : i + chunk])[0]) for i in range(0, size, chunk)]
+    )
 
 
 @functools.lru_cache(maxsize=4)

@@ -28,6 +28,7 @@ from tuning.config import TuneConfig
 from tuning.gradients import estimator_for
 from tuning.objective import Weights, loss, replicate
 from tuning.optimize import (
+    gains_dict,
     gradient_noise,
     held_out,
     make_objective,
@@ -128,7 +129,7 @@ def tune_front(
         scores = score(held_out(gains, config, objective.nominal, hardware))
         point_weights = {name: float(value[i]) for name, value in weights._asdict().items()}
         points.append({
-            "kp": float(gains.kp), "kd": float(gains.kd), "ki": float(gains.ki),
+            **gains_dict(gains),
             "weights": {**point_weights, "factor": float(factors[i])},
             "best_iteration": int(best_iter[i]), "training_loss": float(best_loss[i]),
             **scores,
@@ -170,7 +171,7 @@ def derivative_free_points(
         *_, (done, u, best) = run(f, np.asarray(u0), evaluations=evaluations, seed=seed)
         gains = parametrization(jnp.asarray(u, u0.dtype))
         points[name] = {
-            "kp": float(gains.kp), "kd": float(gains.kd), "ki": float(gains.ki), "evaluations": int(done),
+            **gains_dict(gains), "evaluations": int(done),
             "training_loss": float(best), **score(held_out(gains, config, objective.nominal, hardware)),
         }  # fmt: skip
     return points
