@@ -138,14 +138,14 @@ def main(argv=None) -> int:
 def _hoopjax_final_states(table, x0, dt, steps):
     import jax.numpy as jnp
 
-    from hoopjax.simulation import ClosedLoop, State, rollout
+    from hoopjax.simulation import State, closed_loop, rollout
 
     nominal = hj.pendulum()
     f64 = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
 
     def one(row):
         plant = nominal.replace(**{k: row[i] for i, k in enumerate(PARAM_FIELDS)})
-        system = ClosedLoop(
+        system = closed_loop(
             plant, jax.tree_util.tree_map(f64, hj.Controller()), hj.fixed_point(f64(1.0)), row[7]
         )
         x = State(*(f64(v) for v in x0))

@@ -23,10 +23,13 @@ _EXPORTS = {
     ),
     "hoopjax.model": ("Friction", "PlantParams", "PlantWarning", "cart", "pendulum", "preset"),
     "hoopjax.sensors": ("Noise", "Sensors"),
+    "hoopjax.core": (
+        "AbstractActuator", "AbstractController", "AbstractMonitor", "AbstractPlant", "AbstractSensors",
+    ),
     "hoopjax.simulation": (
-        "PAPER_INITIAL_STATE", "ClosedLoop", "Hardware", "LoopState", "Metrics", "PlantState",
+        "PAPER_INITIAL_STATE", "ClosedLoop", "Hardware", "Hoop", "LoopState", "Metrics", "PlantState",
         "RolloutError", "State", "Status", "Timing", "Trajectory", "init_loop_state", "make_loop_step",
-        "make_step", "rollout", "sampled", "simulate", "step",
+        "closed_loop", "make_step", "rollout", "sampled", "simulate", "step",
     ),
 }  # fmt: skip
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
@@ -34,6 +37,8 @@ _SUBPACKAGES = (
     "actuators",
     "conditions",
     "control",
+    "core",
+    "plants",
     "model",
     "sensors",
     "simulation",

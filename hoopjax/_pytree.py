@@ -70,12 +70,14 @@ def batch(tree, values: dict):
     every other leaf is repeated, so ``jax.vmap(f)(batch(...))`` needs no ``in_axes`` tree.
 
     ``values`` maps dotted attribute paths to arrays of equal length N, e.g.
-    ``batch(system, {"beta": betas, "plant.m_h": masses, "controller.gains.kp": kps})``.
+    ``batch(system, {"plant.beta": betas, "plant.params.m_h": masses, "controller.gains.kp": kps})``.
     """
     import jax.numpy as jnp
 
     if not values:
-        raise ValueError("batch needs at least one path: {'beta': betas, 'plant.m_h': masses, ...}")
+        raise ValueError(
+            "batch needs at least one path: {'plant.beta': betas, 'plant.params.m_h': masses, ...}"
+        )
     arrays = {path: jnp.asarray(v) for path, v in values.items()}
     sizes = {path: (a.shape[0] if a.ndim else None) for path, a in arrays.items()}
     if any(n is None for n in sizes.values()) or len(set(sizes.values())) != 1:

@@ -557,7 +557,7 @@ def _dtype(args):
 def cmd_simulate(args) -> int:
     import numpy as np
 
-    from hoopjax.scenarios import paper_scenario, to_npz_dict
+    from hoopjax.plants.hoop.scenarios import paper_scenario, to_npz_dict
     from hoopjax.simulation import STATUS_NAMES
 
     out = output_file(args.out, "--out", suffix=".npz")
@@ -603,7 +603,7 @@ def cmd_animate(args) -> int:
     out = output_file(args.out, "--out", suffix=".gif")
     if not 1 <= args.fps <= 60:
         raise UsageError(f"--fps must be between 1 and 60, got {args.fps}")
-    from hoopjax.animation import load_run, save_gif
+    from hoopjax.plants.hoop.animation import load_run, save_gif
 
     arrays, config = load_run(args.run_file)
     frames = save_gif(arrays, config, out, fps=args.fps)
@@ -615,8 +615,8 @@ def cmd_reproduce(args) -> int:
 
     from hoopjax import __version__, robot
     from hoopjax._io import ResultFiles
-    from hoopjax.reproduce import reproduce
-    from hoopjax.scenarios import SCENARIOS, paper_scenario
+    from hoopjax.plants.hoop.reproduce import reproduce
+    from hoopjax.plants.hoop.scenarios import SCENARIOS, paper_scenario
 
     ResultFiles.ensure_free(output_dir(args.out), "reproduce")
     dtype = _dtype(args)

@@ -218,12 +218,10 @@ def resolve(settings: RobotSettings, dt: float) -> Hardware:
 def _validate(hardware: Hardware, dt: float) -> None:
     from hoopjax.control import Controller, fixed_point
     from hoopjax.model import pendulum
-    from hoopjax.simulation import ClosedLoop, validate_system
+    from hoopjax.simulation import closed_loop, validate_system
 
     nominal = pendulum()
-    validate_system(
-        ClosedLoop(nominal, Controller(nominal=nominal), fixed_point()).with_hardware(hardware), dt
-    )
+    validate_system(closed_loop(nominal, Controller(nominal=nominal), fixed_point(), 0.0, hardware), dt)
 
 
 def describe(settings: RobotSettings, hardware: Hardware, dt: float) -> dict:

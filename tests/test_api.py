@@ -14,8 +14,8 @@ from conftest import central_differences
 
 import hoopjax as hj
 from hoopjax._pytree import stack
-from hoopjax.simulation import STATUS_NONFINITE, STATUS_OK, STATUS_SPEED, ClosedLoop, State, rollout
-from hoopjax.simulation import _rollout as rollout_module
+from hoopjax.core import _rollout as rollout_module
+from hoopjax.simulation import STATUS_NONFINITE, STATUS_OK, STATUS_SPEED, State, closed_loop, rollout
 
 F64 = jnp.float64
 X0 = State(*(jnp.asarray(v, F64) for v in hj.PAPER_INITIAL_STATE))
@@ -25,7 +25,7 @@ def system(kp=16.0, kd=7.0, ki=4.0, scale=1.5, beta_deg=20.0, reference=None):
     nominal = hj.pendulum()
     return jax.tree_util.tree_map(
         lambda x: jnp.asarray(x, F64),
-        ClosedLoop(
+        closed_loop(
             plant=nominal.scaled(scale),
             controller=hj.Controller(hj.Gains(kp, kd, ki), nominal),
             reference=reference or hj.fixed_point(),
@@ -80,16 +80,20 @@ def test_vmap_equals_python_loop():
     # The same batch named by its leaves: no stacking by hand, no in_axes tree for the loop.
     nominal = hj.pendulum()
     named = {
-        "beta": betas,
-        **{f"plant.{k}": getattr(nominal, k) * scales for k in ("m_h", "I_h", "m_a", "I_a")},
+        "plant.beta": betas,
+        **{f"plant.params.{k}": getattr(nominal, k) * scales for k in ("m_h", "I_h", "m_a", "I_a")},
     }
     by_name = jax.vmap(run_metrics, in_axes=(0, None, None))(hj.utils.batch(system(), named), 0.01, 100.0)
     for name, value in batched.arrays().items():
         np.testing.assert_array_equal(getattr(by_name, name), value, err_msg=name)
     for bad, message in (
-        ({"plant.mass": betas}, "plant.mass: plant has no field 'mass'; it has m_h, I_h"),
-        ({"plant": betas}, "plant is not a leaf"),
-        ({"beta": betas, "plant.m_h": betas[:2]}, "the same leading length"),
+        (
+            {"plant.params.mass": betas},
+            "plant.params.mass: plant.params has no field 'mass'; it has m_h, I_h",
+        ),
+        ({"plant.params": betas}, "plant.params is not a leaf"),
+        ({"beta": betas}, "beta: ClosedLoop has no field 'beta'; it has plant, controller"),
+        ({"plant.beta": betas, "plant.params.m_h": betas[:2]}, "the same leading length"),
         ({}, "at least one path"),
     ):
         with pytest.raises(ValueError, match=re.escape(message)):

@@ -9,7 +9,7 @@ import numpy as np
 import hoopjax as hj
 from hoopjax.bench import run_benchmark
 from hoopjax.model import PARAM_FIELDS
-from hoopjax.simulation import ClosedLoop, State, vector_field
+from hoopjax.simulation import State, closed_loop, vector_field
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -31,7 +31,7 @@ def test_numpy_baseline_is_the_same_closed_loop():
         beta = rng.uniform(-0.3, 0.3)
         state = rng.normal(size=5) * np.array([2, 2, 2, 10, 1])
         controller = hj.Controller(hj.Gains(16.0, 7.0, 4.0), nominal)
-        system = ClosedLoop(plant, controller, hj.fixed_point(1.0), beta)
+        system = closed_loop(plant, controller, hj.fixed_point(1.0), beta)
         ours, _ = vector_field(system, State(*(jnp.float64(v) for v in state)), jnp.float64(0.0))
         row = [float(getattr(plant, k)) for k in PARAM_FIELDS] + [beta]
         theirs = baselines.closed_loop_rhs(*state, *row, nominal_tuple, 16.0, 7.0, 4.0, 1.0)

@@ -12,7 +12,7 @@ import pytest
 import hoopjax as hj
 from hoopjax.conditions import default_constants
 from hoopjax.control import fixed_point
-from hoopjax.simulation import ClosedLoop, rollout
+from hoopjax.simulation import closed_loop, rollout
 from hoopjax.sweeps import Grid
 from tuning.config import TuneConfig
 from tuning.feasible import FeasibleGains
@@ -91,7 +91,7 @@ def test_a_diverged_rollout_is_differentiable_through_its_crossing_time():
 def _system(gains, beta=0.15):
     plant = hj.pendulum().replace(m_a=1.2)  # a model error, so the integrator works
     controller = hj.Controller(gains=gains, nominal=hj.pendulum())
-    return ClosedLoop(plant=plant, controller=controller, reference=fixed_point(0.0), beta=beta)
+    return closed_loop(plant=plant, controller=controller, reference=fixed_point(0.0), beta=beta)
 
 
 def _sensitivity(n_steps, window):

@@ -6,12 +6,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import hoopjax as hj
-from hoopjax.simulation import ClosedLoop, State, rollout, vector_field
+from hoopjax.simulation import State, closed_loop, rollout, vector_field
 
 
 def paper_system(scale=1.5):
     nominal = hj.pendulum()
-    return ClosedLoop(
+    return closed_loop(
         plant=nominal.scaled(scale),
         controller=hj.Controller(hj.Gains(), nominal),
         reference=hj.sinusoidal(),

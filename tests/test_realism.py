@@ -13,8 +13,8 @@ from conftest import central_differences
 import hoopjax as hj
 from hoopjax.cli import main
 from hoopjax.model import dynamics, lagrangian
-from hoopjax.scenarios import SCENARIOS, paper_scenario
-from hoopjax.simulation import ClosedLoop, PlantState, State, plant_response, rollout
+from hoopjax.plants.hoop.scenarios import SCENARIOS, paper_scenario
+from hoopjax.simulation import PlantState, State, closed_loop, plant_response, rollout
 
 ROOT_DIR = pathlib.Path(__file__).resolve().parent.parent
 F64 = jnp.float64
@@ -56,7 +56,7 @@ def test_external_hoop_torque_and_rotor_inertia_match_the_lagrangian():
     assert worst < 1e-12, worst
 
 
-class Scripted:
+class Scripted(hj.AbstractController):
     """A test controller: at its j-th control instant it commands sequence[j] (N m).
 
     Its state counts instants: it grows by 1/period per second, one per forward-Euler step.
@@ -83,7 +83,7 @@ def test_zero_order_hold_and_delay_apply_the_hand_computed_sequence(period_steps
     dt, n = 0.01, 14
     commands = np.arange(1.0, 8.0)
     scripted = Scripted(commands, period_steps * dt)
-    system = f64(ClosedLoop(hj.pendulum(), scripted, hj.fixed_point(), 0.0)).with_hardware(
+    system = f64(closed_loop(hj.pendulum(), scripted, hj.fixed_point(), 0.0)).with_hardware(
         hj.Hardware(timing=hj.Timing(period_steps=period_steps, delay=delay))
     )
     tr, _ = rollout(system, X0, dt, n, record=True)
@@ -99,7 +99,7 @@ def test_delay_shifts_the_command_by_whole_periods():
     shapes = []
     for delay in (0, 3):
         ref = hj.sinusoidal(0.5, 2.0)
-        system = f64(ClosedLoop(hj.pendulum(), hj.Controller(), ref, 0.0)).with_hardware(
+        system = f64(closed_loop(hj.pendulum(), hj.Controller(), ref, 0.0)).with_hardware(
             hj.Hardware(timing=hj.Timing(period_steps=m, delay=delay))
         )
         tr, _ = rollout(system, X0, dt, n, record=True)
@@ -118,7 +118,7 @@ def test_motor_power_balance_against_the_lagrangian_energy():
     motor = hj.DCMotor(inductance=8e-4, inductive=True)
     friction = hj.Friction(viscous=0.02, coulomb=0.1, rolling=0.01)
     plant = hj.pendulum().scaled(1.3)
-    system = f64(ClosedLoop(plant, hj.Controller(), hj.fixed_point(), 0.2)).with_hardware(
+    system = f64(closed_loop(plant, hj.Controller(), hj.fixed_point(), 0.2)).with_hardware(
         hj.Hardware(actuator=motor, friction=friction)
     )
     j_r = float(motor.reflected_inertia())
@@ -126,7 +126,7 @@ def test_motor_power_balance_against_the_lagrangian_energy():
     @jax.jit
     def residual(x, current, command):
         dx, di, sig = plant_response(system, x, current, command)
-        p, beta = system.plant, system.beta
+        p, beta = system.plant.params, system.plant.beta
         energy = lambda y: lagrangian.energy(p, beta, *y, rotor_inertia=j_r)  # noqa: E731
         _, de_dt = jax.jvp(energy, (tuple(x),), (tuple(dx),))
         w = x.omega - x.omega_a
@@ -178,10 +178,11 @@ def test_sensor_noise_has_the_requested_mean_and_deviation():
     sigma = hj.Noise(o=2e-3, omega=0.05, theta_a=1e-3, omega_a=0.2)
     sensors = f64(hj.Sensors(noise=sigma))
     x = PlantState(*(jnp.asarray(v, F64) for v in (0.3, -1.0, 0.2, 4.0)))
-    state = sensors.init(x, 0.18)
+    hoop = hj.Hoop(hj.pendulum())  # r = 0.18 m
+    state = sensors.init(hoop, x)
     n = 20_000
     keys = jax.random.split(jax.random.key(11), n)
-    y = jax.jit(jax.vmap(lambda k: sensors.measure(state, x, 0.18, k, 0.01)[0]))(keys)
+    y = jax.jit(jax.vmap(lambda k: sensors.measure(state, hoop, x, k, 0.01)[0]))(keys)
     for name, s in zip(("o", "omega", "theta_a", "omega_a"), sigma, strict=True):
         values = np.asarray(getattr(y, name))
         assert abs(values.mean() - float(getattr(x, name))) < 3 * s / np.sqrt(n), name
@@ -196,12 +197,13 @@ def test_encoder_quantizes_angles_and_the_estimator_recovers_a_constant_speed():
     sensors = f64(hj.Sensors(encoder_counts=counts, velocity="estimated"))
     r, period = 0.18, 0.01
     x = PlantState(*(jnp.asarray(v, F64) for v in (0.0, 2.0, 0.0, -3.0)))
-    state = sensors.init(x, r)
+    hoop = hj.Hoop(hj.pendulum().replace(r=r))
+    state = sensors.init(hoop, x)
     step = 2 * np.pi / counts
     for k in range(30):  # control instants t_k = k T_c, the first at t = 0 as in the loop
         t = k * period
         x = PlantState(jnp.asarray(-r * 2.0 * t, F64), x.omega, jnp.asarray(-3.0 * t, F64), x.omega_a)
-        y, state = sensors.measure(state, x, r, jax.random.key(0), period)
+        y, state = sensors.measure(state, hoop, x, jax.random.key(0), period)
         for angle in (-y.o / r, y.theta_a):
             assert abs(float(angle) / step - round(float(angle) / step)) < 1e-9
         if k == 0:  # no earlier reading: the estimate starts at the true initial speeds
@@ -226,7 +228,7 @@ def realistic_cost(kind):
 
     def cost(gains):
         system = f64(
-            ClosedLoop(nominal.scaled(1.3), hj.Controller(hj.Gains(*gains), nominal), hj.sinusoidal(), 0.3)
+            closed_loop(nominal.scaled(1.3), hj.Controller(hj.Gains(*gains), nominal), hj.sinusoidal(), 0.3)
         ).with_hardware(f64(hardware))
         return rollout(system, X0, 0.005, 300, record=False, key=jax.random.key(5))[1].ise
 
@@ -277,7 +279,7 @@ def test_throw_mode_and_custom_monitors():
         def finish(self, acc, last, alive, dt):
             return acc + alive.astype(jnp.int32)
 
-    system = f64(ClosedLoop(*args, 0.0))
+    system = f64(closed_loop(*args, 0.0))
     _, metrics = rollout(system, X0, 0.01, 25, record=False, monitors=(Samples(),))
     assert len(metrics.extra) == 1 and int(metrics.extra[0]) == 26
     assert isinstance(hj.Status(2).message, str) and hj.Status.SPEED.message == "actuator speed bound"

@@ -31,7 +31,7 @@ import optax
 
 from hoopjax.control import Gains
 from hoopjax.model import PARAM_FIELDS
-from hoopjax.scenarios import paper_scenario
+from hoopjax.plants.hoop.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, Hardware
 from tuning.config import TuneConfig
 from tuning.objective import default_training_distribution, gains_cost

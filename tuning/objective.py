@@ -44,7 +44,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax.control import SCENARIO_REFERENCES, Controller
-from hoopjax.simulation import STATUS_OK, ClosedLoop, Hardware, num_steps, rollout
+from hoopjax.simulation import STATUS_OK, Hardware, closed_loop, num_steps, rollout
 from hoopjax.sweeps import AXIS, DEFAULT_DT, SENSOR_STREAM, Criteria, Sample, box
 from hoopjax.utils import cast_floats, resolve_dtype
 from tuning.config import GRAD_MODES
@@ -153,9 +153,9 @@ def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=
     reference = cast_floats(reference or SCENARIO_REFERENCES[objective.scenario](), dtype)
     crit = objective.criteria
     tail_start = max(objective.n_steps * objective.dt - crit.tail_window, 0.0)
-    system = ClosedLoop(
-        plant=sample.plant, controller=controller, reference=reference, beta=sample.beta
-    ).with_hardware(cast_floats(objective.hardware, dtype))
+    system = closed_loop(
+        sample.plant, controller, reference, sample.beta, cast_floats(objective.hardware, dtype)
+    )
     _, m = rollout(
         system,
         sample.x0,

@@ -41,8 +41,8 @@ import numpy as np
 
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
 from hoopjax._validate import require_positive
-from hoopjax.actuators._interface import Drive
-from hoopjax.actuators._saturation import MAX_PARAMETER, limit_torque, require_limit, saturate
+from hoopjax.core import AbstractActuator, Drive
+from hoopjax.core._saturation import MAX_PARAMETER, limit_torque, require_limit, saturate
 
 #: The parameters of a motor file, in SI units, with their meaning.
 MOTOR_FIELDS = {
@@ -59,7 +59,7 @@ MOTOR_FIELDS = {
 
 
 @pytree_dataclass
-class DCMotor:
+class DCMotor(AbstractActuator):
     """Brushed DC gear motor and driver (SI units; every numeric field a pytree leaf).
 
     The defaults are representative of a 150 W, 24 V brushed DC motor with a
@@ -128,6 +128,17 @@ class DCMotor:
 
     def electrical_time_constant(self) -> float:
         return float(np.max(np.asarray(self.inductance) / np.asarray(self.resistance)))
+
+    def validate_step(self, dt: float) -> None:
+        """RK4 is stable on the current's equation only for dt <= 2.5 L/R."""
+        if not self.inductive:
+            return
+        tau_e = self.electrical_time_constant()
+        if float(dt) > 2.5 * tau_e:
+            raise ValueError(
+                f"the motor's electrical time constant L/R = {tau_e:.3g} s needs dt <= {2.5 * tau_e:.3g} s "
+                f"for RK4 to be stable (got dt = {float(dt):g} s); use the quasi-static motor (inductance 0)"
+            )
 
     def validate(self, name: str = "motor") -> None:
         if not is_concrete(self):

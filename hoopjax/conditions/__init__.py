@@ -1,6 +1,7 @@
-"""The paper's gain conditions (kICond), (kpCond) and their default constants."""
+"""The paper's gain conditions (kICond), (kpCond) and their default constants (the hoop's,
+:mod:`hoopjax.plants.hoop._conditions`)."""
 
-from hoopjax.conditions._gains import (
+from hoopjax.plants.hoop._conditions import (
     DEFAULT_KX,
     Bounds,
     Constants,

@@ -1,40 +1,38 @@
-"""Control: references and controllers (paper, Section IV).
+"""References and the hoop's controllers (paper, Section IV), as they have always been imported.
 
-A controller is a frozen pytree of its parameters with two methods (the
-optax/gymnax pattern):
-
-- ``init(x0) -> state``: its own state at t = 0 (from the initial :class:`State`,
-  whose ``o_int`` entry is the initial integral state);
-- ``evaluate(state, y, ref) -> (tau_command, state_dot)``: the torque command
-  (N m) and the time derivative of its state, from the measured plant state
-  ``y = (o, omega, theta_a, omega_a)`` and ``ref = (o_ref, o_ref_dot, o_ref_ddot)``;
-- optionally ``integral(state)`` (reported as ``State.o_int``) and ``validate()``
-  (boundary checks).
-
-A continuous controller is integrated with the plant (RK4); a sampled one
-advances its state by a forward-Euler step over the control period.
-:class:`GeometricPID` (the paper's, also named ``Controller``) and
-:class:`LQI` (linear state feedback with integral action) implement it.
+A facade: references are the core's (:mod:`hoopjax.core`), the controllers the hoop's
+(:mod:`hoopjax.plants.hoop`). Every controller implements
+:class:`hoopjax.core.AbstractController` (``init``, ``evaluate``, optionally
+``integral``, ``discrete_update`` and ``validate``). :class:`GeometricPID` (the
+paper's, also named ``Controller``) and :class:`LQI` (linear state feedback with
+integral action) are the hoop's.
 """
 
-from hoopjax.control._lqi import DEFAULT_Q, DEFAULT_R, LQI, LQIState, linearization, lqi, solve_care
-from hoopjax.control._pid import (
-    Controller,
-    ControlOutput,
-    Gains,
-    GeometricPID,
-    PIDState,
-    control,
-    pid_torque,
-    validate_gains,
-)
-from hoopjax.control._references import (
+from hoopjax.core import (
     SCENARIO_REFERENCES,
+    AbstractController,
     Reference,
     custom,
     fixed_point,
     linear_velocity,
     sinusoidal,
+)
+from hoopjax.plants.hoop import (
+    DEFAULT_Q,
+    DEFAULT_R,
+    LQI,
+    Controller,
+    ControlOutput,
+    Gains,
+    GeometricPID,
+    LQIState,
+    PIDState,
+    control,
+    linearization,
+    lqi,
+    pid_torque,
+    solve_care,
+    validate_gains,
 )
 
 __all__ = [
@@ -42,6 +40,7 @@ __all__ = [
     "DEFAULT_R",
     "LQI",
     "SCENARIO_REFERENCES",
+    "AbstractController",
     "ControlOutput",
     "Controller",
     "Gains",

@@ -1,17 +1,26 @@
-"""Plant model: parameters and equations of motion (paper, Section III)."""
+"""The hoop's plant model (paper, Section III), as it has always been imported.
 
-from hoopjax.model import dynamics, lagrangian
-from hoopjax.model._friction import Friction, joint_friction_torque, joint_speed, rolling_resistance_torque
-from hoopjax.model._params import (
+A facade over the hoop's folder, :mod:`hoopjax.plants.hoop`, where the parameters,
+equations of motion and friction live; ``trig`` is the core's float32 trig.
+"""
+
+from hoopjax.core import trig
+from hoopjax.plants.hoop import (
     ACTUATORS,
     PARAM_FIELDS,
     SCALED_FIELDS,
+    Friction,
     PlantParams,
     PlantWarning,
     cart,
+    dynamics,
+    joint_friction_torque,
+    joint_speed,
+    lagrangian,
     max_incline,
     pendulum,
     preset,
+    rolling_resistance_torque,
     validate_plant,
     warn_if_no_equilibrium,
 )
@@ -32,6 +41,7 @@ __all__ = [
     "pendulum",
     "preset",
     "rolling_resistance_torque",
+    "trig",
     "validate_plant",
     "warn_if_no_equilibrium",
 ]

@@ -33,6 +33,7 @@ import numpy as np
 
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
 from hoopjax._validate import require_finite
+from hoopjax.core import AbstractSensors
 
 VELOCITY_MODES = ("measured", "estimated")
 CHANNELS = ("o", "omega", "theta_a", "omega_a")
@@ -48,36 +49,37 @@ class Noise(NamedTuple):
 
 
 class SensorState(NamedTuple):
-    """The estimator's memory: last measured angles, filtered velocities, and whether
-    there has been a reading yet (1.0 after the first instant)."""
+    """The estimator's memory: last measured angles, filtered rates, and whether there has
+    been a reading yet (1.0 after the first instant)."""
 
-    theta: jnp.ndarray
-    theta_a: jnp.ndarray
-    omega: jnp.ndarray
-    omega_a: jnp.ndarray
+    angles: tuple
+    rates: tuple
     started: jnp.ndarray
 
 
 @pytree_dataclass
-class Sensors:
+class Sensors(AbstractSensors):
     """Sensor model. ``noise``: :class:`Noise` or None; ``encoder_counts``: counts per
-    revolution of both angle encoders, or None (exact angles); ``velocity``
+    revolution of every angle encoder, or None (exact angles); ``velocity``
     (static): ``"measured"`` or ``"estimated"``; ``filter_time``: s, the
-    estimator's first-order time constant."""
+    estimator's first-order time constant.
+
+    It reads the plant through its channels (:meth:`hoopjax.core.AbstractPlant.sensor_channels`:
+    for the hoop, the angles ``theta = -o/r`` and ``theta_a`` and their rates).
+    """
 
     noise: Noise | None = None
     encoder_counts: float | None = None
     velocity: str = static_field("measured")
     filter_time: float = 0.0
 
-    def init(self, plant_state, r):
+    def init(self, plant, x) -> SensorState:
         """Estimator state at t = 0 from the true initial state."""
+        angles, rates = plant.sensor_channels(x)
         return SensorState(
-            theta=self._quantize(-plant_state.o / r),
-            theta_a=self._quantize(plant_state.theta_a),
-            omega=plant_state.omega,
-            omega_a=plant_state.omega_a,
-            started=jnp.zeros_like(plant_state.o),
+            angles=tuple(self._quantize(a) for a in angles),
+            rates=tuple(rates),
+            started=jnp.zeros_like(angles[0]),
         )
 
     def _quantize(self, angle):
@@ -86,31 +88,33 @@ class Sensors:
         step = 2.0 * jnp.pi / self.encoder_counts
         return step * jnp.floor(angle / step + 0.5)  # the nearest count
 
-    def measure(self, state: SensorState, plant_state, r, key, period):
-        """(measured plant state, new estimator state) at one control instant."""
-        o, omega, theta_a, omega_a = plant_state
-        theta = -o / r
+    def measure(self, state: SensorState, plant, x, key, period):
+        """(measured plant state, new estimator state) at one control instant.
+
+        Channel i's angle takes standard normal ``n[2i]``, its rate ``n[2i + 1]``.
+        """
+        angles, rates = plant.sensor_channels(x)
+        angles, rates = list(angles), list(rates)
         if self.noise is not None:
-            n = jax.random.normal(key, (4,), jnp.result_type(o))
-            theta = theta + self.noise.o / r * n[0]
-            theta_a = theta_a + self.noise.theta_a * n[2]
-        theta, theta_a = self._quantize(theta), self._quantize(theta_a)
+            angle_sigma, rate_sigma = plant.channel_noise(self.noise)
+            n = jax.random.normal(key, (2 * len(angles),), jnp.result_type(angles[0]))
+            angles = [
+                a + sigma * n[2 * i] for i, (a, sigma) in enumerate(zip(angles, angle_sigma, strict=True))
+            ]
+        angles = [self._quantize(a) for a in angles]
         if self.velocity == "estimated":
             alpha = period / (self.filter_time + period)
             first = state.started == 0
-            omega = jnp.where(
-                first, state.omega, state.omega + alpha * ((theta - state.theta) / period - state.omega)
-            )
-            omega_a = jnp.where(
-                first,
-                state.omega_a,
-                state.omega_a + alpha * ((theta_a - state.theta_a) / period - state.omega_a),
-            )
-        new_state = SensorState(theta, theta_a, omega, omega_a, started=jnp.ones_like(state.started))
+            rates = [
+                jnp.where(first, v_prev, v_prev + alpha * ((a - a_prev) / period - v_prev))
+                for a, a_prev, v_prev in zip(angles, state.angles, state.rates, strict=True)
+            ]
+        new_state = SensorState(tuple(angles), tuple(rates), started=jnp.ones_like(state.started))
         if self.noise is not None:
-            omega = omega + self.noise.omega * n[1]
-            omega_a = omega_a + self.noise.omega_a * n[3]
-        return type(plant_state)(-r * theta, omega, theta_a, omega_a), new_state
+            rates = [
+                v + sigma * n[2 * i + 1] for i, (v, sigma) in enumerate(zip(rates, rate_sigma, strict=True))
+            ]
+        return plant.from_channels(tuple(angles), tuple(rates), x), new_state
 
     def validate(self, name: str = "sensors") -> None:
         if self.velocity not in VELOCITY_MODES:

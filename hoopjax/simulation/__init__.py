@@ -1,24 +1,12 @@
-"""Simulation: RK4, the composed closed loop, monitors, step functions and rollouts."""
+"""Simulation of the hoop's closed loop, as it has always been imported.
 
-from hoopjax.simulation._integrators import rk4_step
-from hoopjax.simulation._loop import (
-    Signals,
-    init_loop_state,
-    integral_of,
-    legacy_state,
-    loop_step,
-    plant_response,
-)
-from hoopjax.simulation._monitors import (
-    Effort,
-    Observation,
-    RolloutError,
-    Speed,
-    Status,
-    Tracking,
-    raise_on_failure,
-)
-from hoopjax.simulation._rollout import (
+A facade: the generic loop, rollout, monitors and integrator are the core's
+(:mod:`hoopjax.core`); ``simulate``, ``make_step``, ``step``, ``vector_field`` and the
+state types are the hoop's (:mod:`hoopjax.plants.hoop`), which take the true plant
+parameters and the incline as the paper states the problem.
+"""
+
+from hoopjax.core import (
     DEFAULT_OMEGA_A_LIMIT,
     SETTLE_FLOOR,
     SETTLE_FRACTION,
@@ -26,25 +14,45 @@ from hoopjax.simulation._rollout import (
     STATUS_NONFINITE,
     STATUS_OK,
     STATUS_SPEED,
-    Metrics,
-    Trajectory,
-    num_steps,
-    rollout,
-    simulate,
-)
-from hoopjax.simulation._state import (
-    PAPER_INITIAL_STATE,
     ClosedLoop,
+    Effort,
     Hardware,
     LoopState,
-    PlantState,
-    State,
+    Metrics,
+    Observation,
+    RolloutError,
+    Signals,
+    Speed,
+    Status,
     Timing,
-    as_state,
+    Tracking,
+    Trajectory,
+    init_loop_state,
+    loop_step,
+    make_loop_step,
+    num_steps,
+    plant_response,
+    raise_on_failure,
+    reported_state,
+    rk4_step,
+    rollout,
     sampled,
     step_for_rate,
+    validate_system,
 )
-from hoopjax.simulation._step import StepInfo, make_loop_step, make_step, step, validate_system, vector_field
+from hoopjax.plants.hoop import (
+    PAPER_INITIAL_STATE,
+    Hoop,
+    PlantState,
+    State,
+    StepInfo,
+    as_state,
+    closed_loop,
+    make_step,
+    simulate,
+    step,
+    vector_field,
+)
 
 __all__ = [
     "DEFAULT_OMEGA_A_LIMIT",
@@ -58,6 +66,7 @@ __all__ = [
     "ClosedLoop",
     "Effort",
     "Hardware",
+    "Hoop",
     "LoopState",
     "Metrics",
     "Observation",
@@ -72,15 +81,15 @@ __all__ = [
     "Tracking",
     "Trajectory",
     "as_state",
+    "closed_loop",
     "init_loop_state",
-    "integral_of",
-    "legacy_state",
     "loop_step",
     "make_loop_step",
     "make_step",
     "num_steps",
     "plant_response",
     "raise_on_failure",
+    "reported_state",
     "rk4_step",
     "rollout",
     "sampled",

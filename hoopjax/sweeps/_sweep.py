@@ -26,7 +26,7 @@ from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_memory, require_positive
 from hoopjax.control import Controller, Gains, Reference, fixed_point
 from hoopjax.model import PARAM_FIELDS
-from hoopjax.simulation import STATUS_OK, ClosedLoop, Hardware, Metrics, num_steps, rollout, validate_system
+from hoopjax.simulation import STATUS_OK, Hardware, Metrics, closed_loop, num_steps, rollout, validate_system
 from hoopjax.sweeps._distributions import STATE_FIELDS, Sample, box
 
 DEFAULT_CHUNK_PER_DEVICE = 8192
@@ -158,9 +158,7 @@ def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, 
 
     def one(index, inputs: ChunkInputs):
         sample = distribution.draw(inputs.key, index, dtype)
-        system = ClosedLoop(
-            plant=sample.plant, controller=inputs.controller, reference=inputs.reference, beta=sample.beta
-        ).with_hardware(inputs.hardware)
+        system = closed_loop(sample.plant, inputs.controller, inputs.reference, sample.beta, inputs.hardware)
         _, metrics = rollout(
             system,
             sample.x0,
@@ -277,9 +275,7 @@ def sweep(
     reference = reference or fixed_point()
     hardware = hardware or Hardware()
     validate_system(
-        ClosedLoop(distribution.nominal, controller, reference, 0.0).with_hardware(hardware),
-        dt=dt,
-        n_steps=n_steps,
+        closed_loop(distribution.nominal, controller, reference, 0.0, hardware), dt=dt, n_steps=n_steps
     )
 
     devices = list(jax.devices() if devices is None else devices)

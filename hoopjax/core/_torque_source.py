@@ -5,12 +5,12 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
-from hoopjax.actuators._interface import Drive
-from hoopjax.actuators._saturation import limit_torque, require_limit
+from hoopjax.core._actuator import AbstractActuator, Drive
+from hoopjax.core._saturation import limit_torque, require_limit
 
 
 @pytree_dataclass
-class TorqueSource:
+class TorqueSource(AbstractActuator):
     """Applies the commanded torque exactly, limited to |tau| <= tau_max (N m).
 
     ``tau_max=None`` (the default) is the paper's unlimited actuator.
@@ -31,9 +31,6 @@ class TorqueSource:
     def drive(self, state, command, w) -> Drive:
         del state
         return Drive(tau=command, state_dot=(), power_in=None, current=jnp.zeros_like(command))
-
-    def reflected_inertia(self):
-        return None
 
     def validate(self, name: str = "actuator") -> None:
         if self.tau_max is not None and is_concrete(self):

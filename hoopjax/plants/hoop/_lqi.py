@@ -36,7 +36,9 @@ import numpy as np
 
 from hoopjax._pytree import is_concrete, pytree_dataclass
 from hoopjax._validate import require_positive
-from hoopjax.model import PlantParams, dynamics, pendulum, validate_plant
+from hoopjax.core import AbstractController
+from hoopjax.plants.hoop import dynamics
+from hoopjax.plants.hoop._params import PlantParams, pendulum, validate_plant
 
 DEFAULT_Q = (1 / 0.8**2, 1.0, 1 / 0.5**2, 1 / 20.0**2, 1.0)
 DEFAULT_R = 1 / 10.0**2
@@ -49,7 +51,7 @@ class LQIState(NamedTuple):
 
 
 @pytree_dataclass
-class LQI:
+class LQI(AbstractController):
     """``tau = -K (o_e, omega_e, theta_a, omega_a, xi)``; build with :func:`lqi`.
 
     ``K`` (a length-5 array, a pytree leaf) and ``r`` (the nominal hoop radius,

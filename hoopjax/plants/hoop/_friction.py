@@ -28,7 +28,7 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import is_concrete, pytree_dataclass
 from hoopjax._validate import require_finite, require_positive
-from hoopjax.model._params import PlantParams
+from hoopjax.plants.hoop._params import PlantParams
 
 
 @pytree_dataclass

@@ -1,4 +1,4 @@
-"""Position references o_ref(t) for the hoop centre (paper, Section IV).
+"""References o_ref(t) of the tracked output (paper, Section IV: the hoop centre).
 
 A :class:`Reference` pairs a pure function ``position(t, params)`` (static,
 so it is part of the jit cache key) with its ``params`` pytree (data, so a
@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass, static_field
-from hoopjax.model import trig
+from hoopjax.core import trig
 
 
 @pytree_dataclass

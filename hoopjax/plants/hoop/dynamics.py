@@ -30,8 +30,8 @@ parameters and states.
 
 from __future__ import annotations
 
-from hoopjax.model import trig
-from hoopjax.model._params import PlantParams
+from hoopjax.core import trig
+from hoopjax.plants.hoop._params import PlantParams
 
 
 def total_mass(p: PlantParams):

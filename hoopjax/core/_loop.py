@@ -22,35 +22,26 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hoopjax.model import dynamics, joint_friction_torque, joint_speed, rolling_resistance_torque
-from hoopjax.simulation._integrators import rk4_step
-from hoopjax.simulation._state import ClosedLoop, LoopState, PlantState, State
+from hoopjax.core._integrators import rk4_step
+from hoopjax.core._state import ClosedLoop, LoopState
 
 
 class Signals(NamedTuple):
     """The loop's signals at one instant (what monitors and trajectories record)."""
 
-    o_ref: jnp.ndarray  #: m, reference position
+    o_ref: jnp.ndarray  #: m, the reference of the tracked output
     command: jnp.ndarray  #: N m, the (limited) torque command in effect at the actuator
     tau: jnp.ndarray  #: N m, torque the actuator applies to the joint
     power_in: jnp.ndarray | None  #: W, power the actuator draws from its supply (None: none)
     current: jnp.ndarray  #: A, motor current (0 for an ideal torque source)
-    joint_speed: jnp.ndarray  #: rad/s, w = omega - omega_a
+    joint_speed: jnp.ndarray  #: rad/s, the plant's joint speed (hoop: w = omega - omega_a)
 
 
-def plant_response(system: ClosedLoop, x: PlantState, actuator_state, command):
+def plant_response(system: ClosedLoop, x, actuator_state, command):
     """(d x/dt, d actuator_state/dt, Signals without o_ref) under ``command`` (N m)."""
-    w = joint_speed(x.omega, x.omega_a)
+    w = system.plant.joint_speed(x)
     drive = system.actuator.drive(actuator_state, command, w)
-    tau = drive.tau
-    hoop_torque = None
-    if system.friction is not None:
-        tau = tau + joint_friction_torque(system.friction, w)
-        hoop_torque = rolling_resistance_torque(system.friction, system.plant, system.beta, x.omega)
-    omega_dot, omega_a_dot = dynamics.loaded_accelerations(
-        system.plant, system.beta, x.theta_a, x.omega_a, tau, hoop_torque, system.actuator.reflected_inertia()
-    )
-    dx = PlantState(o=-system.plant.r * x.omega, omega=omega_dot, theta_a=x.omega_a, omega_a=omega_a_dot)
+    dx = system.plant.field(x, drive.tau, system.friction, system.actuator.reflected_inertia())
     signals = Signals(
         o_ref=None,
         command=command,
@@ -93,11 +84,11 @@ def control_instant(system: ClosedLoop, s: LoopState, t, period) -> LoopState:
         y, sensors = s.plant, s.sensors
     else:
         key = jax.random.fold_in(s.key, s.k)
-        y, sensors = system.sensors.measure(s.sensors, s.plant, system.plant.r, key, period)
+        y, sensors = system.sensors.measure(s.sensors, system.plant, s.plant, key, period)
     command, c_dot = system.controller.evaluate(s.controller, y, system.reference.derivatives(t))
-    controller = jax.tree_util.tree_map(lambda c, d: c + period * d, s.controller, c_dot)
+    controller = system.controller.discrete_update(s.controller, c_dot, period)
     command = system.actuator.limit(command)
-    queue = jnp.concatenate([jnp.reshape(command, (1,)), s.queue[:-1]])
+    queue = jnp.concatenate([jnp.reshape(command, (1, *jnp.shape(command))), s.queue[:-1]])
     return s._replace(controller=controller, sensors=sensors, queue=queue)
 
 
@@ -106,7 +97,7 @@ def loop_step(system: ClosedLoop, s: LoopState, dt):
 
     Pure and traceable (jit, vmap, grad); the time is ``s.k dt``.
     """
-    dtype = jnp.result_type(s.plant.o)
+    dtype = state_dtype(s.plant)
     t = s.k.astype(dtype) * dt
     m = system.timing.period_steps
     if m is None:
@@ -122,19 +113,25 @@ def loop_step(system: ClosedLoop, s: LoopState, dt):
     return s._replace(plant=x, actuator=a, energy=e, k=s.k + 1), signals
 
 
+def state_dtype(x):
+    """The floating dtype a plant state computes in (that of its first leaf)."""
+    return jnp.result_type(jax.tree_util.tree_leaves(x)[0])
+
+
 def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
-    """The loop's state at t = 0 from an initial :class:`State` (or a LoopState, returned as is).
+    """The loop's state at t = 0 from the user's initial state ``x0`` (or a LoopState, returned
+    as is; for the hoop, a :class:`~hoopjax.plants.hoop.State`).
 
     ``key``: PRNG key of the sensor noise (default ``jax.random.key(0)``).
     """
     if isinstance(x0, LoopState):
         return x0
-    dtype = jnp.result_type(x0.o)
-    plant = PlantState(x0.o, x0.omega, x0.theta_a, x0.omega_a)
+    plant = system.plant.initial_state(x0)
+    dtype = state_dtype(plant)
     timing = system.timing
     if timing.sampled:
-        queue = jnp.zeros((timing.delay + 1,), dtype)
-        sensors = () if system.sensors is None else system.sensors.init(plant, system.plant.r)
+        queue = jnp.zeros((timing.delay + 1, *system.plant.command_shape), dtype)
+        sensors = () if system.sensors is None else system.sensors.init(system.plant, plant)
     else:
         queue, sensors = (), ()
     return LoopState(
@@ -144,26 +141,19 @@ def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
         sensors=sensors,
         queue=queue,
         key=jax.random.key(0) if key is None else key,
-        energy=jnp.zeros_like(plant.o) if _has_supply(system, dtype) else (),
+        energy=jnp.zeros_like(system.plant.actuator_speed(plant)) if _has_supply(system, dtype) else (),
         k=jnp.zeros((), jnp.int32),
     )
 
 
-def integral_of(controller, controller_state):
-    """The controller's integral state (its ``integral(state)`` method), or zero if it has none."""
-    if hasattr(controller, "integral"):
-        return controller.integral(controller_state)
-    return jnp.zeros(())
-
-
 def _has_supply(system: ClosedLoop, dtype) -> bool:
     """Whether the actuator reports the power it draws (its drive's ``power_in`` is not None)."""
-    zero = jnp.zeros((), dtype)
+    zero = jnp.zeros(system.plant.command_shape, dtype)
     return system.actuator.drive(system.actuator.init(dtype), zero, zero).power_in is not None
 
 
-def legacy_state(system: ClosedLoop, s: LoopState) -> State:
-    """The :class:`State` view (o, omega, theta_a, omega_a, o_int) of a loop state, with
-    ``o_int`` the controller's integral state (zero for a controller without one)."""
-    integral = integral_of(system.controller, s.controller)
-    return State(*s.plant, jnp.broadcast_to(integral, jnp.shape(s.plant.o)))
+def reported_state(system: ClosedLoop, s: LoopState):
+    """The user's view of a loop state (for the hoop, ``(o, omega, theta_a, omega_a, o_int)``),
+    with the controller's integral state (zero for a controller without one)."""
+    integral = system.controller.integral(s.controller)
+    return system.plant.report_state(s.plant, integral)

@@ -1,14 +1,5 @@
-"""Running metrics of a rollout, as composable monitors, and the rollout status codes.
-
-A monitor is a frozen pytree with three methods (no state of its own beyond
-the accumulator it returns):
-
-- ``init(x0: PlantState) -> acc``;
-- ``update(acc, obs: Observation, alive) -> acc``, called at every plant step
-  with the sample at the step's start; ``alive`` is False once the rollout has
-  failed (a monitor should then keep its value);
-- ``finish(acc, last: Observation, alive, dt) -> result``, with the sample at
-  the end time.
+"""Running metrics of a rollout, as composable monitors (:class:`~hoopjax.core.Monitor`),
+and the rollout status codes.
 
 The rollout's :class:`Metrics` come from :class:`Tracking`, :class:`Speed` and
 :class:`Effort`; ``rollout(..., monitors=(m1, m2))`` runs more and returns their
@@ -24,8 +15,7 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
-from hoopjax.simulation._loop import Signals
-from hoopjax.simulation._state import PlantState
+from hoopjax.core._monitor import AbstractMonitor, Observation
 
 
 class Status(enum.IntEnum):
@@ -67,15 +57,6 @@ def raise_on_failure(metrics) -> None:
         )
 
 
-class Observation(NamedTuple):
-    """One sample of the loop, at the start of plant step ``k`` (time ``t``)."""
-
-    k: jnp.ndarray
-    t: jnp.ndarray
-    plant: PlantState
-    signals: Signals
-
-
 def _keep(alive, new, old):
     return jnp.where(alive, new, old)
 
@@ -91,7 +72,7 @@ class TrackingAcc(NamedTuple):
 
 
 @pytree_dataclass
-class Tracking:
+class Tracking(AbstractMonitor):
     """Tracking error: ISE (trapezoid), tail ISE and max, settling time, peak.
 
     ``tail_start`` (s): the window over which tail metrics count;
@@ -101,13 +82,12 @@ class Tracking:
     tail_start: Any = 0.0
     settle_band: Any = 1e-3
 
-    def init(self, x0: PlantState) -> TrackingAcc:
-        zero = jnp.zeros_like(x0.o)
+    def init(self, zero) -> TrackingAcc:
         return TrackingAcc(zero, zero, zero, zero - 1.0, zero, zero - jnp.inf, zero)
 
     def update(self, acc: TrackingAcc, obs: Observation, alive) -> TrackingAcc:
-        abs_error = jnp.abs(obs.plant.o - obs.signals.o_ref)
-        t, o = obs.t, obs.plant.o
+        abs_error = obs.error
+        t, o = obs.t, obs.position
         tail = t >= self.tail_start
         higher = o > acc.peak_position
         sum_sq = _keep(alive, acc.sum_sq_error + abs_error**2, acc.sum_sq_error)
@@ -132,7 +112,7 @@ class Tracking:
 
     def finish(self, acc: TrackingAcc, last: Observation, alive, dt) -> dict:
         acc = self.update(acc, last, alive)
-        last_sq = (last.plant.o - last.signals.o_ref) ** 2
+        last_sq = last.error**2
         # Trapezoid: sum of all samples minus half of the two end samples.
         ise = dt * (acc.sum_sq_error - 0.5 * acc.first_sq_error - 0.5 * jnp.where(alive, last_sq, 0.0))
         return dict(
@@ -141,7 +121,7 @@ class Tracking:
             settling_time=jnp.where(
                 acc.last_violation >= last.t, jnp.inf, jnp.maximum(acc.last_violation + dt, 0.0)
             ),
-            final_abs_error=jnp.abs(last.plant.o - last.signals.o_ref),
+            final_abs_error=last.error,
             tail_max_abs_error=acc.tail_max_abs_error,
             peak_position=acc.peak_position,
             peak_time=acc.peak_time,
@@ -149,19 +129,18 @@ class Tracking:
 
 
 @pytree_dataclass
-class Speed:
+class Speed(AbstractMonitor):
     """Actuator speed: max |omega_a| and dt times the sum of omega_a^2 over every sample, end included."""
 
-    def init(self, x0: PlantState):
-        zero = jnp.zeros_like(x0.o)
+    def init(self, zero):
         return (zero, zero)
 
     def update(self, acc, obs: Observation, alive):
         peak, total = acc
-        omega_a = obs.plant.omega_a
+        speed = obs.speed
         return (
-            _keep(alive, jnp.maximum(peak, jnp.abs(omega_a)), peak),
-            _keep(alive, total + omega_a**2, total),
+            _keep(alive, jnp.maximum(peak, speed), peak),
+            _keep(alive, total + speed**2, total),
         )
 
     def finish(self, acc, last: Observation, alive, dt) -> dict:
@@ -170,14 +149,13 @@ class Speed:
 
 
 @pytree_dataclass
-class Effort:
+class Effort(AbstractMonitor):
     """Actuator effort: peak |tau| and |command|, integral of tau^2 (rectangle rule over the
     steps), peak mechanical power |tau (omega - omega_a)|. (The supply energy is integrated
     with the plant, ``LoopState.energy``, since a rectangle rule is biased for it: the torque
     and the acceleration it causes are correlated within a step.)"""
 
-    def init(self, x0: PlantState):
-        zero = jnp.zeros_like(x0.o)
+    def init(self, zero):
         return (zero, zero, zero, zero)
 
     def update(self, acc, obs: Observation, alive):

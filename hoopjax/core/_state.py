@@ -1,10 +1,11 @@
-"""The closed loop's states and the closed-loop system pytree.
+"""The closed loop's state and the closed-loop system pytree.
 
-The loop is a composition of components, each a pytree of its own
-parameters with its own state: the plant (:class:`~hoopjax.model.PlantParams`,
-the incline ``beta`` and an optional :class:`~hoopjax.model.Friction`), the
-controller (``hoopjax.control``), the actuator (``hoopjax.actuators``), the
-sensors (``hoopjax.sensors``) and the timing of the digital controller
+The loop is a composition of components, each a pytree of its own parameters
+with its own state, each behind its interface: the plant (:class:`~hoopjax.core.AbstractPlant`:
+the true robot and its environment), the controller (:class:`~hoopjax.core.Controller`),
+the actuator (:class:`~hoopjax.core.Actuator`), the sensors
+(:class:`~hoopjax.core.SensorModel`), the plant's dissipative loads (``friction``,
+of the plant's own type) and the timing of the digital controller
 (:class:`Timing`). :class:`ClosedLoop` holds one of each.
 """
 
@@ -17,42 +18,18 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass, static_field
-from hoopjax.actuators import TorqueSource
-from hoopjax.control import Reference
-from hoopjax.model import Friction, PlantParams
-from hoopjax.sensors import Sensors
-
-
-class State(NamedTuple):
-    """(o, omega, theta_a, omega_a, o_int); o_dot = -r omega, theta_a_dot = omega_a.
-
-    o: hoop-centre position along the incline (m); omega: hoop angular
-    velocity (rad/s); theta_a: actuator angle (0 = centre of mass straight
-    below the hoop centre); omega_a: actuator angular velocity; o_int: the
-    PID integral state of eq. (IntegratorError) (for another controller, the
-    initial value of its integral state, if it has one).
-    """
-
-    o: jnp.ndarray
-    omega: jnp.ndarray
-    theta_a: jnp.ndarray
-    omega_a: jnp.ndarray
-    o_int: jnp.ndarray
-
-
-class PlantState(NamedTuple):
-    """The plant's own state: (o, omega, theta_a, omega_a), as in :class:`State`."""
-
-    o: jnp.ndarray
-    omega: jnp.ndarray
-    theta_a: jnp.ndarray
-    omega_a: jnp.ndarray
+from hoopjax.core._actuator import AbstractActuator
+from hoopjax.core._controller import AbstractController
+from hoopjax.core._plant import AbstractPlant
+from hoopjax.core._references import Reference
+from hoopjax.core._sensors import AbstractSensors
+from hoopjax.core._torque_source import TorqueSource
 
 
 class LoopState(NamedTuple):
     """Everything a closed loop carries from one plant step to the next.
 
-    plant: :class:`PlantState`; controller, actuator, sensors: each
+    plant: the plant's own state; controller, actuator, sensors: each
     component's own state; queue: the commands in flight, newest first
     (length delay + 1; the last is the one applied, zero-order held), or ()
     for a continuous controller; key: the PRNG key of the sensor noise;
@@ -61,7 +38,7 @@ class LoopState(NamedTuple):
     count (int32), so that t = k dt.
     """
 
-    plant: PlantState
+    plant: Any
     controller: Any
     actuator: Any
     sensors: Any
@@ -69,22 +46,6 @@ class LoopState(NamedTuple):
     key: Any
     energy: jnp.ndarray
     k: jnp.ndarray
-
-
-#: The paper's initial state: o(0) = -2 m, omega(0) = -0.1, theta_a(0) = 0, omega_a(0) = 0.1.
-PAPER_INITIAL_STATE = State(o=-2.0, omega=-0.1, theta_a=0.0, omega_a=0.1, o_int=0.0)
-
-
-def as_state(x, dtype) -> State:
-    """A :class:`State` (or a length-5 sequence) as a State of ``dtype`` arrays."""
-    if not isinstance(x, State):
-        values = tuple(x)
-        if len(values) != 5:
-            raise ValueError(
-                f"an initial state has 5 components (o, omega, theta_a, omega_a, o_int), got {len(values)}"
-            )
-        x = State(*values)
-    return State(*(jnp.asarray(v, dtype=dtype) for v in x))
 
 
 @pytree_dataclass
@@ -142,12 +103,13 @@ class Hardware:
     """The loop's components besides plant, controller and reference: one robot's hardware.
 
     ``actuator`` (default: unlimited ideal torque), ``sensors`` (None: the
-    exact state), ``friction`` (None: none), ``timing`` (default: continuous).
+    exact state), ``friction`` (the plant's dissipative loads, of the plant's own
+    type; None: none), ``timing`` (default: continuous).
     """
 
-    actuator: Any = TorqueSource()
-    sensors: Sensors | None = None
-    friction: Friction | None = None
+    actuator: AbstractActuator = TorqueSource()
+    sensors: AbstractSensors | None = None
+    friction: Any = None
     timing: Timing = Timing()
 
 
@@ -155,19 +117,18 @@ class Hardware:
 class ClosedLoop:
     """Everything that defines one closed-loop rollout except its initial state.
 
-    A pytree: batch any leaf (a plant parameter, a gain, the incline ``beta``
-    in rad, a reference parameter, a torque limit, a noise level) and vmap
-    over it, brax-style. Defaults reproduce the paper's loop: ideal unlimited
-    actuator, exact state, no friction, continuous-time controller.
+    A pytree: batch any leaf (a plant parameter, the incline, a gain, a reference
+    parameter, a torque limit, a noise level) and vmap over it, brax-style.
+    Defaults reproduce the paper's loop: ideal unlimited actuator, exact state,
+    no friction, continuous-time controller.
     """
 
-    plant: PlantParams
-    controller: Any
+    plant: AbstractPlant
+    controller: AbstractController
     reference: Reference
-    beta: float = 0.0
-    actuator: Any = TorqueSource()
-    sensors: Sensors | None = None
-    friction: Friction | None = None
+    actuator: AbstractActuator = TorqueSource()
+    sensors: AbstractSensors | None = None
+    friction: Any = None
     timing: Timing = Timing()
 
     @property

@@ -25,7 +25,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from hoopjax.model._params import PlantParams
+from hoopjax.plants.hoop._params import PlantParams
 
 
 def _positions(p: PlantParams, q):

@@ -16,7 +16,14 @@ import pathlib
 import numpy as np
 
 from hoopjax._io import ResultFiles
-from hoopjax.scenarios import SCENARIOS, Scenario, omega_error, paper_scenario, summarize, to_npz_dict
+from hoopjax.plants.hoop.scenarios import (
+    SCENARIOS,
+    Scenario,
+    omega_error,
+    paper_scenario,
+    summarize,
+    to_npz_dict,
+)
 
 PANEL_TITLES = {
     "fixed_point": "(a) Fixed point",
@@ -31,7 +38,7 @@ def _velocity(scenario: Scenario, trajectory):
     import jax
 
     _, o_ref_dot, _ = jax.vmap(scenario.system.reference.derivatives)(trajectory.t)
-    return -float(scenario.system.plant.r) * np.asarray(trajectory.states.omega), np.asarray(o_ref_dot)
+    return -float(scenario.system.plant.params.r) * np.asarray(trajectory.states.omega), np.asarray(o_ref_dot)
 
 
 #: name: (y label, extract(scenario, trajectory) -> (actual, reference or None), error plot?)
@@ -71,7 +78,7 @@ def reproduce(
     from tqdm.auto import tqdm
 
     from hoopjax._io import rounded
-    from hoopjax.animation import render, saver
+    from hoopjax.plants.hoop.animation import render, saver
 
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -164,8 +171,8 @@ def _figure(plt, runs, summary, label, extract, is_error):
 def _caption(scenario: Scenario) -> str:
     s = scenario.system
     k = s.controller.gains
-    scale = float(s.plant.m_h) / float(s.controller.nominal.m_h)
+    scale = float(s.plant.params.m_h) / float(s.controller.nominal.m_h)
     return (
-        f"plant masses/inertias {scale:g}x nominal, beta = {math.degrees(float(s.beta)):g} deg, "
+        f"plant masses/inertias {scale:g}x nominal, beta = {math.degrees(float(s.plant.beta)):g} deg, "
         f"gains (k_p, k_d, k_I) = ({float(k.kp):g}, {float(k.kd):g}, {float(k.ki):g})"
     )

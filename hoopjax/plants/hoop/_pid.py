@@ -35,7 +35,9 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
 from hoopjax._validate import require_positive
-from hoopjax.model import PlantParams, dynamics, pendulum, trig
+from hoopjax.core import AbstractController, trig
+from hoopjax.plants.hoop import dynamics
+from hoopjax.plants.hoop._params import PlantParams, pendulum, validate_plant
 
 
 @pytree_dataclass
@@ -54,10 +56,10 @@ class PIDState(NamedTuple):
 
 
 @pytree_dataclass
-class GeometricPID:
+class GeometricPID(AbstractController):
     """Regularized geometric PID: gains plus the controller's nominal plant model.
 
-    Implements the controller interface (``hoopjax/control/__init__.py``):
+    Implements :class:`hoopjax.core.AbstractController`:
     ``init(x0) -> PIDState`` and ``evaluate(state, y, ref) -> (tau, state_dot)``.
     """
 
@@ -78,6 +80,12 @@ class GeometricPID:
         u = control(self, y.o, y.omega, y.theta_a, y.omega_a, state.o_int, ref[0], ref[1])
         return u.tau, PIDState(o_int=u.o_int_dot)
 
+    def validate(self, name: str = "controller") -> None:
+        """The nominal model must be a valid plant and the gains positive and finite."""
+        del name
+        validate_plant(self.nominal, name="controller nominal plant", warn=False)
+        validate_gains(self.gains)
+
 
 #: The name this controller has always had in hoopjax.
 Controller = GeometricPID
@@ -89,7 +97,7 @@ class ControlOutput(NamedTuple):
     o_int_dot: jnp.ndarray  #: time derivative of the integral state
 
 
-def control(controller: Controller, o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot) -> ControlOutput:
+def control(controller: GeometricPID, o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot) -> ControlOutput:
     """Evaluate the regularized PID law at one state (elementwise; broadcasts)."""
     p = controller.nominal
     o_e = o - o_ref
@@ -105,7 +113,7 @@ def control(controller: Controller, o, omega, theta_a, omega_a, o_int, o_ref, o_
     return ControlOutput(tau=tau, tau_u=tau_u, o_int_dot=o_int_dot)
 
 
-def pid_torque(controller: Controller, theta_a, o_e, omega_e, o_int):
+def pid_torque(controller: GeometricPID, theta_a, o_e, omega_e, o_int):
     """tilde_tau_u of eq. (PIDcontroller), exposed for the regularization identity."""
     p, k = controller.nominal, controller.gains
     return -dynamics.hoop_inertia(p, theta_a) * (k.kp * -o_e + k.kd * omega_e + k.ki * o_int)

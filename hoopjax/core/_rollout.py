@@ -19,18 +19,11 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_memory, require_positive
-from hoopjax.model import dynamics
-from hoopjax.simulation._loop import init_loop_state, legacy_state, loop_step
-from hoopjax.simulation._monitors import (
-    Effort,
-    Observation,
-    Speed,
-    Status,
-    Tracking,
-    raise_on_failure,
-)
-from hoopjax.simulation._state import PAPER_INITIAL_STATE, ClosedLoop, Hardware, LoopState, State, as_state
-from hoopjax.simulation._step import validate_system
+from hoopjax.core._loop import init_loop_state, loop_step, reported_state, state_dtype
+from hoopjax.core._monitor import Observation
+from hoopjax.core._monitors import Effort, Speed, Status, Tracking, raise_on_failure
+from hoopjax.core._state import ClosedLoop, LoopState
+from hoopjax.core._step import validate_system
 
 STATUS_OK = Status.OK
 STATUS_NONFINITE = Status.NONFINITE
@@ -89,15 +82,17 @@ class Metrics(NamedTuple):
 class Trajectory(NamedTuple):
     """A recorded rollout: n_steps + 1 samples from t = 0 to t = n_steps dt.
 
-    states: (o, omega, theta_a, omega_a, o_int) (:func:`~hoopjax.simulation._loop.legacy_state`);
-    o_ref (m); tau: torque applied by the actuator (N m, joint friction excluded); tau_u:
-    the hoop-equation input it makes, ``input_map(plant, theta_a) tau``; command: the limited torque
+    states: the plant's report of its state with the controller's integral (for the hoop,
+    (o, omega, theta_a, omega_a, o_int)); o_ref (m); tau: torque applied by the actuator
+    (N m, joint friction excluded); tau_u: the input it makes in the plant's equations
+    (:meth:`~hoopjax.core.AbstractPlant.equation_input`; for the hoop ``input_map(plant, theta_a) tau``);
+    command: the limited torque
     command in effect (N m); current (A); power_in (W); loop: the full
     :class:`LoopState` at each sample; metrics.
     """
 
     t: jnp.ndarray
-    states: State
+    states: Any
     o_ref: jnp.ndarray
     tau: jnp.ndarray
     tau_u: jnp.ndarray
@@ -108,10 +103,23 @@ class Trajectory(NamedTuple):
     loop: LoopState = None
 
 
-def _is_healthy(s: LoopState, omega_a_limit):
+def _is_healthy(system: ClosedLoop, s: LoopState, omega_a_limit):
     leaves = jax.tree_util.tree_leaves((s.plant, s.controller, s.actuator, s.sensors, s.queue, s.energy))
     finite = functools.reduce(jnp.logical_and, [jnp.all(jnp.isfinite(x)) for x in leaves])
-    return finite, jnp.abs(s.plant.omega_a) <= omega_a_limit
+    return finite, system.plant.actuator_speed(s.plant) <= omega_a_limit
+
+
+def _observe(system: ClosedLoop, k, t, x, signals) -> Observation:
+    plant = system.plant
+    return Observation(
+        k=k,
+        t=t,
+        plant=x,
+        signals=signals,
+        error=plant.tracking_error(x, signals.o_ref),
+        position=plant.progress(x),
+        speed=plant.actuator_speed(x),
+    )
 
 
 def rollout(
@@ -133,8 +141,9 @@ def rollout(
 ):
     """Run one closed-loop rollout; returns ``(Trajectory or None, Metrics)``.
 
-    system: the :class:`ClosedLoop`. x0: the initial :class:`State` (or a
-    :class:`LoopState`). dt: plant step (s). n_steps: number of steps (static).
+    system: the :class:`ClosedLoop`. x0: the user's initial state (for the hoop a
+    :class:`~hoopjax.plants.hoop.State`), or a :class:`LoopState`. dt: plant step (s).
+    n_steps: number of steps (static).
     omega_a_limit: |omega_a| bound (rad/s, default 100, the sweep's; ``jnp.inf`` for
     none) above which the rollout is frozen and flagged. tail_start: start of the tail
     window (s). The settling band is ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
@@ -156,14 +165,14 @@ def rollout(
             f"gradient_window must be a non-negative whole number of steps, got {gradient_window!r}"
         )
     s0 = init_loop_state(system, x0, key)
-    dtype = jnp.result_type(s0.plant.o)
+    dtype = state_dtype(s0.plant)
     dt = jnp.asarray(dt, dtype)
-    o_e0 = jnp.abs(s0.plant.o - system.reference(jnp.zeros((), dtype)))
+    o_e0 = system.plant.tracking_error(s0.plant, system.reference(jnp.zeros((), dtype)))
     tracking = Tracking(tail_start=tail_start, settle_band=jnp.maximum(settle_fraction * o_e0, settle_floor))
     all_monitors = (tracking, Speed(), Effort(), *monitors)
-    acc0 = tuple(m.init(s0.plant) for m in all_monitors)
-    zero = jnp.zeros_like(s0.plant.o)
-    status0 = jnp.zeros(jnp.shape(s0.plant.o), jnp.int32)
+    zero = jnp.zeros_like(system.plant.actuator_speed(s0.plant))
+    acc0 = tuple(m.init(zero) for m in all_monitors)
+    status0 = jnp.zeros(jnp.shape(zero), jnp.int32)
 
     def body(carry, k):
         s, acc, status, failure_time = carry
@@ -173,15 +182,15 @@ def rollout(
         t = k.astype(dtype) * dt
         candidate, signals = loop_step(system, s, dt)
         alive = status == STATUS_OK
-        obs = Observation(k=k, t=t, plant=s.plant, signals=signals)
+        obs = _observe(system, k, t, s.plant, signals)
         acc = tuple(m.update(a, obs, alive) for m, a in zip(all_monitors, acc, strict=True))
-        finite, bounded = _is_healthy(candidate, omega_a_limit)
+        finite, bounded = _is_healthy(system, candidate, omega_a_limit)
         failed_now = alive & ~(finite & bounded)
         code = jnp.where(finite, STATUS_SPEED, STATUS_NONFINITE).astype(jnp.int32)
         # Where |omega_a| crosses the bound, by linear interpolation inside the step:
         # differentiable in the gains, so tuning sees a divergence come earlier or later.
-        speed_before = jnp.abs(s.plant.omega_a)
-        speed_after = jnp.abs(jnp.where(finite, candidate.plant.omega_a, 0.0))
+        speed_before = obs.speed
+        speed_after = jnp.where(finite, system.plant.actuator_speed(candidate.plant), 0.0)
         rise = jnp.where(finite & ~bounded, speed_after - speed_before, 1.0)
         fraction = jnp.clip((omega_a_limit - speed_before) / jnp.maximum(rise, 1e-30), 0.0, 1.0)
         crossing = t + jnp.where(finite & ~bounded, fraction, 1.0) * dt
@@ -201,7 +210,7 @@ def rollout(
     t_end = jnp.asarray(n_steps, dtype) * dt
     _, signals_end = loop_step(system, final, dt)
     alive = status == STATUS_OK
-    last = Observation(k=final.k, t=t_end, plant=final.plant, signals=signals_end)
+    last = _observe(system, final.k, t_end, final.plant, signals_end)
     results = [m.finish(a, last, alive, dt) for m, a in zip(all_monitors, acc, strict=True)]
     named = {}
     for r in results[:3]:
@@ -221,10 +230,10 @@ def rollout(
     signals = jax.tree_util.tree_map(append, signals, signals_end)
     trajectory = Trajectory(
         t=jnp.arange(n_steps + 1, dtype=dtype) * dt,
-        states=legacy_state(system, loops),
+        states=reported_state(system, loops),
         o_ref=signals.o_ref,
         tau=signals.tau,
-        tau_u=dynamics.input_map(system.plant, loops.plant.theta_a) * signals.tau,
+        tau_u=system.plant.equation_input(loops.plant, signals.tau),
         metrics=metrics,
         command=signals.command,
         current=signals.current,
@@ -287,55 +296,36 @@ def _require_memory_for_record(n_steps: int, dtype, delay: int) -> None:
 
 
 def simulate(
-    plant,
-    controller=None,
-    reference=None,
-    beta=0.0,
-    x0=PAPER_INITIAL_STATE,
+    system: ClosedLoop,
+    x0,
     *,
-    T: float = 30.0,
-    dt: float = 1e-3,
+    T: float,
+    dt: float,
     dtype=None,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
     tail_window: float = 5.0,
-    hardware: Hardware | None = None,
     seed: int = 0,
     throw: bool = False,
 ) -> Trajectory:
-    """Simulate the closed loop from ``x0`` for ``T`` seconds (RK4, step ``dt`` in s).
+    """Simulate the closed loop ``system`` from the user's initial state ``x0`` for ``T`` seconds
+    (RK4, step ``dt`` in s), recording every sample.
 
-    ``plant`` is the true :class:`~hoopjax.model.PlantParams` (with ``controller``,
-    ``reference`` and the incline ``beta`` in rad), or a whole :class:`ClosedLoop`
-    (then ``controller``, ``reference``, ``beta`` are not given). ``hardware``:
-    the actuator, sensors, friction and timing (default: the paper's ideal loop).
-    ``seed``: the sensor-noise seed. ``omega_a_limit`` (rad/s): freeze and flag
-    the rollout above it. ``throw=True`` raises :class:`RolloutError` if the
-    rollout failed instead of returning it flagged.
+    ``seed``: the sensor-noise seed. ``omega_a_limit`` (rad/s): freeze and flag the rollout
+    above it. ``tail_window`` (s): the final window of the tail metrics. ``throw=True``
+    raises :class:`RolloutError` if the rollout failed instead of returning it flagged.
 
     float32 by default; ``dtype=jnp.float64`` after enabling x64. Validates its
     inputs (ValueError) and compiles once per static configuration: a second
     call with other gains, parameters, incline, limits or initial state reuses it.
     """
     dtype = resolve_dtype(dtype)
-    if isinstance(plant, ClosedLoop):
-        if controller is not None or reference is not None:
-            raise ValueError(
-                "simulate(system, ...) takes a ClosedLoop alone, not a controller or reference too"
-            )
-        system = plant
-    else:
-        if controller is None or reference is None:
-            raise ValueError("simulate needs a controller and a reference (or a ClosedLoop)")
-        system = ClosedLoop(plant=plant, controller=controller, reference=reference, beta=beta)
-    if hardware is not None:
-        system = system.with_hardware(hardware)
     n_steps = num_steps(T, dt)
     validate_system(system, dt=dt, n_steps=n_steps)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     _require_memory_for_record(n_steps, dtype, system.timing.delay)
     system = cast_floats(system, dtype)
-    x0 = as_state(x0, dtype)
+    x0 = cast_floats(x0, dtype)
     trajectory, _ = _rollout_jit(
         system,
         x0,

@@ -32,8 +32,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import is_concrete
-from hoopjax.control import Gains
-from hoopjax.model import PlantParams, dynamics
+from hoopjax.plants.hoop import dynamics
+from hoopjax.plants.hoop._params import PlantParams
+from hoopjax.plants.hoop._pid import Gains
 
 DEFAULT_KX = 100.0  #: rad/s, the Corollary's bound k_X on the actuator speed
 

@@ -15,20 +15,20 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax.control import SCENARIO_REFERENCES, Controller, Gains
-from hoopjax.model import PARAM_FIELDS, preset
-from hoopjax.simulation import (
+from hoopjax.core import (
     DEFAULT_OMEGA_A_LIMIT,
-    PAPER_INITIAL_STATE,
+    SCENARIO_REFERENCES,
     SETTLE_FLOOR,
     SETTLE_FRACTION,
     STATUS_NAMES,
     ClosedLoop,
     Hardware,
-    State,
     Trajectory,
-    simulate,
 )
+from hoopjax.plants.hoop._api import closed_loop, simulate
+from hoopjax.plants.hoop._params import PARAM_FIELDS, preset
+from hoopjax.plants.hoop._pid import Controller, Gains
+from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, State
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
 PAPER_BETA_DEG = 20.0
@@ -61,11 +61,11 @@ class Scenario:
         s = self.system
         k = s.controller.gains
         return {
-            "plant": {name: float(getattr(s.plant, name)) for name in PARAM_FIELDS},
+            "plant": {name: float(getattr(s.plant.params, name)) for name in PARAM_FIELDS},
             "nominal": {name: float(getattr(s.controller.nominal, name)) for name in PARAM_FIELDS},
-            "actuator_preset": s.plant.actuator,
+            "actuator_preset": s.plant.params.actuator,
             "gains": {"kp": float(k.kp), "kd": float(k.kd), "ki": float(k.ki)},
-            "beta_deg": math.degrees(float(s.beta)),
+            "beta_deg": math.degrees(float(s.plant.beta)),
             "x0": [float(v) for v in self.x0],
             "T": self.T,
             "dt": self.dt,
@@ -103,12 +103,13 @@ def paper_scenario(
         raise ValueError(f"plant scale must be positive and finite, got {plant_scale:g}")
     nominal = preset(actuator).replace(**(nominal_overrides or {}))
     plant = nominal.scaled(plant_scale).replace(**overrides)  # given values are the true ones
-    system = ClosedLoop(
-        plant=plant,
-        controller=Controller(gains=gains or Gains(), nominal=nominal),
-        reference=SCENARIO_REFERENCES[name](),
-        beta=math.radians(beta_deg),
-    ).with_hardware(hardware or Hardware())
+    system = closed_loop(
+        plant,
+        Controller(gains=gains or Gains(), nominal=nominal),
+        SCENARIO_REFERENCES[name](),
+        math.radians(beta_deg),
+        hardware or Hardware(),
+    )
     return Scenario(name=name, system=system, x0=x0, T=T, dt=dt)
 
 

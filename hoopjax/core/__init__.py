@@ -1,0 +1,94 @@
+"""The generic core: the closed loop of any plant, its rollout, monitors and integrator.
+
+It imports nothing of any robot. A robot is a folder under ``hoopjax/plants/`` whose
+plant implements :class:`AbstractPlant`; its controllers implement :class:`AbstractController`;
+actuators (:class:`AbstractActuator`), sensors (:class:`AbstractSensors`) and monitors
+(:class:`AbstractMonitor`) are components behind their own interfaces.
+"""
+
+from hoopjax.core import trig
+from hoopjax.core._actuator import AbstractActuator, Drive
+from hoopjax.core._controller import AbstractController
+from hoopjax.core._integrators import rk4_step
+from hoopjax.core._loop import Signals, init_loop_state, loop_step, plant_response, reported_state
+from hoopjax.core._monitor import AbstractMonitor, Observation
+from hoopjax.core._monitors import Effort, RolloutError, Speed, Status, Tracking, raise_on_failure
+from hoopjax.core._plant import AbstractPlant
+from hoopjax.core._references import (
+    SCENARIO_REFERENCES,
+    Reference,
+    custom,
+    fixed_point,
+    linear_velocity,
+    sinusoidal,
+)
+from hoopjax.core._rollout import (
+    DEFAULT_OMEGA_A_LIMIT,
+    MAX_STEPS,
+    SETTLE_FLOOR,
+    SETTLE_FRACTION,
+    STATUS_NAMES,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    STATUS_SPEED,
+    Metrics,
+    Trajectory,
+    num_steps,
+    rollout,
+    simulate,
+)
+from hoopjax.core._sensors import AbstractSensors
+from hoopjax.core._state import ClosedLoop, Hardware, LoopState, Timing, sampled, step_for_rate
+from hoopjax.core._step import make_loop_step, validate_system
+from hoopjax.core._torque_source import TorqueSource
+
+__all__ = [
+    "DEFAULT_OMEGA_A_LIMIT",
+    "MAX_STEPS",
+    "SCENARIO_REFERENCES",
+    "SETTLE_FLOOR",
+    "SETTLE_FRACTION",
+    "STATUS_NAMES",
+    "STATUS_NONFINITE",
+    "STATUS_OK",
+    "STATUS_SPEED",
+    "AbstractActuator",
+    "AbstractController",
+    "AbstractMonitor",
+    "AbstractPlant",
+    "AbstractSensors",
+    "ClosedLoop",
+    "Drive",
+    "Effort",
+    "Hardware",
+    "LoopState",
+    "Metrics",
+    "Observation",
+    "Reference",
+    "RolloutError",
+    "Signals",
+    "Speed",
+    "Status",
+    "Timing",
+    "TorqueSource",
+    "Tracking",
+    "Trajectory",
+    "custom",
+    "fixed_point",
+    "init_loop_state",
+    "linear_velocity",
+    "loop_step",
+    "make_loop_step",
+    "num_steps",
+    "plant_response",
+    "raise_on_failure",
+    "reported_state",
+    "rk4_step",
+    "rollout",
+    "sampled",
+    "simulate",
+    "sinusoidal",
+    "step_for_rate",
+    "trig",
+    "validate_system",
+]
