@@ -16,6 +16,21 @@ import sys
 import warnings
 
 from hoopjax._devices import MAX_CPU_DEVICES
+from hoopjax.plants.hoop.defaults import (
+    PAPER_BETA_DEG,
+    PAPER_DT,
+    PAPER_GAINS,
+    PAPER_PLANT_SCALE,
+    PAPER_T,
+    SCENARIOS,
+    SWEEP_BETA_DEG,
+    SWEEP_DT,
+    SWEEP_SPREAD,
+    SWEEP_T,
+)
+
+#: The paper's gains as the command line writes them.
+GAINS_TEXT = ",".join(f"{k:g}" for k in PAPER_GAINS)
 
 EXIT_USAGE = 2
 
@@ -29,6 +44,12 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+    """One-line errors, and no abbreviated flags: ``--n`` is never taken for ``--noise``."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # one line, not usage + message
         if "expected one argument" in message:
             message += " (for a value that starts with '-', write --flag=VALUE, e.g. --gains=-16,7,4)"
@@ -228,22 +249,27 @@ def _nominal(settings):
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--beta-deg", type=float, default=20.0, help="incline angle in degrees (default 20)")
+    p.add_argument("--beta-deg", type=float, default=PAPER_BETA_DEG,
+                   help=f"incline angle in degrees (default {PAPER_BETA_DEG:g})")  # fmt: skip
     p.add_argument(
         "--plant", default=None, metavar="NAME=VALUE,...",
         help="true-plant parameters in SI units: m_h=KG,I_h=KG*M^2,r=M,m_a=KG,I_a=KG*M^2,l=M,g=M/S^2 "
         "(default: the nominal model, masses and inertias x --plant-scale)",
     )  # fmt: skip
     p.add_argument(
-        "--plant-scale", type=float, default=1.5,
-        help="multiply the m_h, I_h, m_a, I_a not given with --plant (default 1.5)",
+        "--plant-scale", type=float, default=None,
+        help=f"multiply the m_h, I_h, m_a, I_a not given with --plant (default {PAPER_PLANT_SCALE:g}, the "
+        "paper's model error; 1 with --robot: a robot file is that robot)",
     )  # fmt: skip
     p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
-    p.add_argument("--gains", default="16,7,4", help="kp,kd,ki (default 16,7,4)")
-    p.add_argument("--T", type=float, default=30.0, help="horizon in seconds (default 30)")
+    p.add_argument("--gains", default=GAINS_TEXT, help=f"kp,kd,ki (default {GAINS_TEXT})")
+    p.add_argument(
+        "--T", type=float, default=PAPER_T, help=f"horizon in seconds (default {PAPER_T:g}, the paper's)"
+    )
     p.add_argument(
         "--dt", type=float, default=None,
-        help="RK4 step in seconds (default 0.001, or the largest below it that divides the control period)",
+        help=f"RK4 step in seconds (default {PAPER_DT:g}, or the largest below it that divides the control "
+        "period)",
     )  # fmt: skip
     p.add_argument("--x64", action="store_true", help="compute in float64")
     _add_hardware_options(p)
@@ -256,8 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one closed-loop scenario and save it as .npz")
     p.add_argument(
         "--scenario",
-        choices=("fixed_point", "linear_velocity", "sinusoidal"),
-        default="fixed_point",
+        choices=SCENARIOS,
+        default=SCENARIOS[0],
         help="the reference: a set point, a ramp or a sinusoid (default fixed_point)",
     )
     _add_scenario_options(p)
@@ -283,19 +309,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_animate)
 
     p = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over the parameter/incline box")
-    p.add_argument("--gains", default="16,7,4", help="kp,kd,ki (default 16,7,4)")
+    p.add_argument("--gains", default=GAINS_TEXT, help=f"kp,kd,ki (default {GAINS_TEXT})")
     p.add_argument("--n", type=int, default=4096, help="number of rollouts (default 4096)")
     p.add_argument("--seed", type=int, default=0, help="seed of the plant draws and sensor noise (default 0)")
-    p.add_argument("--spread", type=float, default=0.5, help="m_h, I_h, m_a, I_a x U[1-s, 1+s] (default 0.5)")
-    p.add_argument("--beta-deg", type=float, default=20.0, help="beta ~ U[-B, B] degrees (default 20)")
+    p.add_argument(
+        "--spread",
+        type=float,
+        default=SWEEP_SPREAD,
+        help=f"m_h, I_h, m_a, I_a x U[1-s, 1+s] (default {SWEEP_SPREAD:g})",
+    )
+    p.add_argument("--beta-deg", type=float, default=SWEEP_BETA_DEG,
+                   help=f"beta ~ U[-B, B] degrees (default {SWEEP_BETA_DEG:g})")  # fmt: skip
     p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
     p.add_argument(
         "--controller", choices=("pid", "lqi"), default="pid", help="geometric PID or LQI (default pid)"
     )
-    p.add_argument("--T", type=float, default=40.0, help="horizon in seconds (default 40)")
+    p.add_argument("--T", type=float, default=SWEEP_T, help=f"horizon in seconds (default {SWEEP_T:g})")
     p.add_argument(
         "--dt", type=float, default=None,
-        help="RK4 step in seconds (default 0.0025, or the largest below it that divides the control period)",
+        help=f"RK4 step in seconds (default {SWEEP_DT:g}, or the largest below it that divides the control "
+        "period)",
     )  # fmt: skip
     p.add_argument("--chunk", type=int, default=None, help="rollouts per chunk (default 8192 per device)")
     p.add_argument("--x64", action="store_true", help="compute in float64")
@@ -324,7 +357,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="check gains against the paper's conditions (kICond), (kpCond); exit 0 if they hold, 1 if not",
     )
     p.add_argument("--gains", required=True, help="kp,kd,ki")
-    p.add_argument("--actuator", choices=("pendulum", "cart"), default="pendulum", help="(default pendulum)")
+    p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
+    p.add_argument(
+        "--robot", default=None, metavar="FILE.toml",
+        help="judge the gains on this robot's model (its [plant] and actuator; default: the paper's)",
+    )  # fmt: skip
     p.add_argument("--delta", type=float, default=None, help="override delta (default 1 - I_min/I_max)")
     p.add_argument("--mu", type=float, default=None, help="override mu (default from the Corollary)")
     p.add_argument("--kappa", type=float, default=None, help="override kappa (default 1.5/mu)")
@@ -334,13 +371,48 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_conditions)
 
     _register_plugins(sub)
+    for command in sub.choices.values():
+        command.add_argument(
+            "--no-compile-cache", action="store_true",
+            help=f"compile afresh, without reading or writing the compilation cache (default: on, in "
+            f"${CACHE_ENV} or {default_cache_dir()})",
+        )  # fmt: skip
     return parser
+
+
+#: The environment variable that moves the compilation cache.
+CACHE_ENV = "HOOPJAX_CACHE_DIR"
+
+
+def default_cache_dir() -> str:
+    """Where compiled programs are kept between runs: $HOOPJAX_CACHE_DIR, else the user's cache
+    folder ($XDG_CACHE_HOME or ~/.cache) under hoopjax/jax."""
+    if os.environ.get(CACHE_ENV):
+        return os.environ[CACHE_ENV]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "hoopjax", "jax")
+
+
+def enable_compile_cache(args) -> None:
+    """JAX's persistent compilation cache, so that a command run again skips XLA's compile.
+
+    Every program is kept, however quick its compile (the rollouts' are 1-30 s). A cache that
+    cannot be used (an unwritable folder) only costs the compile: JAX then warns and goes on.
+    """
+    if getattr(args, "no_compile_cache", False):
+        return
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", default_cache_dir())
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
 class _Helpers:
     """What a plugin subcommand may use from this module."""
 
     UsageError = UsageError
+    GAINS_TEXT = GAINS_TEXT
     parse_floats = staticmethod(parse_floats)
     parse_gains = staticmethod(parse_gains)
     add_device_options = staticmethod(lambda p: _add_device_options(p))
@@ -487,12 +559,20 @@ def _supervise(argv: list[str], args) -> int:
     return 1
 
 
+def plant_scale(args) -> float:
+    """The scale of the true plant's masses and inertias: as given, else the paper's model error,
+    or none for a robot file (which describes the robot as it is)."""
+    if args.plant_scale is not None:
+        return args.plant_scale
+    return 1.0 if args.robot else PAPER_PLANT_SCALE
+
+
 def _scenario_kwargs(args) -> dict:
-    settings, hardware, dt = resolve_hardware(args, 1e-3)
+    settings, hardware, dt = resolve_hardware(args, PAPER_DT)
     return dict(
         beta_deg=args.beta_deg,
         plant_overrides=parse_plant(args.plant),
-        plant_scale=args.plant_scale,
+        plant_scale=plant_scale(args),
         actuator=settings.actuator or "pendulum",
         nominal_overrides=settings.plant,
         gains=parse_gains(args.gains),
@@ -664,7 +744,7 @@ def cmd_sweep(args) -> int:
     if math.isfinite(args.T) and 0 < args.T < 4 * window:
         _warn(f"--T {args.T:g} s is short: success needs |o_e| <= {Criteria().tolerance:g} m over the final "
               f"{window:g} s, and the paper's loop settles in about 23 s")  # fmt: skip
-    settings, hardware, dt = resolve_hardware(args, 0.0025)
+    settings, hardware, dt = resolve_hardware(args, SWEEP_DT)
     dtype = _dtype(args)
     nominal = _nominal(settings)
     distribution = box(args.spread, args.beta_deg, nominal=nominal)
@@ -708,10 +788,11 @@ def cmd_sweep(args) -> int:
         files.savez("results.npz", **result.metrics, **result.samples)
     n = summary["n"]
     se = lambda p: math.sqrt(max(p * (1 - p), 0.0) / n)  # noqa: E731  binomial standard error
-    success, diverged = summary["success_rate"], summary["diverged_rate"]
+    success, diverged, lost = summary["success_rate"], summary["diverged_rate"], summary["lost_track_rate"]
     print(f"{n} rollouts: success {success:.3f} ± {se(success):.3f}, "
-          f"diverged {diverged:.3f} ± {se(diverged):.3f}, mean capped ISE {summary['mean_capped_ise']:.4g} "
-          f"m^2 s, median ISE {summary['median_ise']} m^2 s, p95 peak torque {summary['max_abs_tau_p95']} "
+          f"diverged {diverged:.3f} ± {se(diverged):.3f}, lost track {lost:.3f} ± {se(lost):.3f}, "
+          f"mean capped ISE {summary['mean_capped_ise']:.4g} m^2 s, "
+          f"median ISE {summary['median_ise']} m^2 s, p95 peak torque {summary['max_abs_tau_p95']} "
           f"N m ({summary['wall_time_s']:.3g} s)")  # fmt: skip
     print(f"success: {summary['success_definition']}")
     print(f"wrote {out / 'summary.json'} and {out / 'results.npz'}")
@@ -765,10 +846,14 @@ def cmd_bench(args) -> int:
 def cmd_conditions(args) -> int:
     import json
 
+    from hoopjax import robot
     from hoopjax.conditions import bounds, default_constants
-    from hoopjax.model import preset
 
     gains = parse_gains(args.gains)
+    settings = robot.load_robot(args.robot) if args.robot else robot.RobotSettings()
+    if args.actuator is not None:
+        settings = settings.merged(robot.RobotSettings(actuator=args.actuator))
+    nominal = _nominal(settings)
     for name in ("kp", "kd", "ki"):
         if getattr(gains, name) <= 0:
             raise UsageError(f"--gains: {name} must be positive, got {getattr(gains, name):g}")
@@ -785,15 +870,14 @@ def cmd_conditions(args) -> int:
     import jax
 
     with jax.enable_x64(True):  # report the bounds in double precision
-        c = default_constants(
-            preset(args.actuator), kx=args.kx, delta=args.delta, mu=args.mu, kappa=args.kappa, r=args.r
-        )
+        c = default_constants(nominal, kx=args.kx, delta=args.delta, mu=args.mu, kappa=args.kappa, r=args.r)
         as_f64 = jax.tree_util.tree_map(
             lambda x: jax.numpy.asarray(x, "float64"), gains
         )  # overflow gives inf
         b = jax.tree_util.tree_map(float, bounds(as_f64, c))
         c = jax.tree_util.tree_map(float, c)
     result = {
+        "model": {**nominal.as_dict(), "actuator": nominal.actuator, "robot_file": settings.robot_file},
         "constants": {k: float(v) for k, v in c._asdict().items()},
         "k1": float(b.k1),
         "k2": float(b.k2),
@@ -846,8 +930,11 @@ def main(argv=None) -> int:
     parser = build_parser()
     command = "hoopjax"
     try:
-        args = parser.parse_args(argv)
+        args, unknown = parser.parse_known_args(argv)
         command = f"hoopjax {args.command}"
+        if unknown:  # named by its subcommand, whose options they are not
+            raise UsageError(f"unrecognized arguments: {' '.join(unknown)}", prog=command)
+        enable_compile_cache(args)
         if distributed_options(args) and os.environ.get(SUPERVISED) != "1":
             return _supervise(list(sys.argv[1:] if argv is None else argv), args)
         with warnings.catch_warnings(record=True) as caught:

@@ -1,7 +1,13 @@
 """Tests run with x64 available; accuracy and gradient tests ask for float64 explicitly."""
 
+import os
+import tempfile
+
 import jax
 import pytest
+
+# The command line keeps compiled programs between runs; tests keep theirs out of the user's cache.
+os.environ.setdefault("HOOPJAX_CACHE_DIR", tempfile.mkdtemp(prefix="hoopjax-test-cache-"))
 
 jax.config.update("jax_enable_x64", True)
 

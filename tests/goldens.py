@@ -23,7 +23,8 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 ROBOT = str(ROOT / "hoopjax" / "robots" / "gearmotor_hoop.toml")
 GOLDEN_FILE = ROOT / "tests" / "data" / "goldens.json"
 
-#: name -> (command line, files to digest). ``{out}`` is a fresh folder. Short horizons keep the
+#: name -> (command line, files to digest), run in this order in one process (so on one CPU
+#: device: the first command starts JAX). ``{out}`` is a fresh folder. Short horizons keep the
 #: suite fast; each command covers a different path of the loop (continuous, sampled with a motor,
 #: noise and estimator, LQI, tuning, falsification).
 COMMANDS = {
@@ -34,16 +35,16 @@ COMMANDS = {
         ["run.npz"],
     ),
     "sweep_ideal": (
-        ["sweep", "--n", "128", "--T", "6", "--no-progress", "--cpu-devices", "2", "--out", "{out}/s"],
+        ["sweep", "--n", "128", "--T", "6", "--no-progress", "--cpu-devices", "1", "--out", "{out}/s"],
         ["s/results.npz", "s/summary.json"],
     ),
     "sweep_robot": (
-        ["sweep", "--robot", ROBOT, "--n", "128", "--T", "6", "--no-progress", "--cpu-devices", "2",
+        ["sweep", "--robot", ROBOT, "--n", "128", "--T", "6", "--no-progress", "--cpu-devices", "1",
          "--out", "{out}/s"],
         ["s/results.npz", "s/summary.json"],
     ),
     "sweep_lqi": (
-        ["sweep", "--controller", "lqi", "--n", "64", "--T", "6", "--no-progress", "--cpu-devices", "2",
+        ["sweep", "--controller", "lqi", "--n", "64", "--T", "6", "--no-progress", "--cpu-devices", "1",
          "--out", "{out}/s"],
         ["s/results.npz", "s/summary.json"],
     ),
@@ -53,7 +54,7 @@ COMMANDS = {
     ),
     "tune": (
         ["tune", "--iters", "3", "--n-train", "32", "--n-val", "64", "--T-train", "5", "--T-val", "6",
-         "--no-progress", "--cpu-devices", "2", "--out", "{out}/t"],
+         "--no-progress", "--cpu-devices", "1", "--out", "{out}/t"],
         ["t/gains.json", "t/history.json"],
     ),
     "falsify": (

@@ -158,6 +158,27 @@ def test_float32_by_default_and_float64_on_request():
         hj.simulate(*args, T=0.05, dt=0.01, dtype="int32")
 
 
+def simulate(**options):
+    return hj.simulate(hj.pendulum(), hj.Controller(), hj.fixed_point(), T=0.1, **options)
+
+
+@pytest.mark.parametrize(
+    "call,message",
+    [
+        (lambda: rollout(system(), X0, 0.01, n_steps=-5), "n_steps must be a whole number of steps"),
+        (lambda: rollout(system(), X0, -0.01, n_steps=5), "dt must be positive"),
+        (lambda: simulate(omega_a_limit=float("nan")), "omega_a_limit must be positive"),
+        (lambda: simulate(error_limit=0.0), "error_limit must be positive"),
+        (lambda: rollout(system().__class__(hj.pendulum(), hj.Controller(), hj.fixed_point()), X0, 0.01, 5),
+         "plant must implement hoopjax.core.AbstractPlant"),
+    ],
+)  # fmt: skip
+def test_bad_rollout_arguments_are_refused_before_any_work(call, message):
+    """Each bad argument is a ValueError naming it, before anything runs."""
+    with pytest.raises(ValueError, match=re.escape(message)):
+        call()
+
+
 def test_gradient_of_rollout_cost_matches_finite_differences():
     def cost(gains):
         s = system(*gains, scale=1.5, beta_deg=20.0, reference=hj.sinusoidal())
@@ -171,18 +192,31 @@ def test_gradient_of_rollout_cost_matches_finite_differences():
 
 
 def test_failed_rollouts_are_frozen_and_isolated():
-    """One rollout beyond the equilibrium incline, one with a NaN gain: neither touches the others."""
+    """One rollout beyond the equilibrium incline, one with a NaN gain, one whose hoop rolls away
+    down the slope with a slow actuator: none touches the others, and each has its status."""
     members = [
         system(),
         system(beta_deg=60.0),  # above the 36 deg limit: the hoop cannot be held, omega_a runs away
         system(kd=float("nan")),
         system(scale=1.0),
+        system(kp=0.5, kd=0.5, ki=0.05, scale=1.0, beta_deg=25.0),  # |omega_a| stays near 50 rad/s
     ]
     batch = stack(members)
     limit = 100.0
     batched = jax.vmap(lambda s: rollout(s, X0, 0.01, n_steps=1500, record=True, omega_a_limit=limit))(batch)
     trajectory, metrics = batched
-    assert list(np.asarray(metrics.status)) == [STATUS_OK, STATUS_SPEED, STATUS_NONFINITE, STATUS_OK]
+    assert list(np.asarray(metrics.status)) == [STATUS_OK, STATUS_SPEED, STATUS_NONFINITE, STATUS_OK,
+                                                hj.Status.LOST_TRACK]  # fmt: skip
+    # Lost track at the first sample whose error exceeds the 10 m bound, and frozen there.
+    error = np.abs(np.asarray(trajectory.states.o[4]) - np.asarray(trajectory.o_ref[4]))
+    first = int(np.argmax(error > rollout_module.DEFAULT_ERROR_LIMIT))
+    assert error[first - 1] <= 10.0 < error[first] and float(metrics.failure_time[4]) == pytest.approx(
+        first * 0.01
+    )
+    np.testing.assert_array_equal(
+        np.asarray(trajectory.states.o[4, first:]), float(trajectory.states.o[4, first])
+    )
+    assert hj.Status.LOST_TRACK.message.startswith("lost track")
     for leaf in jax.tree_util.tree_leaves(trajectory.states):
         assert np.all(np.isfinite(np.asarray(leaf)))
     assert np.all(np.abs(np.asarray(trajectory.states.omega_a)) <= limit)

@@ -80,6 +80,19 @@ def test_simulate_x64_and_overrides(tmp_path):
     assert plant["m_a"] == 2.9 and plant["m_h"] == 1.5 and plant["I_a"] == pytest.approx(0.035 * 1.5)
 
 
+def test_a_robot_file_means_that_robot_unless_a_scale_is_asked_for(tmp_path):
+    robot = tmp_path / "mine.toml"
+    robot.write_text("[plant]\nm_h = 2.0\nI_a = 0.05\n")
+    out = tmp_path / "run.npz"
+    base = ["simulate", "--T", "0.05", "--dt", "0.01", "--robot", str(robot), "--out", str(out)]
+    assert main(base) == 0
+    config = json.loads(str(np.load(out)["config"]))
+    assert config["plant"] == config["nominal"] and config["plant"]["m_h"] == 2.0
+    assert main([*base, "--plant-scale", "1.5"]) == 0
+    plant = json.loads(str(np.load(out)["config"]))["plant"]
+    assert plant["m_h"] == 3.0 and plant["I_a"] == pytest.approx(0.075) and plant["r"] == 0.18
+
+
 FIGURES = ("position", "position_error", "velocity", "omega_error", "theta_a", "omega_a", "tau")
 
 
@@ -175,6 +188,8 @@ BAD = [
     (["--plant", "m_h=1,m_h=2"], "m_h is given twice"),
     (["--T", "1e9", "--dt", "1e-3"], "more than a rollout can count"),
     (["--seed", "-1"], "--seed must be in [0, 2^63)"),
+    (["--n", "5"], "unrecognized arguments: --n"),  # no prefix of --noise
+    (["--see", "5"], "unrecognized arguments: --see"),  # nor of --seed
 ]
 
 
@@ -331,3 +346,17 @@ def test_every_class_of_bad_input_in_a_fresh_process(tmp_path):
     for name, (code, err) in json.loads(proc.stdout).items():
         assert code == 2 and err.count("\n") == 1 and ": error: " in err, (name, code, err)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad", "file.txt"]
+
+
+def test_compiled_programs_are_cached_between_runs_unless_asked_not_to(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    argv = [sys.executable, "-m", "hoopjax", "simulate", "--T", "0.05", "--dt", "0.01"]
+    for name, extra in (("on", []), ("off", ["--no-compile-cache"])):
+        env = dict(os.environ, HOOPJAX_CACHE_DIR=str(tmp_path / name))
+        run = subprocess.run([*argv, *extra, "--out", str(tmp_path / f"{name}.npz")], env=env,
+                             capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+        assert run.returncode == 0, run.stderr
+    assert any((tmp_path / "on").iterdir()) and not (tmp_path / "off").exists()

@@ -80,7 +80,7 @@ def test_paper_gains_and_edges():
 def test_conditions_cli_json(capsys):
     assert main(["conditions", "--gains", "16,7,4", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"constants", "k1", "k2", "ki_max", "kp_min", "satisfied"}
+    assert set(out) == {"model", "constants", "k1", "k2", "ki_max", "kp_min", "satisfied"}
     assert set(out["constants"]) == {"delta", "mu", "kappa", "r"}
     ref = reference_bounds(16.0, 7.0, 4.0, *reference_constants(hj.pendulum()))
     assert out["kp_min"] == pytest.approx(ref[3], rel=1e-12) and out["satisfied"] is True
@@ -92,6 +92,18 @@ def test_conditions_cli_json(capsys):
     assert main(["conditions", "--gains", "4,7,4", "--json"]) == 1
     assert json.loads(capsys.readouterr().out)["satisfied"] is False
     assert main(["conditions", "--gains", "4,7,4"]) == 1 and "FAILS" in capsys.readouterr().out
+
+
+def test_conditions_judge_the_gains_on_a_robot_file(tmp_path, capsys):
+    """The robot file's [plant] is the model the conditions are computed for (not the paper's)."""
+    robot = tmp_path / "heavy.toml"
+    robot.write_text("[plant]\nm_a = 6.0\nl = 0.16\n")
+    assert main(["conditions", "--gains", "16,7,4", "--robot", str(robot), "--json"]) in (0, 1)
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"]["m_a"] == 6.0 and out["model"]["l"] == 0.16 and out["model"]["robot_file"]
+    ref = reference_bounds(16.0, 7.0, 4.0, *reference_constants(hj.pendulum().replace(m_a=6.0, l=0.16)))
+    assert out["kp_min"] == pytest.approx(ref[3], rel=1e-12)
+    assert main(["conditions", "--gains", "16,7,4", "--robot", str(tmp_path / "none.toml")]) == 2
 
 
 def test_k2_in_its_stable_form_equals_the_printed_one_and_does_not_overflow():

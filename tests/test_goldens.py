@@ -1,8 +1,10 @@
 """Every hoop command writes the bits it wrote before the code was reshaped (tests/data/goldens.json).
 
-The commands run in a fresh interpreter (32-bit JAX, two CPU devices where the command takes
-``--cpu-devices``), as a user runs them. A golden changes only with a documented change of
-meaning (CHANGELOG.md); regenerate it with ``python tests/goldens.py --write NAME``.
+The commands run one after another in a fresh interpreter (32-bit JAX, one CPU device), as a
+user runs them. Every array and number a golden holds must come back
+bit for bit; fields added since (a new status rate, a definition) are allowed. A golden
+changes only with a documented change of meaning (CHANGELOG.md); regenerate it with
+``python tests/goldens.py --write NAME``.
 """
 
 import json
@@ -25,13 +27,32 @@ def current():
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def missing_or_different(expected, got, path=""):
+    """The paths at which ``got`` lacks or changes a value of ``expected`` (extra keys allowed)."""
+    if isinstance(expected, dict):
+        if not isinstance(got, dict):
+            return [path or "/"]
+        out = []
+        for k, v in expected.items():
+            out += missing_or_different(v, got[k], f"{path}/{k}") if k in got else [f"{path}/{k}"]
+        return out
+    if isinstance(expected, list):
+        if not isinstance(got, list) or len(got) != len(expected):
+            return [path]
+        return [p for i, (e, g) in enumerate(zip(expected, got, strict=True))
+                for p in missing_or_different(e, g, f"{path}[{i}]")]  # fmt: skip
+    return [] if expected == got else [path]
+
+
+def test_the_comparison_catches_a_changed_or_missing_value():
+    golden = {"a": {"x": "1.5", "y": ["2", "3"]}, "b": "sha"}
+    assert missing_or_different(golden, {**golden, "new": 1}) == []
+    assert missing_or_different(golden, {"a": {"x": "1.5", "y": ["2", "4"]}, "b": "sha"}) == ["/a/y[1]"]
+    assert missing_or_different(golden, {"a": {"y": ["2", "3"]}, "b": "sha"}) == ["/a/x"]
+
+
 @pytest.mark.parametrize("name", sorted(COMMANDS))
 def test_outputs_equal_the_goldens_bit_for_bit(current, name):
     assert set(GOLDEN) == set(COMMANDS)
-    for file, expected in GOLDEN[name].items():
-        got = current[name][file]
-        if isinstance(expected, dict):
-            differ = sorted(k for k in expected.keys() | got.keys() if expected.get(k) != got.get(k))
-            assert not differ, f"{name}: {file}: {differ}"
-        else:
-            assert got == expected, f"{name}: {file}"
+    differ = missing_or_different(GOLDEN[name], current[name])
+    assert not differ, f"{name}: {differ[:10]}"

@@ -66,6 +66,13 @@ def test_outcomes_follow_their_definitions():
     assert result.summary["success_rate"] == 0.5 and result.summary["diverged_rate"] == 0.5
     strict = sweep(grid, T=40.0, dt=0.01, progress=False, criteria=Criteria(tolerance=1e-9))
     assert not strict.metrics["success"][0]
+    # A bound on the tracking error below the initial 3 m: both rollouts lose track at t = 0,
+    # are counted as such (not as diverged) and cost the cap.
+    tight = sweep(grid, T=40.0, dt=0.01, progress=False, criteria=Criteria(error_limit=1.0))
+    assert list(tight.metrics["lost_track"]) == [True, True] and not tight.metrics["diverged"].any()
+    assert list(tight.metrics["failure_time"]) == [0.0, 0.0] and (tight.metrics["capped_ise"] == 20.0).all()
+    assert tight.summary["lost_track_rate"] == 1.0 and tight.summary["success_rate"] == 0.0
+    assert tight.summary["taken_over"]["median_settling_time"] == "the successful rollouts"
 
 
 def test_grid_covers_the_product():

@@ -176,6 +176,10 @@ def test_tune_cli_writes_outputs(tmp_path, capsys):
     )
     paper, diff = gains["paper_gains"], gains["tuned_minus_paper"]
     assert paper["val_mean_capped_ise_se"] > 0 and paper["val_success_rate_se"] >= 0
+    assert paper["satisfied"] is True  # the paper's gains on the paper's robot
+    worse = (diff["mean_capped_ise"] > 2 * diff["mean_capped_ise_se"]
+             or diff["success_rate"] < -2 * diff["success_rate_se"])  # fmt: skip
+    assert (gains["next_step"] is not None) == worse
     assert diff["mean_capped_ise"] == pytest.approx(
         gains["val_mean_capped_ise"] - paper["val_mean_capped_ise"]
     )
@@ -184,6 +188,7 @@ def test_tune_cli_writes_outputs(tmp_path, capsys):
     assert (tmp_path / "tuning.png").stat().st_size > 10_000
     out = capsys.readouterr().out
     assert "tuned - paper on the same 16 rollouts" in out and "stopped early at iteration" in out
+    assert ("next step:" in out) == worse
     assert (
         main(["tune", "--init", "10,7,4", "--iters", "1", "--no-progress", "--out", str(tmp_path / "x")]) == 2
     )

@@ -14,7 +14,7 @@ def register(sub, helpers) -> None:
     d = TuneConfig()
     p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
     init = ",".join(f"{x:g}" for x in d.init)
-    p.add_argument("--init", default=init, help=f"starting kp,kd,ki (default {init})")
+    p.add_argument("--init", "--gains", dest="init", default=init, help=f"starting kp,kd,ki (default {init})")
     p.add_argument("--iters", type=int, default=d.iters, help=f"optimizer iterations (default {d.iters})")
     p.add_argument("--n-train", type=int, default=d.n_train, help=f"training rollouts (default {d.n_train})")
     p.add_argument("--n-val", type=int, default=d.n_val, help=f"held-out rollouts (default {d.n_val})")
@@ -107,7 +107,9 @@ def register(sub, helpers) -> None:
     p.set_defaults(run=lambda args: cmd_tune(args, helpers))
 
     p = sub.add_parser("falsify", help="worst-case plant search: gradient ascent over the uncertainty box")
-    p.add_argument("--gains", default="16,7,4", help="kp,kd,ki to falsify (default 16,7,4)")
+    p.add_argument(
+        "--gains", default=helpers.GAINS_TEXT, help=f"kp,kd,ki to falsify (default {helpers.GAINS_TEXT})"
+    )
     p.add_argument(
         "--starts", type=int, default=16, help="searches run at once from random points (default 16)"
     )
@@ -289,9 +291,13 @@ def cmd_tune(args, helpers) -> int:
         return 0
     paper = score(paper_run)
     report = dict(result.report)
-    report["paper_gains"] = {**gains_dict(Gains()), **paper}
+    from hoopjax.conditions import bounds, default_constants
+
+    paper_bounds = bounds(Gains(), default_constants(nominal))
+    report["paper_gains"] = {**gains_dict(Gains()), "satisfied": bool(paper_bounds.satisfied), **paper}
     # Tuned minus paper on the same held-out rollouts (paired standard errors).
     report["tuned_minus_paper"] = paired_difference(result.held_out, paper_run)
+    report["next_step"] = next_step(report["tuned_minus_paper"], report["paper_gains"]["satisfied"])
     report.update(version)
     from hoopjax.utils import ResultFiles
 
@@ -313,8 +319,26 @@ def cmd_tune(args, helpers) -> int:
         f"{d['success_rate_se']:.3f}, mean capped ISE {d['mean_capped_ise']:+.4g} ± "
         f"{d['mean_capped_ise_se']:.2g} m^2 s"
     )
+    if report["next_step"]:
+        print(f"next step: {report['next_step']}")
     print(f"wrote gains.json, history.json and tuning.png to {out}")
     return 0
+
+
+def next_step(difference: dict, paper_satisfied: bool) -> str | None:
+    """What to do when the tuned gains score worse than the paper's on the held-out rollouts
+    (beyond two standard errors on success or on capped ISE); None when they do not."""
+    worse_success = difference["success_rate"] < -2 * (difference["success_rate_se"] or 0.0)
+    worse_ise = difference["mean_capped_ise"] > 2 * (difference["mean_capped_ise_se"] or 0.0)
+    if not (worse_success or worse_ise):
+        return None
+    advice = (
+        "the tuned gains score worse than the paper's on the held-out rollouts: keep the paper's gains"
+        if paper_satisfied
+        else "the tuned gains score worse than the paper's on the held-out rollouts (which fail the "
+        "paper's conditions on this robot)"
+    )
+    return f"{advice}, or tune longer (--iters, --n-train) or with --gradient windowed (docs/tuning.md)"
 
 
 def cmd_falsify(args, helpers) -> int:

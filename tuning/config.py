@@ -6,13 +6,11 @@ import dataclasses
 
 import numpy as np
 
+from hoopjax.plants.hoop.defaults import SCENARIOS, SWEEP_BETA_DEG, SWEEP_DT, SWEEP_SPREAD, SWEEP_T
+
 GRAD_MODES = ("forward", "reverse")
 #: The training-gradient estimators (tuning.gradients).
 GRADIENTS = ("clipped", "windowed", "smoothed")
-#: The references a run can track (hoopjax.control.SCENARIO_REFERENCES, equal by test).
-SCENARIOS = ("fixed_point", "linear_velocity", "sinusoidal")
-#: The sweep's RK4 step (hoopjax.sweeps.DEFAULT_DT, equal by test), the held-out score's step.
-SWEEP_DT = 0.0025
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,11 +32,11 @@ class TuneConfig:
     resample_every: int = 0
     validate_every: int = 10
     checkpoint_every: int = 5
-    T_train: float = 40.0
+    T_train: float = SWEEP_T
     dt_train: float = SWEEP_DT  # the score's step: a coarser one under-counts divergence
-    T_val: float = 40.0  #: s, horizon of the held-out score (the sweep's)
-    spread: float = 0.5  #: m_h, I_h, m_a, I_a x U[1 - spread, 1 + spread] (training and score)
-    beta_deg: float = 20.0  #: incline ~ U[-beta_deg, beta_deg] degrees
+    T_val: float = SWEEP_T  #: s, horizon of the held-out score (the sweep's)
+    spread: float = SWEEP_SPREAD  #: m_h, I_h, m_a, I_a x U[1 - spread, 1 + spread] (training and score)
+    beta_deg: float = SWEEP_BETA_DEG  #: incline ~ U[-beta_deg, beta_deg] degrees
     scenario: str = "fixed_point"  #: the reference tracked in training and in the score
     energy_weight: float = 0.0
     effort_weight: float = 0.0  #: weight of the control effort, integral of tau^2 dt (per N^2 m^2 s)

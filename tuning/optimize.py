@@ -140,7 +140,7 @@ def score(result) -> dict:
     n = s["n"]
     binomial = lambda p: float(np.sqrt(p * (1 - p) / n))  # noqa: E731
     capped = np.asarray(m["capped_ise"], float)
-    alive = ~np.asarray(m["diverged"])
+    alive = ~(np.asarray(m["diverged"]) | np.asarray(m["lost_track"]))
     ise = np.asarray(m["ise"], float)[alive]
     return {
         "val_success_rate": s["success_rate"],

@@ -1,7 +1,7 @@
 """The paper's gain conditions (kICond), (kpCond) and their default constants (the hoop's,
-:mod:`hoopjax.plants.hoop._conditions`)."""
+:mod:`hoopjax.plants.hoop.conditions`)."""
 
-from hoopjax.plants.hoop._conditions import (
+from hoopjax.plants.hoop.conditions import (
     DEFAULT_KX,
     Bounds,
     Constants,

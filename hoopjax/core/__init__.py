@@ -23,10 +23,12 @@ from hoopjax.core._references import (
     sinusoidal,
 )
 from hoopjax.core._rollout import (
+    DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
     MAX_STEPS,
     SETTLE_FLOOR,
     SETTLE_FRACTION,
+    STATUS_LOST_TRACK,
     STATUS_NAMES,
     STATUS_NONFINITE,
     STATUS_OK,
@@ -43,11 +45,13 @@ from hoopjax.core._step import make_loop_step, validate_system
 from hoopjax.core._torque_source import TorqueSource
 
 __all__ = [
+    "DEFAULT_ERROR_LIMIT",
     "DEFAULT_OMEGA_A_LIMIT",
     "MAX_STEPS",
     "SCENARIO_REFERENCES",
     "SETTLE_FLOOR",
     "SETTLE_FRACTION",
+    "STATUS_LOST_TRACK",
     "STATUS_NAMES",
     "STATUS_NONFINITE",
     "STATUS_OK",

@@ -24,6 +24,7 @@ class Status(enum.IntEnum):
     OK = 0  #: ran to the end
     NONFINITE = 1  #: a step produced NaN or inf; frozen before it
     SPEED = 2  #: |omega_a| exceeded omega_a_limit; frozen before it
+    LOST_TRACK = 3  #: the tracking error exceeded error_limit; frozen there
 
     @property
     def message(self) -> str:
@@ -34,6 +35,7 @@ _MESSAGES = {
     Status.OK: "ok",
     Status.NONFINITE: "non-finite state",
     Status.SPEED: "actuator speed bound",
+    Status.LOST_TRACK: "lost track (tracking error above its bound)",
 }
 
 

@@ -1,10 +1,11 @@
 """Closed-loop rollouts with ``lax.scan``: trajectories, running metrics, failure isolation.
 
 A rollout advances the closed loop ``n_steps`` plant steps of size ``dt``
-(:func:`hoopjax.simulation._loop.loop_step`). Each rollout carries a status code
+(:func:`hoopjax.core._loop.loop_step`). Each rollout carries a status code
 instead of raising (jit-safe): when a step would produce a non-finite state,
-or an actuator speed above ``omega_a_limit``, the state is frozen at the last
-good value and the status records why. A frozen rollout keeps bounded angles,
+or an actuator speed above ``omega_a_limit``, or when the tracking error exceeds
+``error_limit`` (a robot that has run away down the slope), the state is frozen at
+the last good value and the status records why. A frozen rollout keeps bounded angles,
 so it never slows or poisons the rest of a vmapped batch, and its metrics stop
 accumulating.
 """
@@ -23,14 +24,19 @@ from hoopjax.core._loop import init_loop_state, loop_step, reported_state, state
 from hoopjax.core._monitor import Observation
 from hoopjax.core._monitors import Effort, Speed, Status, Tracking, raise_on_failure
 from hoopjax.core._state import ClosedLoop, LoopState
-from hoopjax.core._step import validate_system
+from hoopjax.core._step import require_interfaces, validate_system
 
 STATUS_OK = Status.OK
 STATUS_NONFINITE = Status.NONFINITE
 STATUS_SPEED = Status.SPEED
+STATUS_LOST_TRACK = Status.LOST_TRACK
 STATUS_NAMES = {status.value: status.message for status in Status}
 #: rad/s, the default |omega_a| bound above which a rollout is frozen and flagged (the sweep's).
 DEFAULT_OMEGA_A_LIMIT = 100.0
+#: Step counts are int32 inside the rollout.
+MAX_STEPS = 2**31 - 1
+#: m, the default bound on the tracking error beyond which a rollout has lost track.
+DEFAULT_ERROR_LIMIT = 10.0
 #: The settling band: max(SETTLE_FRACTION |o_e(0)|, SETTLE_FLOOR) (m).
 SETTLE_FRACTION = 0.02
 SETTLE_FLOOR = 1e-3
@@ -41,8 +47,9 @@ class Metrics(NamedTuple):
 
     status: a :class:`Status` code. failure_time: when |omega_a| crossed
     ``omega_a_limit`` (linear interpolation inside the failing step, so it is
-    differentiable), or the end of the step that went non-finite; inf for a
-    rollout that ran to the end.
+    differentiable), the end of the step that went non-finite, or the sample at
+    which the tracking error first exceeded ``error_limit``; inf for a rollout
+    that ran to the end.
     ise: integral of o_e^2 dt (trapezoidal, m^2 s) up to the end or the failure.
     actuator_speed_integral: dt times the sum of omega_a^2 over the samples
     (rad^2/s), a smooth measure of the energy the actuator gains.
@@ -130,6 +137,7 @@ def rollout(
     *,
     record: bool = True,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
+    error_limit=DEFAULT_ERROR_LIMIT,
     tail_start=0.0,
     settle_fraction=SETTLE_FRACTION,
     settle_floor=SETTLE_FLOOR,
@@ -145,7 +153,9 @@ def rollout(
     :class:`~hoopjax.plants.hoop.State`), or a :class:`LoopState`. dt: plant step (s).
     n_steps: number of steps (static).
     omega_a_limit: |omega_a| bound (rad/s, default 100, the sweep's; ``jnp.inf`` for
-    none) above which the rollout is frozen and flagged. tail_start: start of the tail
+    none) above which the rollout is frozen and flagged. error_limit: the tracking-error bound
+    (m, default 10; ``jnp.inf`` for none) beyond which it is frozen and flagged as
+    ``Status.LOST_TRACK``. tail_start: start of the tail
     window (s). The settling band is ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
     sensor noise (default ``jax.random.key(0)``). monitors: extra monitors
     (``hoopjax.simulation._monitors``) whose results go to ``Metrics.extra``.
@@ -160,6 +170,10 @@ def rollout(
     contributions to the state it started from, treated as given (truncated sensitivity:
     bounded where the loop is chaotic). Values are unchanged.
     """
+    if isinstance(n_steps, bool) or not isinstance(n_steps, int) or not 1 <= n_steps <= MAX_STEPS:
+        raise ValueError(f"n_steps must be a whole number of steps in [1, {MAX_STEPS}], got {n_steps!r}")
+    require_positive("dt", dt)  # concrete values only: a traced dt is checked where it was made
+    require_interfaces(system)
     if isinstance(gradient_window, bool) or not isinstance(gradient_window, int) or gradient_window < 0:
         raise ValueError(
             f"gradient_window must be a non-negative whole number of steps, got {gradient_window!r}"
@@ -185,7 +199,8 @@ def rollout(
         obs = _observe(system, k, t, s.plant, signals)
         acc = tuple(m.update(a, obs, alive) for m, a in zip(all_monitors, acc, strict=True))
         finite, bounded = _is_healthy(system, candidate, omega_a_limit)
-        failed_now = alive & ~(finite & bounded)
+        lost_now = alive & (obs.error > error_limit)  # at the step's start: the step is not taken
+        failed_now = alive & ~lost_now & ~(finite & bounded)
         code = jnp.where(finite, STATUS_SPEED, STATUS_NONFINITE).astype(jnp.int32)
         # Where |omega_a| crosses the bound, by linear interpolation inside the step:
         # differentiable in the gains, so tuning sees a divergence come earlier or later.
@@ -194,9 +209,9 @@ def rollout(
         rise = jnp.where(finite & ~bounded, speed_after - speed_before, 1.0)
         fraction = jnp.clip((omega_a_limit - speed_before) / jnp.maximum(rise, 1e-30), 0.0, 1.0)
         crossing = t + jnp.where(finite & ~bounded, fraction, 1.0) * dt
-        status = jnp.where(failed_now, code, status)
-        failure_time = jnp.where(failed_now, crossing, failure_time)
-        advance = alive & ~failed_now
+        status = jnp.where(failed_now, code, jnp.where(lost_now, STATUS_LOST_TRACK, status))
+        failure_time = jnp.where(failed_now, crossing, jnp.where(lost_now, t, failure_time))
+        advance = alive & ~failed_now & ~lost_now
         next_state = jax.tree_util.tree_map(lambda new, old: jnp.where(advance, new, old), candidate, s)
         return (next_state, acc, status, failure_time), ((s, signals) if record else None)
 
@@ -259,10 +274,6 @@ _rollout_jit = jax.jit(
 )
 
 
-#: Step counts are int32 inside the rollout.
-MAX_STEPS = 2**31 - 1
-
-
 def num_steps(T, dt) -> int:
     """round(T / dt), after checking both are positive and finite, and that the rollout's
     int32 step counter can hold it. A T that is not a whole number of steps warns (to 1e-9)."""
@@ -303,6 +314,7 @@ def simulate(
     dt: float,
     dtype=None,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
+    error_limit=DEFAULT_ERROR_LIMIT,
     tail_window: float = 5.0,
     seed: int = 0,
     throw: bool = False,
@@ -311,7 +323,8 @@ def simulate(
     (RK4, step ``dt`` in s), recording every sample.
 
     ``seed``: the sensor-noise seed. ``omega_a_limit`` (rad/s): freeze and flag the rollout
-    above it. ``tail_window`` (s): the final window of the tail metrics. ``throw=True``
+    above it; ``error_limit`` (m): likewise for the tracking error (``Status.LOST_TRACK``).
+    ``tail_window`` (s): the final window of the tail metrics. ``throw=True``
     raises :class:`RolloutError` if the rollout failed instead of returning it flagged.
 
     float32 by default; ``dtype=jnp.float64`` after enabling x64. Validates its
@@ -320,6 +333,9 @@ def simulate(
     """
     dtype = resolve_dtype(dtype)
     n_steps = num_steps(T, dt)
+    for name, bound in (("omega_a_limit", omega_a_limit), ("error_limit", error_limit)):
+        if not float(bound) > 0:
+            raise ValueError(f"{name} must be positive (inf for no bound), got {bound!r}")
     validate_system(system, dt=dt, n_steps=n_steps)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
@@ -333,6 +349,7 @@ def simulate(
         n_steps,
         record=True,
         omega_a_limit=jnp.asarray(omega_a_limit, dtype),
+        error_limit=jnp.asarray(error_limit, dtype),
         tail_start=jnp.asarray(n_steps * dt - tail_window, dtype),
         key=jax.random.key(seed),
     )

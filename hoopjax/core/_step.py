@@ -19,6 +19,18 @@ def _require_component(role: str, value, interface: type) -> None:
         )
 
 
+def require_interfaces(system: ClosedLoop) -> None:
+    """ValueError unless ``system`` is a ClosedLoop whose components subclass their interfaces
+    (works on traced values too: it inspects types only)."""
+    if not isinstance(system, ClosedLoop):
+        raise ValueError(f"system must be a ClosedLoop, got {type(system).__name__}")
+    _require_component("controller", system.controller, AbstractController)
+    _require_component("plant", system.plant, AbstractPlant)
+    _require_component("actuator", system.actuator, AbstractActuator)
+    if system.sensors is not None:
+        _require_component("sensors", system.sensors, AbstractSensors)
+
+
 def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> None:
     """Boundary checks on concrete inputs: ValueError for impossible ones, warnings otherwise.
 
@@ -28,11 +40,7 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
     also the checks that depend on the plant step (a motor's electrical time constant);
     with ``n_steps``, that the first command arrives within the run.
     """
-    if not isinstance(system, ClosedLoop):
-        raise ValueError(f"system must be a ClosedLoop, got {type(system).__name__}")
-    _require_component("controller", system.controller, AbstractController)
-    _require_component("plant", system.plant, AbstractPlant)
-    _require_component("actuator", system.actuator, AbstractActuator)
+    require_interfaces(system)
     system.controller.validate()  # first: a bad nominal model is named as written
     system.plant.validate()
     system.actuator.validate()
@@ -56,7 +64,6 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
             f"{timing.period_steps} steps exceed its {n_steps} steps"
         )
     if system.sensors is not None:
-        _require_component("sensors", system.sensors, AbstractSensors)
         if not timing.sampled:
             raise ValueError(
                 "sensor noise, encoders and velocity estimation need a sampled controller: "

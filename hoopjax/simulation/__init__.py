@@ -7,9 +7,11 @@ parameters and the incline as the paper states the problem.
 """
 
 from hoopjax.core import (
+    DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
     SETTLE_FLOOR,
     SETTLE_FRACTION,
+    STATUS_LOST_TRACK,
     STATUS_NAMES,
     STATUS_NONFINITE,
     STATUS_OK,
@@ -55,10 +57,12 @@ from hoopjax.plants.hoop import (
 )
 
 __all__ = [
+    "DEFAULT_ERROR_LIMIT",
     "DEFAULT_OMEGA_A_LIMIT",
     "PAPER_INITIAL_STATE",
     "SETTLE_FLOOR",
     "SETTLE_FRACTION",
+    "STATUS_LOST_TRACK",
     "STATUS_NAMES",
     "STATUS_NONFINITE",
     "STATUS_OK",

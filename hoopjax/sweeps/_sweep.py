@@ -26,7 +26,18 @@ from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_memory, require_positive
 from hoopjax.control import Controller, Gains, Reference, fixed_point
 from hoopjax.model import PARAM_FIELDS
-from hoopjax.simulation import STATUS_OK, Hardware, Metrics, closed_loop, num_steps, rollout, validate_system
+from hoopjax.plants.hoop.defaults import SWEEP_DT, SWEEP_T
+from hoopjax.simulation import (
+    DEFAULT_ERROR_LIMIT,
+    STATUS_LOST_TRACK,
+    STATUS_OK,
+    Hardware,
+    Metrics,
+    closed_loop,
+    num_steps,
+    rollout,
+    validate_system,
+)
 from hoopjax.sweeps._distributions import STATE_FIELDS, Sample, box
 
 DEFAULT_CHUNK_PER_DEVICE = 8192
@@ -35,8 +46,7 @@ LANES = 64
 #: reassociates around them, which changes rounding; without the hoisting the per-device
 #: program, and so every result, is the same whatever the device count (tests/test_sweeps.py).
 COMPILER_OPTIONS = {"xla_disable_hlo_passes": "while-loop-invariant-code-motion"}
-#: RK4 step of a sweep: success agrees with dt = 1 ms on 99.9 % of box rollouts (docs/sweeps.md).
-DEFAULT_DT = 0.0025
+DEFAULT_DT = SWEEP_DT
 AXIS = "rollouts"
 #: Sensor noise of rollout i comes from fold_in(fold_in(key(seed), SENSOR_STREAM), i): independent
 #: of the plant draw and of chunking, device and process counts.
@@ -47,15 +57,16 @@ class Criteria(NamedTuple):
     """What counts as success (paper's fixed-point task, project defaults)."""
 
     omega_a_max: float = 100.0  #: rad/s, bound on |omega_a| throughout (also the freeze bound)
+    error_limit: float = DEFAULT_ERROR_LIMIT  #: m, bound on |o_e| throughout (beyond it: lost track)
     tail_window: float = 5.0  #: s, the final window in which the error is judged
     tolerance: float = 0.01  #: m, max |o_e| allowed over the final window
     ise_cap: float = 20.0  #: m^2 s, cap on ISE (a diverged rollout counts the cap)
 
     def describe(self) -> str:
         return (
-            f"|omega_a| <= {self.omega_a_max:g} rad/s throughout, the run finite, and |o_e| <= "
-            f"{self.tolerance:g} m over the final {self.tail_window:g} s; a diverged rollout's ISE counts "
-            f"as {self.ise_cap:g} m^2 s in mean_capped_ise"
+            f"|omega_a| <= {self.omega_a_max:g} rad/s and |o_e| <= {self.error_limit:g} m throughout, the "
+            f"run finite, and |o_e| <= {self.tolerance:g} m over the final {self.tail_window:g} s; a failed "
+            f"rollout's ISE (diverged or lost track) counts as {self.ise_cap:g} m^2 s in mean_capped_ise"
         )
 
 
@@ -75,17 +86,47 @@ SUMMARY_UNITS = {
 }
 
 
+#: The rollouts each statistic of a summary is taken over.
+TAKEN_OVER = {
+    "success_rate": "all rollouts",
+    "diverged_rate": "all rollouts (frozen at the speed bound or at a non-finite state)",
+    "lost_track_rate": "all rollouts (frozen where |o_e| left criteria.error_limit)",
+    "mean_capped_ise": "all rollouts (a failed one counts the cap)",
+    "median_ise": "the rollouts that did not fail",
+    "median_settling_time": "the successful rollouts",
+    "max_abs_omega_a_p99": "all rollouts",
+    "max_abs_tau_p95": "the rollouts that did not fail",
+    "max_abs_tau_median": "the rollouts that did not fail",
+}
+
+
 def outcome(metrics: Metrics, criteria: Criteria):
-    """(success, diverged, capped ISE) per rollout from its metrics (jittable)."""
-    diverged = metrics.status != STATUS_OK
+    """(success, failed, capped ISE) per rollout from its metrics (jittable).
+
+    failed: frozen at the speed bound, at a non-finite state, or where the tracking error left
+    its bound (its ISE counts as the cap); :func:`split_failures` tells these apart.
+    """
+    failed = metrics.status != STATUS_OK
     success = (
-        ~diverged
+        ~failed
         & jnp.isfinite(metrics.ise)
         & (metrics.max_abs_omega_a <= criteria.omega_a_max)
         & (metrics.tail_max_abs_error <= criteria.tolerance)
     )
-    capped = jnp.where(diverged, criteria.ise_cap, jnp.minimum(metrics.ise, criteria.ise_cap))
-    return success, diverged, capped
+    capped = jnp.where(failed, criteria.ise_cap, jnp.minimum(metrics.ise, criteria.ise_cap))
+    return success, failed, capped
+
+
+def split_failures(status: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(diverged, lost track) per rollout from its status codes, on the host.
+
+    diverged: frozen at the speed bound or at a non-finite state; lost track: frozen where the
+    tracking error left ``Criteria.error_limit``. (Computed after the run, so that the compiled
+    program, and with it every rounding XLA chooses, is that of a sweep without the split.)
+    """
+    status = np.asarray(status)
+    lost = status == STATUS_LOST_TRACK
+    return (status != STATUS_OK) & ~lost, lost
 
 
 class SweepResult(NamedTuple):
@@ -97,8 +138,9 @@ class SweepResult(NamedTuple):
 
 
 def _summarize(metrics: dict, n: int, devices: int, processes: int, wall: float, steps: int) -> dict:
-    success, diverged = metrics["success"], metrics["diverged"]
-    ok_ise = metrics["ise"][~diverged]
+    success, diverged, lost = metrics["success"], metrics["diverged"], metrics["lost_track"]
+    failed = diverged | lost
+    ok_ise = metrics["ise"][~failed]
     settled = metrics["settling_time"][success]
     return {
         "n": n,
@@ -106,15 +148,14 @@ def _summarize(metrics: dict, n: int, devices: int, processes: int, wall: float,
         "processes": processes,
         "success_rate": float(success.mean()),
         "diverged_rate": float(diverged.mean()),
+        "lost_track_rate": float(lost.mean()),
         "median_ise": float(np.median(ok_ise)) if ok_ise.size else None,
         "mean_capped_ise": float(metrics["capped_ise"].mean()),
         "median_settling_time": float(np.median(settled)) if settled.size else None,
         "max_abs_omega_a_p99": float(np.percentile(metrics["max_abs_omega_a"], 99)),
         # Peak torque among the rollouts that did not diverge (a diverged one's peak is its runaway).
-        "max_abs_tau_p95": float(np.percentile(metrics["max_abs_tau"][~diverged], 95))
-        if ok_ise.size
-        else None,
-        "max_abs_tau_median": float(np.median(metrics["max_abs_tau"][~diverged])) if ok_ise.size else None,
+        "max_abs_tau_p95": float(np.percentile(metrics["max_abs_tau"][~failed], 95)) if ok_ise.size else None,
+        "max_abs_tau_median": float(np.median(metrics["max_abs_tau"][~failed])) if ok_ise.size else None,
         "wall_time_s": wall,  # excluding compilation
         "rollouts_per_s": n / wall if wall > 0 else None,
         "rollout_steps_per_s": n * steps / wall if wall > 0 else None,
@@ -135,6 +176,7 @@ class ChunkInputs(NamedTuple):
     hardware: Hardware
     dt: jax.Array
     omega_a_limit: jax.Array
+    error_limit: jax.Array
     tail_start: jax.Array
 
 
@@ -148,6 +190,7 @@ def chunk_inputs(
         hardware=cast_floats(hardware or Hardware(), dtype),
         dt=jnp.asarray(dt, dtype),
         omega_a_limit=jnp.asarray(criteria.omega_a_max, dtype),
+        error_limit=jnp.asarray(criteria.error_limit, dtype),
         # The final window, or the whole run if that is shorter.
         tail_start=jnp.asarray(max(n_steps * dt - criteria.tail_window, 0.0), dtype),
     )
@@ -166,6 +209,7 @@ def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, 
             n_steps,
             record=False,
             omega_a_limit=inputs.omega_a_limit,
+            error_limit=inputs.error_limit,
             tail_start=inputs.tail_start,
             key=jax.random.fold_in(jax.random.fold_in(inputs.key, SENSOR_STREAM), index),
         )
@@ -223,7 +267,7 @@ def sweep(
     gains: Gains | None = None,
     controller: Controller | None = None,
     reference: Reference | None = None,
-    T: float = 40.0,
+    T: float = SWEEP_T,
     dt: float = DEFAULT_DT,
     chunk: int | None = None,
     criteria: Criteria = Criteria(),
@@ -267,6 +311,7 @@ def sweep(
                    "run fewer rollouts per sweep (results of separate seeds can be joined)")  # fmt: skip
     n_steps = num_steps(T, dt)
     require_positive("criteria.omega_a_max", criteria.omega_a_max)
+    require_positive("criteria.error_limit", criteria.error_limit)
     require_positive("criteria.tolerance", criteria.tolerance)
     require_positive("criteria.ise_cap", criteria.ise_cap)
     require_positive("criteria.tail_window", criteria.tail_window)
@@ -334,16 +379,15 @@ def sweep(
             parts.append(jax.tree_util.tree_map(lambda x, m=min(chunk, n - start): x[:m], host))
             bar.update(min(chunk, n - start))
     wall = time.perf_counter() - t0
-    metrics, (success, diverged, capped), sample = jax.tree_util.tree_map(
-        lambda *xs: np.concatenate(xs), *parts
-    )
+    metrics, (success, _, capped), sample = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *parts)
     per_rollout = {name: np.asarray(value) for name, value in metrics.arrays().items()}
-    per_rollout.update(success=success, diverged=diverged, capped_ise=capped)
+    diverged, lost = split_failures(per_rollout["status"])
+    per_rollout.update(success=success, diverged=diverged, capped_ise=capped, lost_track=lost)
     samples = _sample_dict(sample)
     summary = _summarize(per_rollout, n, n_dev, jax.process_count(), wall, n_steps)
     summary.update(
         compile_time_s=compile_time, seed=seed, T=T, dt=dt, chunk=chunk, dtype=str(np.dtype(dtype)),
-        success_definition=criteria.describe(), units=SUMMARY_UNITS,
+        success_definition=criteria.describe(), units=SUMMARY_UNITS, taken_over=TAKEN_OVER,
     )  # fmt: skip
     return SweepResult(metrics=per_rollout, samples=samples, summary=summary)
 

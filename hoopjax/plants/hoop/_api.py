@@ -15,6 +15,7 @@ import jax.numpy as jnp
 from hoopjax._pytree import resolve_dtype
 from hoopjax._validate import require_positive
 from hoopjax.core import (
+    DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
     ClosedLoop,
     Hardware,
@@ -101,6 +102,7 @@ def simulate(
     dt: float = 1e-3,
     dtype=None,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
+    error_limit=DEFAULT_ERROR_LIMIT,
     tail_window: float = 5.0,
     hardware: Hardware | None = None,
     seed: int = 0,
@@ -113,7 +115,8 @@ def simulate(
     :class:`~hoopjax.core.ClosedLoop` (then ``controller``, ``reference``, ``beta`` are
     not given). ``hardware``: the actuator, sensors, friction and timing (default: the
     paper's ideal loop). ``seed``: the sensor-noise seed. ``omega_a_limit`` (rad/s):
-    freeze and flag the rollout above it. ``throw=True`` raises
+    freeze and flag the rollout above it; ``error_limit`` (m): likewise for the tracking
+    error (``Status.LOST_TRACK``). ``throw=True`` raises
     :class:`~hoopjax.core.RolloutError` if the rollout failed instead of returning it flagged.
 
     float32 by default; ``dtype=jnp.float64`` after enabling x64. Validates its
@@ -140,6 +143,7 @@ def simulate(
         dt=dt,
         dtype=dtype,
         omega_a_limit=omega_a_limit,
+        error_limit=error_limit,
         tail_window=tail_window,
         seed=seed,
         throw=throw,

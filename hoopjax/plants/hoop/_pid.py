@@ -38,15 +38,16 @@ from hoopjax._validate import require_positive
 from hoopjax.core import AbstractController, trig
 from hoopjax.plants.hoop import dynamics
 from hoopjax.plants.hoop._params import PlantParams, pendulum, validate_plant
+from hoopjax.plants.hoop.defaults import PAPER_GAINS
 
 
 @pytree_dataclass
 class Gains:
     """PID gains k_p, k_d, k_I of eq. (PIDcontroller). Paper: (16, 7, 4)."""
 
-    kp: float = 16.0
-    kd: float = 7.0
-    ki: float = 4.0
+    kp: float = PAPER_GAINS[0]
+    kd: float = PAPER_GAINS[1]
+    ki: float = PAPER_GAINS[2]
 
 
 class PIDState(NamedTuple):

@@ -17,7 +17,7 @@ import numpy as np
 from hoopjax._pytree import pytree_dataclass
 from hoopjax._validate import describe, require_finite
 from hoopjax.core import AbstractPlant
-from hoopjax.plants.hoop import dynamics
+from hoopjax.plants.hoop import defaults, dynamics
 from hoopjax.plants.hoop._friction import joint_friction_torque, joint_speed, rolling_resistance_torque
 from hoopjax.plants.hoop._params import PlantParams, validate_plant, warn_if_no_equilibrium
 
@@ -49,7 +49,7 @@ class PlantState(NamedTuple):
 
 
 #: The paper's initial state: o(0) = -2 m, omega(0) = -0.1, theta_a(0) = 0, omega_a(0) = 0.1.
-PAPER_INITIAL_STATE = State(o=-2.0, omega=-0.1, theta_a=0.0, omega_a=0.1, o_int=0.0)
+PAPER_INITIAL_STATE = State(*defaults.PAPER_INITIAL_STATE)
 
 
 def as_state(x, dtype) -> State:

@@ -29,12 +29,9 @@ from hoopjax.plants.hoop._api import closed_loop, simulate
 from hoopjax.plants.hoop._params import PARAM_FIELDS, preset
 from hoopjax.plants.hoop._pid import Controller, Gains
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, State
+from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_SCALE, PAPER_T
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
-PAPER_BETA_DEG = 20.0
-PAPER_PLANT_SCALE = 1.5
-PAPER_T = 30.0
-PAPER_DT = 1e-3
 
 
 @dataclasses.dataclass(frozen=True)

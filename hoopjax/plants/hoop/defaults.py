@@ -1,0 +1,31 @@
+"""The hoop's defaults, in one place and without JAX (the command line reads them for ``--help``).
+
+The paper's scenario (Madhushani, Maithripala and Berg, Section V): gains (16, 7, 4),
+incline 20 deg, the true plant's masses and inertias 1.5 x nominal, initial state
+(-2, -0.1, 0, 0.1, 0), 30 s; and the project's sweep settings.
+"""
+
+from __future__ import annotations
+
+#: k_p, k_d, k_I of eq. (PIDcontroller), the paper's.
+PAPER_GAINS = (16.0, 7.0, 4.0)
+#: deg, the paper's incline.
+PAPER_BETA_DEG = 20.0
+#: The paper's "50 % different" plant: masses and inertias x 1.5 (r, l, g exact).
+PAPER_PLANT_SCALE = 1.5
+#: (o, omega, theta_a, omega_a, o_int) at t = 0, the paper's.
+PAPER_INITIAL_STATE = (-2.0, -0.1, 0.0, 0.1, 0.0)
+#: s, the paper's horizon, and the step of simulate and reproduce.
+PAPER_T = 30.0
+PAPER_DT = 1e-3
+#: The paper's three references (hoopjax.core.SCENARIO_REFERENCES, equal by test).
+SCENARIOS = ("fixed_point", "linear_velocity", "sinusoidal")
+#: The actuator presets.
+ACTUATORS = ("pendulum", "cart")
+#: A sweep's horizon (s) and RK4 step (s): success agrees with dt = 1 ms on 99.9 % of box
+#: rollouts (docs/sweeps.md).
+SWEEP_T = 40.0
+SWEEP_DT = 0.0025
+#: The sweep's box: m_h, I_h, m_a, I_a x U[1 - s, 1 + s], beta ~ U[-B, B] deg.
+SWEEP_SPREAD = 0.5
+SWEEP_BETA_DEG = 20.0
