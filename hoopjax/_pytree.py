@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+if sys.version_info >= (3, 11):
+    from typing import dataclass_transform
+else:  # Python 3.10: type checkers read the decorator from typing_extensions; at run time it is inert
 
+    def dataclass_transform(**_):
+        return lambda decorator: decorator
+
+
+def static_field(default=dataclasses.MISSING):
+    """A dataclass field that is static under jit (hashable metadata)."""
+    return dataclasses.field(default=default, metadata={"static": True})
+
+
+@dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field, static_field))
 def pytree_dataclass(cls):
     """Freeze ``cls`` as a dataclass and register it with ``jax.tree_util``.
 
@@ -17,11 +31,6 @@ def pytree_dataclass(cls):
     """
     cls = dataclasses.dataclass(frozen=True)(cls)
     return jax.tree_util.register_dataclass(cls)
-
-
-def static_field(default=dataclasses.MISSING):
-    """A dataclass field that is static under jit (hashable metadata)."""
-    return dataclasses.field(default=default, metadata={"static": True})
 
 
 def is_concrete(tree) -> bool:

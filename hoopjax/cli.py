@@ -276,7 +276,7 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="hoopjax", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="hoopjax", description=__doc__.splitlines()[0].replace("``", ""))
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("simulate", help="simulate one closed-loop scenario and save it as .npz")
@@ -292,8 +292,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--omega-a-limit", type=float, default=100.0, metavar="RAD/S",
         help="freeze and flag the run when |omega_a| exceeds this (default 100; inf: never)",
     )  # fmt: skip
-    p.add_argument("--out", required=True, help="output .npz file")
+    p.add_argument(
+        "--no-figure", action="store_true",
+        help="write only the .npz (default: also its figure, the same name with .png)",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, help="output .npz file (and its figure, .png beside it)")
     p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser(
+        "plot", help="draw a run saved by simulate (position, error, velocity, actuator, torque)"
+    )
+    p.add_argument("run_file", metavar="RUN.npz", help="a file written by hoopjax simulate")
+    p.add_argument("--out", required=True, help="output figure, .png or .pdf")
+    p.set_defaults(run=cmd_plot)
 
     p = sub.add_parser("reproduce", help="the paper's three scenarios: figures and summary.json")
     _add_scenario_options(p)
@@ -582,6 +593,30 @@ def _scenario_kwargs(args) -> dict:
     ), settings
 
 
+#: (flag, attribute) of every file a command reads, and of every file or folder it writes.
+INPUT_FLAGS = (("--robot", "robot"), ("--motor", "motor"), ("RUN.npz", "run_file"))
+OUTPUT_FLAGS = (("--out", "out"), ("--json", "json"))
+
+
+def refuse_outputs_that_are_inputs(args) -> None:
+    """An output that names an input (``simulate --robot r.npz --out r.npz``) would destroy it:
+    refused before any work."""
+    inputs = {}
+    for flag, attribute in INPUT_FLAGS:
+        value = getattr(args, attribute, None)
+        if isinstance(value, str) and value:
+            inputs[os.path.realpath(value)] = flag
+    for flag, attribute in OUTPUT_FLAGS:
+        value = getattr(args, attribute, None)
+        if not isinstance(value, str) or not value:
+            continue
+        real = os.path.realpath(value)
+        if real in inputs:
+            raise UsageError(
+                f"{flag} {value!r} is also the input {inputs[real]}: writing it would destroy it"
+            )
+
+
 def _writable_dir(path: pathlib.Path) -> bool:
     """Whether files can be created in ``path`` (an existing directory)."""
     import os
@@ -653,12 +688,20 @@ def cmd_simulate(args) -> int:
     from hoopjax._io import atomic_savez
 
     config = {"command": "simulate", "scenario": args.scenario, **scenario.describe(), "seed": args.seed,
+              "controller": "pid", "omega_a_limit": args.omega_a_limit,
               "hardware": robot.describe(settings, scenario.hardware, scenario.dt),
               "dtype": "float64" if args.x64 else "float32", "hoopjax_version": __version__}  # fmt: skip
     import json
 
     metrics = {f"metric_{k}": np.asarray(v) for k, v in trajectory.metrics.arrays().items()}
-    atomic_savez(out, **to_npz_dict(trajectory), **metrics, config=np.asarray(json.dumps(config)))
+    arrays = to_npz_dict(trajectory)
+    atomic_savez(out, **arrays, **metrics, config=np.asarray(json.dumps(config)))
+    figure = None
+    if not args.no_figure:
+        from hoopjax.plants.hoop import plots
+
+        figure = out.with_suffix(".png")
+        plots.save(arrays, config, plots.metrics_of(metrics), figure)
     m = trajectory.metrics
     status = int(m.status)
     settling = float(m.settling_time)
@@ -675,7 +718,20 @@ def cmd_simulate(args) -> int:
     if status:
         when = float(m.failure_time)
         _warn(f"rollout stopped at t = {when:g} s ({STATUS_NAMES[status]}); states after it are frozen")
-    print(f"wrote {out} ({trajectory.t.shape[0]} samples)")
+    print(f"wrote {out} ({trajectory.t.shape[0]} samples)" + (f" and {figure}" if figure else ""))
+    return 0
+
+
+def cmd_plot(args) -> int:
+    out = output_file(args.out, "--out")
+    if out.suffix not in (".png", ".pdf"):
+        raise UsageError(f"--out must name a .png or .pdf file, got {args.out!r}")
+    from hoopjax.plants.hoop import plots
+    from hoopjax.plants.hoop.animation import load_run
+
+    arrays, config = load_run(args.run_file)
+    plots.save(arrays, config, plots.metrics_of(arrays), out)
+    print(f"wrote {out}")
     return 0
 
 
@@ -934,6 +990,7 @@ def main(argv=None) -> int:
         command = f"hoopjax {args.command}"
         if unknown:  # named by its subcommand, whose options they are not
             raise UsageError(f"unrecognized arguments: {' '.join(unknown)}", prog=command)
+        refuse_outputs_that_are_inputs(args)
         enable_compile_cache(args)
         if distributed_options(args) and os.environ.get(SUPERVISED) != "1":
             return _supervise(list(sys.argv[1:] if argv is None else argv), args)
@@ -951,6 +1008,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # a full disk, an I/O error: the previous result is kept, as the commit promises
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"{command}: error: {exc.strerror or exc}{where} (nothing was changed)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

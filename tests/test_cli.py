@@ -1,6 +1,7 @@
 """The command line: outputs, and one-line errors with exit status 2 for every bad input."""
 
 import json
+import pathlib
 import subprocess
 import sys
 
@@ -54,6 +55,29 @@ def test_simulate_writes_npz(tmp_path, capsys):
     out_text = capsys.readouterr().out
     assert "wrote" in out_text and "ISE" in out_text and "status: ok" in out_text
     assert float(data["metric_ise"]) > 0 and int(data["metric_status"]) == 0
+    assert (tmp_path / "run.png").stat().st_size > 20_000  # its figure, beside it
+
+
+def test_plot_redraws_a_run_with_every_limit_labelled(tmp_path, capsys):
+    """A DC-motor run: the figure has the current panel and both torque limits in its legend."""
+    from hoopjax.plants.hoop import plots
+    from hoopjax.plants.hoop.animation import load_run
+
+    run = tmp_path / "motor.npz"
+    robot = pathlib.Path(__file__).resolve().parent.parent / "hoopjax" / "robots" / "gearmotor_hoop.toml"
+    argv = ["simulate", "--T", "0.3", "--dt", "0.0025", "--robot", str(robot), "--torque-limit", "12",
+            "--no-figure", "--out", str(run)]  # fmt: skip
+    assert main(argv) == 0 and not (tmp_path / "motor.png").exists()
+    assert main(["plot", str(run), "--out", str(tmp_path / "motor.pdf")]) == 0
+    assert (tmp_path / "motor.pdf").stat().st_size > 10_000
+    arrays, config = load_run(run)
+    fig = plots.draw(arrays, config, plots.metrics_of(arrays))
+    labels = [t.get_text() for a in fig.axes if a.get_legend() for t in a.get_legend().get_texts()]
+    assert any(t.startswith("torque limit (command) ±12") for t in labels)
+    assert any(t.startswith("motor current limit") for t in labels)
+    assert any(t.startswith("current limit ±") for t in labels)  # the current panel
+    assert "DC gear motor" in fig._suptitle.get_text() and "(16, 7, 4)" in fig._suptitle.get_text()
+    assert main(["plot", str(run), "--out", str(tmp_path / "x.gif")]) == 2
 
 
 def test_simulate_x64_and_overrides(tmp_path):
@@ -360,3 +384,41 @@ def test_compiled_programs_are_cached_between_runs_unless_asked_not_to(tmp_path)
                              capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
         assert run.returncode == 0, run.stderr
     assert any((tmp_path / "on").iterdir()) and not (tmp_path / "off").exists()
+
+
+def test_an_output_that_is_an_input_is_refused_and_the_input_kept(tmp_path, capsys):
+    robot = tmp_path / "r.npz"
+    robot.write_bytes(b"keep me")
+    run = tmp_path / "run.gif"
+    run.write_bytes(b"keep me too")
+    for argv, flag in (
+        (["simulate", "--T", "0.05", "--dt", "0.01", "--robot", str(robot), "--out", str(robot)], "--robot"),
+        (["animate", str(run), "--out", str(run)], "RUN.npz"),
+        (["bench", "--robot", str(robot), "--json", str(robot)], "--robot"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"is also the input {flag}" in err, err
+    assert robot.read_bytes() == b"keep me" and run.read_bytes() == b"keep me too"
+
+
+def test_a_full_disk_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import hoopjax._io
+
+    def full(path, **arrays):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(hoopjax._io, "atomic_savez", full)
+    out = tmp_path / "run.npz"
+    assert main(["simulate", "--T", "0.05", "--dt", "0.01", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err and "nothing was changed" in err
+    assert not out.exists()
+
+
+def test_top_level_help_is_plain_text(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "``" not in capsys.readouterr().out

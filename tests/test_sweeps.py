@@ -51,6 +51,9 @@ def test_results_do_not_depend_on_chunking(reference_sweep):
         np.testing.assert_array_equal(one_chunk.metrics[key][:37], value, err_msg=key)
     other = sweep(n=37, seed=4, **SMALL)
     assert not np.array_equal(other.samples["m_h"], reference_sweep.samples["m_h"])
+    with pytest.warns(UserWarning, match=r"chunk 7 runs as 1 chunk\(s\) of 64 rollouts: chunks are"):
+        rounded = sweep(n=37, seed=3, chunk=7, **SMALL)  # the same program: no compile
+    assert rounded.summary["chunk"] == 64
 
 
 def test_outcomes_follow_their_definitions():

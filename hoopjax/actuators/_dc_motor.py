@@ -83,8 +83,8 @@ class DCMotor(AbstractActuator):
     rotor_inertia: float = 1.42e-5
     efficiency_smoothing: float = 1.0  #: W, the power scale P_s of the gearbox's direction switch
     tau_max: float | None = None  #: optional limit on the torque command (N m)
-    smooth: bool = static_field(False)  #: smooth saturation of the voltage and command limits
-    inductive: bool = static_field(False)
+    smooth: bool = static_field(default=False)  #: smooth saturation of the voltage and command limits
+    inductive: bool = static_field(default=False)
 
     @classmethod
     def from_dict(cls, values: dict, **static) -> DCMotor:

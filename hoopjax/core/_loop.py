@@ -17,7 +17,7 @@ current) are integrated by RK4 at ``dt``.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -29,7 +29,7 @@ from hoopjax.core._state import ClosedLoop, LoopState
 class Signals(NamedTuple):
     """The loop's signals at one instant (what monitors and trajectories record)."""
 
-    o_ref: jnp.ndarray  #: m, the reference of the tracked output
+    o_ref: jnp.ndarray | None  #: m, the reference of the tracked output (None until the loop sets it)
     command: jnp.ndarray  #: N m, the (limited) torque command in effect at the actuator
     tau: jnp.ndarray  #: N m, torque the actuator applies to the joint
     power_in: jnp.ndarray | None  #: W, power the actuator draws from its supply (None: none)
@@ -129,6 +129,8 @@ def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
     plant = system.plant.initial_state(x0)
     dtype = state_dtype(plant)
     timing = system.timing
+    queue: Any
+    sensors: Any
     if timing.sampled:
         queue = jnp.zeros((timing.delay + 1, *system.plant.command_shape), dtype)
         sensors = () if system.sensors is None else system.sensors.init(system.plant, plant)

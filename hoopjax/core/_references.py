@@ -24,8 +24,8 @@ class Reference:
     """o_ref(t) = position(t, params)."""
 
     params: Any = ()
-    position: Callable = static_field(None)
-    name: str = static_field("custom")
+    position: Callable = static_field(default=None)
+    name: str = static_field(default="custom")
 
     def __call__(self, t):
         return self.position(t, self.params)

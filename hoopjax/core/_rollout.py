@@ -75,10 +75,10 @@ class Metrics(NamedTuple):
     max_abs_tau: jnp.ndarray
     peak_position: jnp.ndarray
     peak_time: jnp.ndarray
-    max_abs_command: jnp.ndarray = None
-    effort: jnp.ndarray = None
-    max_abs_power: jnp.ndarray = None
-    energy_in: jnp.ndarray = None
+    max_abs_command: jnp.ndarray | None = None
+    effort: jnp.ndarray | None = None
+    max_abs_power: jnp.ndarray | None = None
+    energy_in: jnp.ndarray | None = None
     extra: Any = ()
 
     def arrays(self) -> dict:
@@ -104,10 +104,10 @@ class Trajectory(NamedTuple):
     tau: jnp.ndarray
     tau_u: jnp.ndarray
     metrics: Metrics
-    command: jnp.ndarray = None
-    current: jnp.ndarray = None
-    power_in: jnp.ndarray = None
-    loop: LoopState = None
+    command: jnp.ndarray | None = None
+    current: jnp.ndarray | None = None
+    power_in: jnp.ndarray | None = None
+    loop: LoopState | None = None
 
 
 def _is_healthy(system: ClosedLoop, s: LoopState, omega_a_limit):

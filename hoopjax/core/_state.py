@@ -44,7 +44,7 @@ class LoopState(NamedTuple):
     sensors: Any
     queue: Any
     key: Any
-    energy: jnp.ndarray
+    energy: Any
     k: jnp.ndarray
 
 
@@ -58,8 +58,8 @@ class Timing:
     Build it from a rate with :func:`sampled`.
     """
 
-    period_steps: int | None = static_field(None)
-    delay: int = static_field(0)
+    period_steps: int | None = static_field(default=None)
+    delay: int = static_field(default=0)
 
     @property
     def sampled(self) -> bool:

@@ -58,7 +58,11 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
         raise ValueError("a delay needs a sampled controller: give a control rate")
     if isinstance(timing.delay, bool) or not isinstance(timing.delay, int) or timing.delay < 0:
         raise ValueError(f"timing: delay must be a non-negative integer of periods, got {timing.delay!r}")
-    if timing.sampled and n_steps is not None and timing.period_steps * (timing.delay + 1) > n_steps:
+    if (
+        timing.period_steps is not None
+        and n_steps is not None
+        and timing.period_steps * (timing.delay + 1) > n_steps
+    ):
         raise ValueError(
             f"the first command would arrive after the run: {timing.delay + 1} control period(s) of "
             f"{timing.period_steps} steps exceed its {n_steps} steps"

@@ -19,7 +19,7 @@ class TorqueSource(AbstractActuator):
     """
 
     tau_max: float | None = None
-    smooth: bool = static_field(False)
+    smooth: bool = static_field(default=False)
 
     def limit(self, command):
         return limit_torque(command, self.tau_max, self.smooth)

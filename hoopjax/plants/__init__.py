@@ -2,7 +2,9 @@
 
 A robot's folder ``hoopjax/plants/NAME/`` holds everything specific to it and imports
 the core; its package exports ``PLANT``, a subclass of
-:class:`hoopjax.core.AbstractPlant`. Nothing outside the folder names its fields.
+:class:`hoopjax.core.AbstractPlant`, and ``defaults`` (JAX-free) and ``examples`` (its
+components for the conformance suite, ``tests/test_conformance.py``) modules. Nothing
+outside the folder names its fields.
 """
 
 from __future__ import annotations

@@ -70,7 +70,7 @@ class Sensors(AbstractSensors):
 
     noise: Noise | None = None
     encoder_counts: float | None = None
-    velocity: str = static_field("measured")
+    velocity: str = static_field(default="measured")
     filter_time: float = 0.0
 
     def init(self, plant, x) -> SensorState:

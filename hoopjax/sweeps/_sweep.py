@@ -328,6 +328,7 @@ def sweep(
         raise ValueError("devices must name at least one JAX device (default: all of them, jax.devices())")
     mesh = Mesh(np.array(devices), (AXIS,))
     n_dev = len(devices)
+    requested_chunk = chunk
     if chunk is None:
         chunk = DEFAULT_CHUNK_PER_DEVICE * n_dev
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
@@ -336,8 +337,20 @@ def sweep(
     # Shards are whole multiples of LANES so that XLA's vectorized loops have no scalar
     # remainder: every rollout then runs the same instructions, and results are bitwise
     # independent of chunk size and device count.
+    requested = chunk
     n_chunks = math.ceil(n / chunk)
     chunk = n_dev * LANES * math.ceil(math.ceil(n / n_chunks) / (n_dev * LANES))
+    n_chunks = math.ceil(n / chunk)  # rounding up to whole lanes may leave fewer chunks to run
+    if requested_chunk is not None and chunk != requested:
+        import warnings
+
+        warnings.warn(
+            f"chunk {requested} runs as {n_chunks} chunk(s) of {chunk} rollouts: chunks are balanced and "
+            f"whole multiples of {LANES} per device ({n_dev} device(s)), so that results are the same "
+            "for any chunking",
+            UserWarning,
+            stacklevel=2,
+        )
     inputs = chunk_inputs(
         controller,
         reference,

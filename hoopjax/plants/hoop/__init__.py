@@ -28,7 +28,9 @@ _EXPORTS = {
     "_plant": ("PAPER_INITIAL_STATE", "Hoop", "PlantState", "State", "as_state"),
 }  # fmt: skip
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
-_SUBMODULES = ("animation", "conditions", "defaults", "dynamics", "lagrangian", "reproduce", "scenarios")
+_SUBMODULES = (
+    "animation", "conditions", "defaults", "dynamics", "examples", "lagrangian", "reproduce", "scenarios",
+)  # fmt: skip
 #: The plant class the registry names ``hoop`` (loaded on first use, like every name here).
 _ALIASES = {"PLANT": "Hoop"}
 

@@ -49,7 +49,7 @@ class PlantParams:
     I_a: float = 0.035
     l: float = 0.14
     g: float = 9.81
-    actuator: str = static_field("pendulum")
+    actuator: str = static_field(default="pendulum")
 
     def replace(self, **changes) -> PlantParams:
         return dataclasses.replace(self, **changes)

@@ -1,0 +1,148 @@
+"""Conformance: every registered plant, with each of its controllers, under every actuator and
+timing the core offers, traces under jit, vmap and forward differentiation with the right
+shapes, dtypes and state trees; a set of cases that holds every pair of (controller, actuator,
+timing) values runs compiled with finite values and derivatives; and a sweep runs.
+
+The timings: continuous (the paper's); sampled at 100 Hz; sampled with one period of delay,
+sensors (noise, encoders, estimated velocities) and friction. One program per case: the
+batch's values and directional derivatives of (ISE, effort) along every float leaf at once.
+"""
+
+import functools
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import hoopjax as hj
+from hoopjax import plants
+from hoopjax.core import (
+    AbstractActuator,
+    AbstractController,
+    AbstractPlant,
+    init_loop_state,
+    loop_step,
+    rollout,
+)
+
+DT, STEPS = 0.005, 40
+QUICK = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
+ACTUATORS = {"torque_source": hj.TorqueSource(tau_max=30.0), "dc_motor": hj.DCMotor()}
+TIMINGS = ("continuous", "sampled", "sampled_delay_sensors_friction")
+
+
+def cases():
+    for name in plants.names():
+        example = plants.load(name).examples.conformance()
+        for controller, actuator, timing in itertools.product(example["controllers"], ACTUATORS, TIMINGS):
+            yield pytest.param(
+                name, controller, actuator, timing, id=f"{name}-{controller}-{actuator}-{timing}"
+            )
+
+
+def closed_loop(name, controller, actuator, timing):
+    example = plants.load(name).examples.conformance()
+    system = hj.ClosedLoop(plant=example["plant"], controller=example["controllers"][controller],
+                           reference=example["reference"], actuator=ACTUATORS[actuator])  # fmt: skip
+    if timing != "continuous":
+        hardware = hj.Hardware(
+            actuator=ACTUATORS[actuator], timing=hj.sampled(100.0, DT, delay=int(timing != "sampled"))
+        )
+        if timing == "sampled_delay_sensors_friction":
+            hardware = hj.Hardware(actuator=hardware.actuator, sensors=example["sensors"],
+                                   friction=example["friction"], timing=hardware.timing)  # fmt: skip
+        system = system.with_hardware(hardware)
+    return jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), system), example
+
+
+def test_every_plant_is_registered_with_its_folder_and_components():
+    assert plants.names() and plants.DEFAULT_PLANT in plants.names()
+    for name in plants.names():
+        package = plants.load(name)
+        assert issubclass(package.PLANT, AbstractPlant) and package.PLANT.name == name
+        example = package.examples.conformance()
+        assert isinstance(example["plant"], package.PLANT)
+        assert all(isinstance(c, AbstractController) for c in example["controllers"].values())
+    assert all(isinstance(a, AbstractActuator) for a in ACTUATORS.values())
+    with pytest.raises(ValueError, match="unknown model 'wheel'; known: hoop"):
+        plants.load("wheel")
+
+
+@functools.cache
+def programs(name, controller, actuator, timing):
+    """(system, x0, batch, the traced program of the batch's values and directional derivatives
+    of (ISE, effort)); traced once per case, for both tests that use it."""
+    system, example = closed_loop(name, controller, actuator, timing)
+    hj.simulation.validate_system(system, dt=DT, n_steps=STEPS)
+    x0 = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float64), example["x0"])
+
+    def costs(s):
+        m = rollout(s, x0, DT, STEPS, record=False)[1]
+        return jnp.stack([m.ise, m.effort])
+
+    def values_and_directional_derivatives(s):
+        tangent = jax.tree_util.tree_map(jnp.ones_like, s)
+        return jax.jvp(costs, (s,), (tangent,))
+
+    batch = hj.utils.batch(system, {k: jnp.asarray(v, jnp.float64) for k, v in example["batch"].items()})
+    return system, x0, batch, jax.jit(jax.vmap(values_and_directional_derivatives)).trace(batch)
+
+
+@pytest.mark.parametrize("name,controller,actuator,timing", list(cases()))
+def test_every_combination_traces_under_jit_vmap_and_derivatives_and_keeps_its_trees(
+    name, controller, actuator, timing
+):
+    """Tracing only (no compile): shapes, dtypes and trees of every combination."""
+    system, x0, _, traced = programs(name, controller, actuator, timing)
+    # State trees: one step of the loop returns the structure, shapes and dtypes it was given.
+    initial = jax.eval_shape(lambda s: init_loop_state(s, x0), system)
+    stepped = jax.eval_shape(lambda s, state: loop_step(s, state, DT)[0], system, initial)
+    assert jax.tree_util.tree_structure(stepped) == jax.tree_util.tree_structure(initial)
+    for a, b in zip(jax.tree_util.tree_leaves(stepped), jax.tree_util.tree_leaves(initial), strict=True):
+        assert a.shape == b.shape and a.dtype == b.dtype
+    values, derivatives = traced.out_info
+    n = len(next(iter(plants.load(name).examples.conformance()["batch"].values())))
+    assert values.shape == derivatives.shape == (n, 2) and values.dtype == jnp.float64
+
+
+#: Every pair of (controller, actuator, timing) values, each in one case: the compiled runs.
+COVERING = (
+    ("pid", "torque_source", "continuous"),
+    ("lqi", "dc_motor", "continuous"),
+    ("lqi", "torque_source", "sampled"),
+    ("pid", "dc_motor", "sampled"),
+    ("pid", "torque_source", "sampled_delay_sensors_friction"),
+    ("lqi", "dc_motor", "sampled_delay_sensors_friction"),
+)
+
+
+def test_the_covering_set_covers_every_pair():
+    example = plants.load("hoop").examples.conformance()
+    for first, second in itertools.combinations(range(3), 2):
+        axes = (tuple(example["controllers"]), tuple(ACTUATORS), TIMINGS)
+        wanted = set(itertools.product(axes[first], axes[second]))
+        assert wanted == {(case[first], case[second]) for case in COVERING}
+
+
+@pytest.mark.parametrize("name", plants.names())
+@pytest.mark.parametrize("controller,actuator,timing", COVERING)
+def test_a_combination_runs_with_finite_values_and_derivatives(name, controller, actuator, timing):
+    _, _, batch, traced = programs(name, controller, actuator, timing)
+    # A quick compile (the run is 3 x 40 steps): finiteness, not speed, is what is checked here.
+    values, derivatives = traced.lower().compile(QUICK)(batch)
+    assert np.all(np.isfinite(values)) and np.all(np.isfinite(derivatives))
+    assert np.all(values[:, 0] > 0)  # the example starts away from its reference
+    assert np.any(derivatives != 0)  # the derivatives see the parameters
+
+
+def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware():
+    """(The LQI sweep is a golden: tests/test_goldens.py.)"""
+    from hoopjax.sweeps import box, sweep
+
+    system, _ = closed_loop("hoop", "pid", "dc_motor", "sampled_delay_sensors_friction")
+    result = sweep(box(), n=64, T=1.0, dt=DT, controller=system.controller, hardware=system.hardware,
+                   progress=False, dtype="float64")  # fmt: skip
+    assert result.summary["n"] == 64 and np.all(np.isfinite(result.metrics["ise"]))
+    assert set(np.unique(result.metrics["status"])) <= {int(s) for s in hj.Status}
