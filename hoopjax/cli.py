@@ -17,6 +17,7 @@ import warnings
 
 from hoopjax._devices import MAX_CPU_DEVICES
 from hoopjax.plants.hoop.defaults import (
+    ACTUATORS,
     PAPER_BETA_DEG,
     PAPER_DT,
     PAPER_GAINS,
@@ -261,7 +262,7 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
         help=f"multiply the m_h, I_h, m_a, I_a not given with --plant (default {PAPER_PLANT_SCALE:g}, the "
         "paper's model error; 1 with --robot: a robot file is that robot)",
     )  # fmt: skip
-    p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
+    p.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
     p.add_argument("--gains", default=GAINS_TEXT, help=f"kp,kd,ki (default {GAINS_TEXT})")
     p.add_argument(
         "--T", type=float, default=PAPER_T, help=f"horizon in seconds (default {PAPER_T:g}, the paper's)"
@@ -331,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--beta-deg", type=float, default=SWEEP_BETA_DEG,
                    help=f"beta ~ U[-B, B] degrees (default {SWEEP_BETA_DEG:g})")  # fmt: skip
-    p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
+    p.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
     p.add_argument(
         "--controller", choices=("pid", "lqi"), default="pid", help="geometric PID or LQI (default pid)"
     )
@@ -368,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="check gains against the paper's conditions (kICond), (kpCond); exit 0 if they hold, 1 if not",
     )
     p.add_argument("--gains", required=True, help="kp,kd,ki")
-    p.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
+    p.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
     p.add_argument(
         "--robot", default=None, metavar="FILE.toml",
         help="judge the gains on this robot's model (its [plant] and actuator; default: the paper's)",
@@ -1010,7 +1011,9 @@ def main(argv=None) -> int:
         return 130
     except OSError as exc:  # a full disk, an I/O error: the previous result is kept, as the commit promises
         where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"{command}: error: {exc.strerror or exc}{where} (nothing was changed)", file=sys.stderr)
+        print(
+            f"{command}: error: {exc.strerror or exc}{where} (no file is left half-written)", file=sys.stderr
+        )
         return 1
 
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import json
 
+from hoopjax.plants.hoop.defaults import ACTUATORS
+
 
 def register(sub, helpers) -> None:
     """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
@@ -147,7 +149,7 @@ def _add_problem_options(p, d) -> None:
     g.add_argument(
         "--scenario", choices=SCENARIOS, default=d.scenario, help=f"reference (default {d.scenario})"
     )
-    g.add_argument("--actuator", choices=("pendulum", "cart"), default=None, help="(default pendulum)")
+    g.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
     w = p.add_argument_group("objective weights (per rollout: capped ISE in m^2 s plus these terms)")
     w.add_argument(
         "--effort-weight",

@@ -163,6 +163,7 @@ def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=
         objective.n_steps,
         record=False,
         omega_a_limit=jnp.asarray(crit.omega_a_max, dtype),
+        error_limit=jnp.asarray(crit.error_limit, dtype),
         tail_start=jnp.asarray(tail_start, dtype),
         remat=True,
         key=key,

@@ -1,6 +1,6 @@
 r"""A brushed DC gear motor behind a torque-mode driver.
 
-Motor shaft speed ``omega_m = N w`` (``w = omega - omega_a``, the joint speed),
+Motor shaft speed ``omega_m = N w`` (``w`` the joint speed; for the hoop ``omega - omega_a``),
 armature current ``I``, terminal voltage ``V``:
 
 .. math::
@@ -12,7 +12,7 @@ armature current ``I``, terminal voltage ``V``:
 fraction ``eta`` of the power in the direction it flows: driving (``s = 1``)
 the joint gets ``eta`` of the motor's torque, back-driven (``s = -1``) the
 joint must supply ``1/eta`` of it; ``P_s`` (1 W by default) smooths the switch. The rotor adds
-``N^2 J_m`` to the joint inertia (:func:`hoopjax.model.dynamics.loaded_accelerations`).
+``N^2 J_m`` to the joint inertia (:func:`hoopjax.plants.hoop.dynamics.loaded_accelerations`).
 
 The driver turns the torque command ``tau_c`` into a voltage with back-EMF
 feed-forward, ``V = R\,\tau_c/(\eta^{s_c} N k_t) + k_e \omega_m`` with

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 class Drive(NamedTuple):
     """An actuator's output at one instant."""
 
-    tau: jnp.ndarray  #: N m, torque on the joint (+ on the hoop, - on the actuator)
+    tau: jnp.ndarray  #: N m, torque on the joint (for the hoop: + on the hoop, - on the actuator)
     state_dot: Any  #: derivative of the actuator's continuous state
     power_in: jnp.ndarray | None  #: W, power drawn from the supply (V I), None without one
     current: jnp.ndarray  #: A, motor current (0 for an ideal torque source)

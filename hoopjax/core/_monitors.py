@@ -1,4 +1,4 @@
-"""Running metrics of a rollout, as composable monitors (:class:`~hoopjax.core.Monitor`),
+"""Running metrics of a rollout, as composable monitors (:class:`~hoopjax.core.AbstractMonitor`),
 and the rollout status codes.
 
 The rollout's :class:`Metrics` come from :class:`Tracking`, :class:`Speed` and

@@ -9,7 +9,9 @@ methods below and import nothing of any robot; each robot's folder under
 Its state ``x`` is a pytree of the plant's own continuous state; the loop
 integrates ``dx/dt = field(x, tau, friction, reflected_inertia)`` by RK4. The
 command ``tau`` and the joint speeds have the shape :attr:`AbstractPlant.command_shape`
-(``()`` for one motor, ``(n,)`` for n); actuators act elementwise on it.
+(``()`` for one motor); actuators act elementwise on it, and the delay line holds its shape.
+(The built-in effort monitor and the supply energy are scalars: a plant of several motors
+needs them summed over its motors, which is not written yet.)
 
 Methods with a body are optional capabilities: a plant overrides them when its
 robot has them.
@@ -31,7 +33,7 @@ class AbstractPlant(abc.ABC):
     so a batch of plants vmaps like any other pytree.
     """
 
-    #: The name the plant registry knows it by (``--model NAME``).
+    #: The name the plant registry (:mod:`hoopjax.plants`) knows it by.
     name: ClassVar[str] = ""
     #: The shape of the command and of the joint speeds (one motor: ``()``).
     command_shape: ClassVar[tuple] = ()

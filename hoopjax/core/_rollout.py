@@ -158,7 +158,7 @@ def rollout(
     ``Status.LOST_TRACK``. tail_start: start of the tail
     window (s). The settling band is ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
     sensor noise (default ``jax.random.key(0)``). monitors: extra monitors
-    (``hoopjax.simulation._monitors``) whose results go to ``Metrics.extra``.
+    (:class:`~hoopjax.core.AbstractMonitor`) whose results go to ``Metrics.extra``.
 
     Pure and traceable: jit it with ``n_steps``, ``record`` and ``unroll``
     static, vmap it over any leaf of ``system`` or ``x0``, differentiate it.

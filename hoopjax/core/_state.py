@@ -2,9 +2,9 @@
 
 The loop is a composition of components, each a pytree of its own parameters
 with its own state, each behind its interface: the plant (:class:`~hoopjax.core.AbstractPlant`:
-the true robot and its environment), the controller (:class:`~hoopjax.core.Controller`),
-the actuator (:class:`~hoopjax.core.Actuator`), the sensors
-(:class:`~hoopjax.core.SensorModel`), the plant's dissipative loads (``friction``,
+the true robot and its environment), the controller (:class:`~hoopjax.core.AbstractController`),
+the actuator (:class:`~hoopjax.core.AbstractActuator`), the sensors
+(:class:`~hoopjax.core.AbstractSensors`), the plant's dissipative loads (``friction``,
 of the plant's own type) and the timing of the digital controller
 (:class:`Timing`). :class:`ClosedLoop` holds one of each.
 """

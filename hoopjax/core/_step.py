@@ -35,8 +35,8 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
     """Boundary checks on concrete inputs: ValueError for impossible ones, warnings otherwise.
 
     Every component must implement its interface (:class:`~hoopjax.core.AbstractPlant`,
-    :class:`~hoopjax.core.Controller`, :class:`~hoopjax.core.Actuator`,
-    :class:`~hoopjax.core.SensorModel`) and then checks its own values. With ``dt`` (s),
+    :class:`~hoopjax.core.AbstractController`, :class:`~hoopjax.core.AbstractActuator`,
+    :class:`~hoopjax.core.AbstractSensors`) and then checks its own values. With ``dt`` (s),
     also the checks that depend on the plant step (a motor's electrical time constant);
     with ``n_steps``, that the first command arrives within the run.
     """

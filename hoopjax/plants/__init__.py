@@ -3,8 +3,9 @@
 A robot's folder ``hoopjax/plants/NAME/`` holds everything specific to it and imports
 the core; its package exports ``PLANT``, a subclass of
 :class:`hoopjax.core.AbstractPlant`, and ``defaults`` (JAX-free) and ``examples`` (its
-components for the conformance suite, ``tests/test_conformance.py``) modules. Nothing
-outside the folder names its fields.
+components for the conformance suite, ``tests/test_conformance.py``) modules. The core
+imports nothing of any folder (tested). (The command line, sweeps and tuning still speak the
+hoop's parameters; a ``--model`` flag that picks a plant by its registry name is to come.)
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ REGISTRY = {
     "hoop": "hoopjax.plants.hoop",
 }
 
-#: The plant every command uses unless told otherwise (``--model``).
+#: The plant every command uses.
 DEFAULT_PLANT = "hoop"
 
 

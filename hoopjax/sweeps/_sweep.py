@@ -57,10 +57,10 @@ class Criteria(NamedTuple):
     """What counts as success (paper's fixed-point task, project defaults)."""
 
     omega_a_max: float = 100.0  #: rad/s, bound on |omega_a| throughout (also the freeze bound)
-    error_limit: float = DEFAULT_ERROR_LIMIT  #: m, bound on |o_e| throughout (beyond it: lost track)
     tail_window: float = 5.0  #: s, the final window in which the error is judged
     tolerance: float = 0.01  #: m, max |o_e| allowed over the final window
-    ise_cap: float = 20.0  #: m^2 s, cap on ISE (a diverged rollout counts the cap)
+    ise_cap: float = 20.0  #: m^2 s, cap on ISE (a failed rollout counts the cap)
+    error_limit: float = DEFAULT_ERROR_LIMIT  #: m, bound on |o_e| throughout (beyond it: lost track)
 
     def describe(self) -> str:
         return (

@@ -18,7 +18,7 @@ PAPER_INITIAL_STATE = (-2.0, -0.1, 0.0, 0.1, 0.0)
 #: s, the paper's horizon, and the step of simulate and reproduce.
 PAPER_T = 30.0
 PAPER_DT = 1e-3
-#: The paper's three references (hoopjax.core.SCENARIO_REFERENCES, equal by test).
+#: The paper's three references (the keys of hoopjax.core.SCENARIO_REFERENCES, equal by test).
 SCENARIOS = ("fixed_point", "linear_velocity", "sinusoidal")
 #: The actuator presets.
 ACTUATORS = ("pendulum", "cart")
