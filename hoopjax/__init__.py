@@ -11,7 +11,7 @@ answers ``--help`` without starting JAX.
 
 from __future__ import annotations
 
-import importlib
+from hoopjax._lazy import lazy_module
 
 __version__ = "0.3.0"
 
@@ -32,33 +32,10 @@ _EXPORTS = {
         "closed_loop", "make_step", "rollout", "sampled", "simulate", "step",
     ),
 }  # fmt: skip
-_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 _SUBPACKAGES = (
-    "actuators",
-    "conditions",
-    "control",
-    "core",
-    "plants",
-    "model",
-    "sensors",
-    "simulation",
-    "sweeps",
-    "utils",
-    "robot",
-)
+    "actuators", "conditions", "control", "core", "plants", "model", "sensors", "simulation", "sweeps",
+    "utils", "robot",
+)  # fmt: skip
 
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str):
-    if name in _WHERE:
-        value = getattr(importlib.import_module(_WHERE[name]), name)
-        globals()[name] = value  # later lookups skip this function
-        return value
-    if name in _SUBPACKAGES:
-        return importlib.import_module(f"hoopjax.{name}")
-    raise AttributeError(f"module 'hoopjax' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted([*globals(), *_WHERE, *_SUBPACKAGES])
+__all__ = sorted(name for names in _EXPORTS.values() for name in names)
+__getattr__, __dir__ = lazy_module("hoopjax", globals(), _EXPORTS, _SUBPACKAGES)
