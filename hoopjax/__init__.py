@@ -29,7 +29,7 @@ _EXPORTS = {
     "hoopjax.simulation": (
         "PAPER_INITIAL_STATE", "ClosedLoop", "Hardware", "Hoop", "LoopState", "Metrics", "PlantState",
         "RolloutError", "State", "Status", "Timing", "Trajectory", "init_loop_state", "make_loop_step",
-        "closed_loop", "make_step", "rollout", "sampled", "simulate", "step",
+        "as_state", "closed_loop", "make_step", "rollout", "sampled", "simulate", "step",
     ),
 }  # fmt: skip
 _SUBPACKAGES = (

@@ -52,6 +52,20 @@ def test_make_step_is_pure_jittable_and_compiles_once():
     np.testing.assert_array_equal(np.asarray(step(X0, 0.0).omega_a), np.asarray(s1.omega_a))
 
 
+def test_the_readme_step_loop_compiles_once():
+    nominal = hj.pendulum()
+    plant, controller = nominal.scaled(1.5), hj.Controller(hj.Gains(kp=16, kd=7, ki=4), nominal)
+    beta = math.radians(20.0)  # a Python float: this suite runs with x64 on, where np.float64 would promote
+    step = jax.jit(hj.make_step(plant, controller, hj.fixed_point(1.0), beta, dt=1e-3))
+    state = hj.as_state(hj.PAPER_INITIAL_STATE, "float32")
+    for k in range(5):
+        state = step(state, k * 1e-3)
+    assert step._cache_size() == 1 and state.o.dtype == jnp.float32
+    # Python floats for the state (weak types) would be a second program:
+    step(hj.PAPER_INITIAL_STATE, 0.0)
+    assert step._cache_size() == 2
+
+
 def test_make_step_vmaps_over_gains_and_differentiates():
     nominal = hj.pendulum()
 
