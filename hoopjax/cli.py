@@ -249,6 +249,21 @@ def _nominal(settings):
     return preset(settings.actuator or "pendulum").replace(**(settings.plant or {}))
 
 
+def loop_gains(args):
+    """The PID's gains of a command that runs the loop; refused for the LQI, which has none."""
+    if args.controller != "pid" and args.gains is not None:
+        raise UsageError(f"--gains sets the PID's gains; the {args.controller.upper()} controller has none "
+                         "(it is designed from the nominal model)")  # fmt: skip
+    return parse_gains(args.gains or GAINS_TEXT)
+
+
+def _add_controller_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--controller", choices=("pid", "lqi"), default="pid",
+        help="geometric PID (with --gains) or LQI designed for the same model (default pid)",
+    )  # fmt: skip
+
+
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta-deg", type=float, default=PAPER_BETA_DEG,
                    help=f"incline angle in degrees (default {PAPER_BETA_DEG:g})")  # fmt: skip
@@ -263,7 +278,8 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
         "paper's model error; 1 with --robot: a robot file is that robot)",
     )  # fmt: skip
     p.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
-    p.add_argument("--gains", default=GAINS_TEXT, help=f"kp,kd,ki (default {GAINS_TEXT})")
+    p.add_argument("--gains", default=None, help=f"kp,kd,ki of the PID (default {GAINS_TEXT})")
+    _add_controller_option(p)
     p.add_argument(
         "--T", type=float, default=PAPER_T, help=f"horizon in seconds (default {PAPER_T:g}, the paper's)"
     )
@@ -321,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_animate)
 
     p = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over the parameter/incline box")
-    p.add_argument("--gains", default=GAINS_TEXT, help=f"kp,kd,ki (default {GAINS_TEXT})")
+    p.add_argument("--gains", default=None, help=f"kp,kd,ki of the PID (default {GAINS_TEXT})")
     p.add_argument("--n", type=int, default=4096, help="number of rollouts (default 4096)")
     p.add_argument("--seed", type=int, default=0, help="seed of the plant draws and sensor noise (default 0)")
     p.add_argument(
@@ -333,9 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--beta-deg", type=float, default=SWEEP_BETA_DEG,
                    help=f"beta ~ U[-B, B] degrees (default {SWEEP_BETA_DEG:g})")  # fmt: skip
     p.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
-    p.add_argument(
-        "--controller", choices=("pid", "lqi"), default="pid", help="geometric PID or LQI (default pid)"
-    )
+    _add_controller_option(p)
     p.add_argument("--T", type=float, default=SWEEP_T, help=f"horizon in seconds (default {SWEEP_T:g})")
     p.add_argument(
         "--dt", type=float, default=None,
@@ -587,10 +601,11 @@ def _scenario_kwargs(args) -> dict:
         plant_scale=plant_scale(args),
         actuator=settings.actuator or "pendulum",
         nominal_overrides=settings.plant,
-        gains=parse_gains(args.gains),
+        gains=loop_gains(args),
         T=args.T,
         dt=dt,
         hardware=hardware,
+        controller=args.controller,
     ), settings
 
 
@@ -689,7 +704,7 @@ def cmd_simulate(args) -> int:
     from hoopjax._io import atomic_savez
 
     config = {"command": "simulate", "scenario": args.scenario, **scenario.describe(), "seed": args.seed,
-              "controller": "pid", "omega_a_limit": args.omega_a_limit,
+              "omega_a_limit": args.omega_a_limit,
               "hardware": robot.describe(settings, scenario.hardware, scenario.dt),
               "dtype": "float64" if args.x64 else "float32", "hoopjax_version": __version__}  # fmt: skip
     import json
@@ -805,7 +820,7 @@ def cmd_sweep(args) -> int:
     dtype = _dtype(args)
     nominal = _nominal(settings)
     distribution = box(args.spread, args.beta_deg, nominal=nominal)
-    k = parse_gains(args.gains)
+    k = loop_gains(args)
     controller = None
     if args.controller == "lqi":
         from hoopjax.control import lqi

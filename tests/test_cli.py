@@ -104,6 +104,30 @@ def test_simulate_x64_and_overrides(tmp_path):
     assert plant["m_a"] == 2.9 and plant["m_h"] == 1.5 and plant["I_a"] == pytest.approx(0.035 * 1.5)
 
 
+def test_simulate_runs_the_lqi_controller_and_says_so(tmp_path):
+    out = tmp_path / "lqi.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "lqi",
+                "--T",
+                "0.2",
+                "--dt",
+                "0.01",
+                "--no-figure",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    config = json.loads(str(np.load(out)["config"]))
+    assert config["controller"] == "lqi" and config["gains"] is None
+    assert config["nominal"]["m_a"] == 3.28  # the model the LQI was designed for
+
+
 def test_a_robot_file_means_that_robot_unless_a_scale_is_asked_for(tmp_path):
     robot = tmp_path / "mine.toml"
     robot.write_text("[plant]\nm_h = 2.0\nI_a = 0.05\n")
@@ -213,6 +237,7 @@ BAD = [
     (["--T", "1e9", "--dt", "1e-3"], "more than a rollout can count"),
     (["--seed", "-1"], "--seed must be in [0, 2^63)"),
     (["--n", "5"], "unrecognized arguments: --n"),  # no prefix of --noise
+    (["--controller", "lqi", "--gains", "1,2,3"], "the LQI controller has none"),
     (["--see", "5"], "unrecognized arguments: --see"),  # nor of --seed
 ]
 

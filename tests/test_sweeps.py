@@ -76,6 +76,7 @@ def test_outcomes_follow_their_definitions():
     assert list(tight.metrics["failure_time"]) == [0.0, 0.0] and (tight.metrics["capped_ise"] == 20.0).all()
     assert tight.summary["lost_track_rate"] == 1.0 and tight.summary["success_rate"] == 0.0
     assert tight.summary["taken_over"]["median_settling_time"] == "the successful rollouts"
+    assert tight.summary["status_codes"]["3"].startswith("lost track")
 
 
 def test_grid_covers_the_product():

@@ -32,7 +32,7 @@ import optax
 from hoopjax.control import Gains
 from hoopjax.model import PARAM_FIELDS
 from hoopjax.plants.hoop.scenarios import paper_scenario
-from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, Hardware
+from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
 from tuning.config import TuneConfig
 from tuning.objective import default_training_distribution, gains_cost
 from tuning.optimize import make_objective
@@ -194,6 +194,7 @@ class _Scorer:
             "ise": float(m.ise),
             "diverged": bool(int(m.status) != 0),
             "status": int(m.status),
+            "status_message": STATUS_NAMES[int(m.status)],
             "failure_time": float(m.failure_time) if math.isfinite(float(m.failure_time)) else None,
             "z": [float(v) for v in np.asarray(z)],
         }

@@ -30,6 +30,7 @@ from hoopjax.plants.hoop.defaults import SWEEP_DT, SWEEP_T
 from hoopjax.simulation import (
     DEFAULT_ERROR_LIMIT,
     STATUS_LOST_TRACK,
+    STATUS_NAMES,
     STATUS_OK,
     Hardware,
     Metrics,
@@ -401,6 +402,7 @@ def sweep(
     summary.update(
         compile_time_s=compile_time, seed=seed, T=T, dt=dt, chunk=chunk, dtype=str(np.dtype(dtype)),
         success_definition=criteria.describe(), units=SUMMARY_UNITS, taken_over=TAKEN_OVER,
+        status_codes={str(code): message for code, message in STATUS_NAMES.items()},
     )  # fmt: skip
     return SweepResult(metrics=per_rollout, samples=samples, summary=summary)
 

@@ -48,7 +48,7 @@ QUANTITIES = {
     "velocity": ("hoop velocity do/dt (m/s)", lambda s, tr: _velocity(s, tr), False),
     "omega_error": (
         "angular velocity error omega_e (rad/s)",
-        lambda s, tr: (omega_error(s.system, tr), None),
+        lambda s, tr: (omega_error(s, tr), None),
         False,
     ),
     "theta_a": ("actuator angle theta_a (rad)", lambda s, tr: (tr.states.theta_a, None), False),
@@ -169,10 +169,10 @@ def _figure(plt, runs, summary, label, extract, is_error):
 
 
 def _caption(scenario: Scenario) -> str:
-    s = scenario.system
-    k = s.controller.gains
-    scale = float(s.plant.params.m_h) / float(s.controller.nominal.m_h)
+    s, d = scenario.system, scenario.describe()
+    scale = float(s.plant.params.m_h) / float(scenario.model.m_h)
+    k = d["gains"]
+    law = f"gains (k_p, k_d, k_I) = ({k['kp']:g}, {k['kd']:g}, {k['ki']:g})" if k else "LQI controller"
     return (
-        f"plant masses/inertias {scale:g}x nominal, beta = {math.degrees(float(s.plant.beta)):g} deg, "
-        f"gains (k_p, k_d, k_I) = ({float(k.kp):g}, {float(k.kd):g}, {float(k.ki):g})"
+        f"plant masses/inertias {scale:g}x nominal, beta = {math.degrees(float(s.plant.beta)):g} deg, {law}"
     )

@@ -26,12 +26,15 @@ from hoopjax.core import (
     Trajectory,
 )
 from hoopjax.plants.hoop._api import closed_loop, simulate
-from hoopjax.plants.hoop._params import PARAM_FIELDS, preset
-from hoopjax.plants.hoop._pid import Controller, Gains
+from hoopjax.plants.hoop._lqi import lqi
+from hoopjax.plants.hoop._params import PARAM_FIELDS, PlantParams, preset
+from hoopjax.plants.hoop._pid import Controller, Gains, GeometricPID
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, State
 from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_SCALE, PAPER_T
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
+#: The controllers a scenario can run.
+CONTROLLERS = ("pid", "lqi")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,10 +46,16 @@ class Scenario:
     x0: State
     T: float
     dt: float
+    nominal: PlantParams | None = None  #: the controller's model (None: the PID's own)
 
     @property
     def hardware(self) -> Hardware:
         return self.system.hardware
+
+    @property
+    def model(self) -> PlantParams:
+        """The nominal model the controller was made for."""
+        return self.nominal if self.nominal is not None else self.system.controller.nominal
 
     def run(self, dtype=None, omega_a_limit=DEFAULT_OMEGA_A_LIMIT, seed: int = 0) -> Trajectory:
         return simulate(
@@ -56,12 +65,14 @@ class Scenario:
     def describe(self) -> dict:
         """The resolved configuration (JSON-ready): plant, nominal model, gains, incline, times."""
         s = self.system
-        k = s.controller.gains
+        pid = isinstance(s.controller, GeometricPID)
+        k = s.controller.gains if pid else None
         return {
             "plant": {name: float(getattr(s.plant.params, name)) for name in PARAM_FIELDS},
-            "nominal": {name: float(getattr(s.controller.nominal, name)) for name in PARAM_FIELDS},
+            "nominal": {name: float(getattr(self.model, name)) for name in PARAM_FIELDS},
             "actuator_preset": s.plant.params.actuator,
-            "gains": {"kp": float(k.kp), "kd": float(k.kd), "ki": float(k.ki)},
+            "controller": "pid" if pid else "lqi",
+            "gains": {"kp": float(k.kp), "kd": float(k.kd), "ki": float(k.ki)} if pid else None,
             "beta_deg": math.degrees(float(s.plant.beta)),
             "x0": [float(v) for v in self.x0],
             "T": self.T,
@@ -82,6 +93,7 @@ def paper_scenario(
     x0: State = PAPER_INITIAL_STATE,
     nominal_overrides: dict | None = None,
     hardware: Hardware | None = None,
+    controller: str = "pid",
 ) -> Scenario:
     """One of the paper's scenarios, with any of its settings changed.
 
@@ -89,7 +101,11 @@ def paper_scenario(
     file's [plant] values); the true plant is that model with its masses and
     inertias multiplied by ``plant_scale``, then ``plant_overrides`` set (true values).
     ``hardware``: actuator, sensors, friction, timing (default: the paper's ideal loop).
+    ``controller``: ``"pid"`` (the paper's, with ``gains``) or ``"lqi"`` (designed for the same
+    nominal model).
     """
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
     if name not in SCENARIO_REFERENCES:
         raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {name!r}")
     overrides = dict(plant_overrides or {})
@@ -100,20 +116,21 @@ def paper_scenario(
         raise ValueError(f"plant scale must be positive and finite, got {plant_scale:g}")
     nominal = preset(actuator).replace(**(nominal_overrides or {}))
     plant = nominal.scaled(plant_scale).replace(**overrides)  # given values are the true ones
+    law = Controller(gains=gains or Gains(), nominal=nominal) if controller == "pid" else lqi(nominal)
     system = closed_loop(
         plant,
-        Controller(gains=gains or Gains(), nominal=nominal),
+        law,
         SCENARIO_REFERENCES[name](),
         math.radians(beta_deg),
         hardware or Hardware(),
     )
-    return Scenario(name=name, system=system, x0=x0, T=T, dt=dt)
+    return Scenario(name=name, system=system, x0=x0, T=T, dt=dt, nominal=nominal)
 
 
-def omega_error(system: ClosedLoop, trajectory: Trajectory):
+def omega_error(scenario: Scenario, trajectory: Trajectory):
     """omega_e(t) = omega - omega_ref with omega_ref = -o_ref_dot / r_nominal."""
-    _, o_ref_dot, _ = jax.vmap(system.reference.derivatives)(trajectory.t)
-    return trajectory.states.omega + o_ref_dot / system.controller.nominal.r
+    _, o_ref_dot, _ = jax.vmap(scenario.system.reference.derivatives)(trajectory.t)
+    return trajectory.states.omega + o_ref_dot / scenario.model.r
 
 
 def summarize(trajectory: Trajectory, T: float, fixed_point: bool = True) -> dict:
