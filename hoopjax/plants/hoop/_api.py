@@ -27,7 +27,6 @@ from hoopjax.core import (
 )
 from hoopjax.core import simulate as simulate_loop
 from hoopjax.core._loop import continuous_field
-from hoopjax.plants.hoop import dynamics
 from hoopjax.plants.hoop._params import PlantParams
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, Hoop, State, as_state
 
@@ -65,7 +64,7 @@ def vector_field(system: ClosedLoop, state: State, t):
     s = init_loop_state(system, state)
     (dx, dc, _, _), signals = continuous_field(system, (s.plant, s.controller, s.actuator, s.energy), t)
     derivative = State(*dx, system.controller.integral(dc))
-    tau_u = dynamics.input_map(system.plant.params, state.theta_a) * signals.tau
+    tau_u = system.plant.equation_input(s.plant, signals.tau)
     return derivative, StepInfo(o_ref=signals.o_ref, tau=signals.tau, tau_u=tau_u)
 
 

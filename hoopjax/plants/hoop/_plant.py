@@ -104,9 +104,6 @@ class Hoop(AbstractPlant):
     def output(self, x: PlantState):
         return x.o
 
-    def tracking_error(self, x: PlantState, reference):
-        return jnp.abs(x.o - reference)
-
     def actuator_speed(self, x: PlantState):
         return jnp.abs(x.omega_a)
 

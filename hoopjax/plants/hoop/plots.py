@@ -93,8 +93,10 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
     ax[0].set_ylabel("position o (m)")
     ax[0].legend(loc="best", **small)
 
+    from hoopjax.core import SETTLE_FLOOR, SETTLE_FRACTION, STATUS_NAMES
+
     error = o - o_ref
-    band = max(0.02 * abs(float(error[0])), 1e-3)
+    band = max(SETTLE_FRACTION * abs(float(error[0])), SETTLE_FLOOR)
     ax[1].axhspan(-band, band, color="tab:green", alpha=0.15, label=f"settling band ±{band:.3g} m")
     ax[1].plot(t, error, color="tab:red", label="o_e = o - o_ref")
     settle = metrics.get("settling_time")
@@ -102,8 +104,6 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
     failed_at = float(metrics["failure_time"]) if status and "failure_time" in metrics else None
     text = f"ISE {float(metrics['ise']):.3g} m² s" if "ise" in metrics else ""
     if failed_at is not None:
-        from hoopjax.core import STATUS_NAMES
-
         text += f" up to the failure: {STATUS_NAMES.get(status, status)} at {failed_at:.3g} s"
     elif settle is not None and math.isfinite(float(settle)):
         ax[1].axvline(
