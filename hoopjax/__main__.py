@@ -1,5 +1,3 @@
-import sys
+from hoopjax.cli import console_main
 
-from hoopjax.cli import main
-
-sys.exit(main())
+console_main()

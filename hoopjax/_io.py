@@ -13,8 +13,11 @@ import errno
 import io
 import os
 import pathlib
+import re
 import shutil
+import signal
 import tempfile
+import threading
 import uuid
 
 import numpy as np
@@ -25,6 +28,30 @@ def _permissions(directory: bool = False) -> int:
     mask = os.umask(0)
     os.umask(mask)
     return (0o777 if directory else 0o666) & ~mask
+
+
+@contextlib.contextmanager
+def interrupts_deferred():
+    """Hold a Ctrl-C (SIGINT) that arrives inside the block until the block ends, so that a
+    commit finishes before the interruption takes effect; then the handler that was in place
+    runs (Python's raises KeyboardInterrupt). Outside the main thread it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = []
+    try:
+        previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(frame))
+    except ValueError:  # no signals here (an embedded interpreter)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if held and callable(previous):
+            previous(signal.SIGINT, held[-1])
+        elif held and previous == signal.SIG_DFL:
+            raise KeyboardInterrupt
 
 
 def atomic_write_bytes(path, data: bytes) -> None:
@@ -83,18 +110,35 @@ def atomic_path(path):
     name; on success it is fsynced and renamed over ``path``, on failure removed."""
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    _remove_dead_temporaries(path)
+    # The writer's pid in the name: a later write removes the temporaries of killed writers.
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.{os.getpid()}-", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
         os.chmod(tmp, _permissions())
         yield pathlib.Path(tmp)
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        with interrupts_deferred():
+            with open(tmp, "rb+") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _remove_dead_temporaries(path: pathlib.Path) -> None:
+    """Temporaries of ``path`` left by writers that were killed (their pid is gone)."""
+    pattern = re.compile(rf"^\.{re.escape(path.stem)}\.(\d+)-[^/]*{re.escape(path.suffix)}$")
+    try:
+        entries = os.listdir(path.parent)
+    except OSError:
+        return
+    for entry in entries:
+        match = pattern.match(entry)
+        if match and not _alive_pid(int(match.group(1))):
+            with contextlib.suppress(OSError):
+                os.unlink(path.parent / entry)
 
 
 def atomic_savez(path, **arrays) -> None:
@@ -142,10 +186,7 @@ class ResultFiles:
     def ensure_free(directory, kind: str) -> None:
         """Refuse, before any work, a folder that holds another command's result: their names
         could overlap (summary.json) and a mix would follow. One-line ``ValueError``."""
-        root = pathlib.Path(directory) / RESULTS_DIR
-        others = (
-            sorted(p.name for p in root.iterdir() if p.is_dir() and p.name != kind) if root.is_dir() else []
-        )
+        others = [k for k in _committed_kinds(pathlib.Path(directory)) if k != kind]
         if others:
             raise ValueError(f"{directory} holds a {others[0]} result; give another output folder")
 
@@ -160,14 +201,24 @@ class ResultFiles:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is not None:
-            shutil.rmtree(self._stage, ignore_errors=True)
+            self._discard()
             return
         try:
-            self._commit()
+            with interrupts_deferred(), _locked(self.directory / RESULTS_DIR):
+                self._commit()
         except BaseException:
             if os.path.realpath(self._root / _CURRENT) != os.path.realpath(self._stage):
-                shutil.rmtree(self._stage, ignore_errors=True)
+                self._discard()
             raise
+
+    def _discard(self) -> None:
+        """Remove the stage, and the kind's folder when it holds nothing committed (a failed
+        first run leaves no trace that :meth:`ensure_free` would read as a result)."""
+        shutil.rmtree(self._stage, ignore_errors=True)
+        if not os.path.lexists(self._root / _CURRENT):
+            with contextlib.suppress(OSError):
+                self._root.rmdir()
+                self._root.parent.rmdir()  # the results folder too, when no other kind is there
 
     def write_bytes(self, name: str, data: bytes) -> None:
         with open(self._claim(name), "wb") as f:
@@ -207,6 +258,9 @@ class ResultFiles:
         return path.is_symlink() and os.readlink(path) == self._link_target(name)
 
     def _commit(self) -> None:
+        others = [k for k in _committed_kinds(self.directory) if k != self.kind]
+        if others:  # another command committed here after this one started
+            raise ValueError(f"{self.directory} now holds a {others[0]} result; give another output folder")
         for name in self.names:
             if not (self._stage / name).is_file():
                 raise ValueError(f"result file {name!r} was never written")
@@ -234,8 +288,14 @@ class ResultFiles:
                 _fsync_dir(snapshot)
                 self._switch(snapshot)
                 previous = sorted(os.listdir(snapshot))
+            # Only names that resolve before and after the switch are linked before it, and the
+            # previous result's names that this one lacks are unlinked first: at no instant is
+            # a link visible whose file does not exist.
+            for entry in self._own_links():
+                if entry.name not in self.names:
+                    os.unlink(entry)
             for name in self.names:
-                if not self._is_linked(name):
+                if name in previous and not self._is_linked(name):
                     _replace_with_symlink(self.directory / name, self._link_target(name))
         except (NotImplementedError, OSError) as err:
             if not isinstance(err, NotImplementedError) and getattr(err, "errno", None) not in _NO_LINKS:
@@ -246,14 +306,21 @@ class ResultFiles:
             return
         _fsync_dir(self.directory)
         self._switch(self._stage)  # the commit
+        for name in self.names:
+            if not self._is_linked(name):
+                _replace_with_symlink(self.directory / name, self._link_target(name))
+        _fsync_dir(self.directory)
         self._clean()
+
+    def _own_links(self) -> list[pathlib.Path]:
+        prefix = f"{RESULTS_DIR}/{self.kind}/{_CURRENT}/"
+        return [e for e in self.directory.iterdir() if e.is_symlink() and os.readlink(e).startswith(prefix)]
 
     def _clean(self) -> None:
         """Links to names the current result lacks (a kill may have left some), and the stages of
         writers that are gone; another live writer's stage is left alone."""
-        prefix = f"{RESULTS_DIR}/{self.kind}/{_CURRENT}/"
-        for entry in self.directory.iterdir():
-            if entry.is_symlink() and os.readlink(entry).startswith(prefix) and entry.name not in self.names:
+        for entry in self._own_links():
+            if entry.name not in self.names:
                 os.unlink(entry)
         for entry in os.listdir(self._root):
             path = self._root / entry
@@ -271,12 +338,47 @@ class ResultFiles:
         _fsync_dir(self._root)
 
 
+def _committed_kinds(directory: pathlib.Path) -> list[str]:
+    """The kinds of result committed in ``directory`` (those with a ``current`` link)."""
+    root = directory / RESULTS_DIR
+    if not root.is_dir():
+        return []
+    return sorted(p.name for p in root.iterdir() if p.is_dir() and os.path.lexists(p / _CURRENT))
+
+
+@contextlib.contextmanager
+def _locked(root: pathlib.Path):
+    """An exclusive lock on ``root`` (a lock file), so that two commits into one folder run
+    one after the other and the second sees the first; no lock where locks are not offered."""
+    root.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(root / ".lock", "a") as f:
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX)
+        except OSError:
+            yield
+            return
+        try:
+            yield
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
 def _alive(stage: str) -> bool:
     """Whether the writer whose pid names ``stage`` (``run-PID-...``) is another live process."""
     try:
         pid = int(stage.split("-")[1])
     except (IndexError, ValueError):
         return False
+    return _alive_pid(pid)
+
+
+def _alive_pid(pid: int) -> bool:
+    """Whether ``pid`` is another live process."""
     if pid == os.getpid():
         return False
     try:
@@ -310,7 +412,8 @@ def _fsync_dir(path) -> None:
         return
     try:
         os.fsync(fd)
-    except OSError:
-        pass
+    except OSError as err:  # a folder that cannot be fsynced is not an error; a failing disk is
+        if err.errno not in (errno.EINVAL, errno.EBADF, errno.EOPNOTSUPP, errno.ENOTSUP):
+            raise
     finally:
         os.close(fd)

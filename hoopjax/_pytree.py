@@ -41,6 +41,9 @@ def is_concrete(tree) -> bool:
 def cast_floats(tree, dtype):
     """Cast every floating (or Python scalar) leaf of ``tree`` to ``dtype``."""
 
+    if not jnp.issubdtype(jnp.dtype(dtype), jnp.floating):
+        raise ValueError(f"cast_floats casts to a floating dtype, got {jnp.dtype(dtype)}")
+
     def cast(leaf):
         if isinstance(leaf, (bool, np.bool_)):
             return leaf
@@ -57,9 +60,13 @@ def resolve_dtype(dtype=None):
     float64 needs ``jax.config.update("jax_enable_x64", True)`` first; asking
     for it without that is an error rather than a silent downcast.
     """
-    dtype = jnp.dtype(jnp.float32 if dtype is None else dtype)
-    if not jnp.issubdtype(dtype, jnp.floating):
-        raise ValueError(f"dtype must be a floating type, got {dtype}")
+    try:
+        dtype = jnp.dtype(jnp.float32 if dtype is None else dtype)
+    except TypeError:
+        raise ValueError(f"dtype must be float32 or float64, got {dtype!r}") from None
+    if dtype not in (jnp.float32, jnp.float64):
+        # float16 and bfloat16 cannot count the steps of a rollout: t = k dt repeats itself.
+        raise ValueError(f"dtype must be float32 or float64, got {dtype}")
     if dtype == jnp.float64 and not jax.config.jax_enable_x64:
         raise ValueError(
             "float64 requested but JAX runs in 32-bit mode; call "

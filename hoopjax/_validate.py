@@ -18,9 +18,14 @@ def require_finite(name: str, value) -> np.ndarray | None:
 
     Returns None (and checks nothing) for traced values.
     """
+    if isinstance(value, (str, bytes, list, tuple, dict)):  # "16" would convert, and JAX would not
+        raise ValueError(f"{name} must be a number or an array, got the {type(value).__name__} {value!r}")
     if not is_concrete(value):
         return None
-    array = np.asarray(value, dtype=float)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or an array, got {value!r}") from None
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be finite, got {describe(array)}")
     return array

@@ -41,6 +41,19 @@ REALISTIC = RobotSettings(
 )
 
 
+#: Bytes one rollout of the benchmark holds on its device (its loop state, the RK4 stages'
+#: temporaries, its results and index), generously: XLA keeps the whole batch at once.
+BYTES_PER_ROLLOUT = 2048
+
+
+def check_memory(n: int) -> None:
+    """Refuse, before any allocation, a batch that would not fit (ValueError with the estimate)."""
+    from hoopjax._validate import require_memory
+
+    require_memory(n * BYTES_PER_ROLLOUT, f"a benchmark of n = {n} rollouts, held at once,",
+                   "benchmark fewer rollouts (the throughput is flat above about 10^4)")  # fmt: skip
+
+
 def standard_distribution(spread: float = 0.1, beta: float = 0.1) -> Box:
     return Box(factors=tuple((name, (1 - spread, 1 + spread)) for name in SCALED_FIELDS), beta=(-beta, beta))
 

@@ -1,18 +1,20 @@
 """A robot's hardware as one description: command-line flags and robot/motor TOML files.
 
-A robot file holds the same settings as the hardware flags, under the flags'
-names (flags given on the command line override the file):
+A robot file holds the same settings as the hardware flags, every key spelled with
+underscores (the flag ``--torque-limit`` is the key ``torque_limit``; the older hyphenated
+spelling is still read, with a warning). Flags given on the command line override the file:
 
 .. code-block:: toml
 
+    model = "hoop"               # --model: the registered plant
     actuator = "pendulum"        # --actuator
-    torque-limit = 10.0          # --torque-limit, N m
-    smooth-limit = false         # --smooth-limit
-    control-rate = 100.0         # --control-rate, Hz
+    torque_limit = 10.0          # --torque-limit, N m
+    smooth_limit = false         # --smooth-limit
+    control_rate = 100.0         # --control-rate, Hz
     delay = 1                    # --delay, control periods
-    encoder-counts = 4096        # --encoder-counts, per revolution
+    encoder_counts = 4096        # --encoder-counts, per revolution
     velocity = "estimated"       # --velocity: measured | estimated
-    velocity-filter = 0.005      # --velocity-filter, s
+    velocity_filter = 0.005      # --velocity-filter, s
 
     [plant]                      # the robot as modelled: the controller's nominal model and
     m_a = 3.28                   # the centre of a sweep's box (SI units; --plant then sets
@@ -45,15 +47,18 @@ from hoopjax.sensors import CHANNELS, VELOCITY_MODES, Noise, Sensors
 from hoopjax.simulation import Hardware, Timing, sampled
 
 SCALAR_KEYS = {
+    "model": str,
     "actuator": str,
-    "torque-limit": float,
-    "smooth-limit": bool,
-    "control-rate": float,
+    "torque_limit": float,
+    "smooth_limit": bool,
+    "control_rate": float,
     "delay": int,
-    "encoder-counts": int,
+    "encoder_counts": int,
     "velocity": str,
-    "velocity-filter": float,
+    "velocity_filter": float,
 }
+#: Hz; a faster controller would need a plant step below 10 microseconds.
+MAX_CONTROL_RATE = 1e5
 TABLES = {
     "plant": PARAM_FIELDS,
     "noise": CHANNELS,
@@ -66,6 +71,7 @@ TABLES = {
 class RobotSettings:
     """The hardware settings, each None where not given (then the ideal default holds)."""
 
+    model: str | None = None  #: the registered plant the file describes
     actuator: str | None = None
     torque_limit: float | None = None
     smooth_limit: bool | None = None
@@ -94,9 +100,12 @@ def _read_toml(path, what: str) -> dict:
     if path.is_dir():
         raise ValueError(f"{what} {str(path)!r} is a directory, not a TOML file")
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ValueError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        where = f"byte {exc.start}"
+        raise ValueError(f"{what} {str(path)!r} is not UTF-8 text ({where}), as TOML must be") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -132,18 +141,49 @@ def _table(where: str, table, known) -> dict:
     return {k: _number(f"{where}.{k}", v) for k, v in table.items()}
 
 
+def check_setting(key: str, value, where: str) -> None:
+    """The one check of each scalar setting, for a robot file and a flag alike (ValueError)."""
+    if value is None:
+        return
+    if key in ("torque_limit", "control_rate") and not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{where} must be positive and finite, got {value:g}")
+    if key == "control_rate" and value > MAX_CONTROL_RATE:
+        raise ValueError(
+            f"{where} {value:g} Hz is above {MAX_CONTROL_RATE:g} Hz: the plant step would have to be "
+            f"below {1 / MAX_CONTROL_RATE:g} s (give the rate in Hz)"
+        )
+    if key == "delay" and value < 0:
+        raise ValueError(f"{where} must be a non-negative whole number of periods, got {value}")
+    if key == "encoder_counts" and not (math.isfinite(value) and value >= 1 and value % 1 == 0):
+        raise ValueError(
+            f"{where} must be a whole number of counts per revolution (at least 1), got {value:g}"
+        )
+    if key == "velocity_filter" and not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{where} must be non-negative and finite, got {value:g}")
+    if key == "actuator" and value not in ACTUATORS:
+        raise ValueError(f"{where} must be one of {', '.join(ACTUATORS)}, got {value!r}")
+    if key == "velocity" and value not in VELOCITY_MODES:
+        raise ValueError(f"{where} must be one of {', '.join(VELOCITY_MODES)}, got {value!r}")
+    if key == "model":
+        from hoopjax.plants import names
+
+        if value not in names():
+            raise ValueError(f"{where} must be one of {', '.join(names())}, got {value!r}")
+
+
 def settings_from_dict(data: dict, source: str) -> RobotSettings:
     """Settings from a parsed robot file (``source`` names it in errors)."""
     kwargs = {}
     for key, value in data.items():
-        if key in SCALAR_KEYS:
-            kwargs[key.replace("-", "_")] = _number(f"{source}: {key}", value, SCALAR_KEYS[key])
-            if key == "actuator" and value not in ACTUATORS:
-                raise ValueError(f"{source}: actuator must be one of {', '.join(ACTUATORS)}, got {value!r}")
-            if key == "velocity" and value not in VELOCITY_MODES:
-                raise ValueError(
-                    f"{source}: velocity must be one of {', '.join(VELOCITY_MODES)}, got {value!r}"
-                )
+        name = key.replace("-", "_") if key.replace("-", "_") in SCALAR_KEYS else key
+        if name != key:
+            if name in data:
+                raise ValueError(f"{source}: {key} and {name} are one setting, given twice")
+            warnings.warn(f"{source}: write {name} for {key} (every key is spelled with underscores)",
+                          UserWarning, 2)  # fmt: skip
+        if name in SCALAR_KEYS:
+            kwargs[name] = _number(f"{source}: {name}", value, SCALAR_KEYS[name])
+            check_setting(name, kwargs[name], f"{source}: {name}")
         elif key in TABLES:
             kwargs[key] = _table(f"{source}: [{key}]", value, TABLES[key])
         else:

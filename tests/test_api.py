@@ -168,7 +168,7 @@ def test_float32_by_default_and_float64_on_request():
     args = (nominal, hj.Controller(hj.Gains(), nominal), hj.fixed_point(), 0.0)
     assert hj.simulate(*args, T=0.05, dt=0.01).states.o.dtype == jnp.float32
     assert hj.simulate(*args, T=0.05, dt=0.01, dtype="float64").states.o.dtype == jnp.float64
-    with pytest.raises(ValueError, match="floating"):
+    with pytest.raises(ValueError, match="float32 or float64"):
         hj.simulate(*args, T=0.05, dt=0.01, dtype="int32")
 
 
@@ -243,3 +243,86 @@ def test_failed_rollouts_are_frozen_and_isolated():
     for i in (0, 3):
         single = rollout(members[i], X0, 0.01, n_steps=1500, record=False, omega_a_limit=limit)[1]
         np.testing.assert_allclose(metrics.ise[i], single.ise, rtol=1e-12)
+
+
+def _misuses():
+    import jax.numpy as jnp
+
+    from hoopjax._pytree import cast_floats
+    from hoopjax.conditions import default_constants
+    from hoopjax.control import Controller, Gains, custom, fixed_point
+    from hoopjax.model import pendulum
+    from hoopjax.simulation import Hardware, closed_loop, rollout, sampled, simulate
+    from hoopjax.sweeps import box, sweep
+
+    p = pendulum()
+    pid = Controller(Gains(), p)
+    short = dict(T=0.1, dt=0.01)
+    loop = closed_loop(p, pid, fixed_point())
+    x0 = hj.as_state(hj.PAPER_INITIAL_STATE)
+    return {
+        "array leaf without vmap": (
+            lambda: simulate(closed_loop(p, pid, fixed_point(), jnp.array([0.1, 0.2])), **short),
+            "system.plant.beta (2,) need jax.vmap",
+        ),
+        "gains as strings": (
+            lambda: simulate(p, Controller(Gains(kp="16"), p), fixed_point(), **short),
+            "kp must be a number or an array, got the str '16'",
+        ),
+        "gains as a list": (
+            lambda: simulate(p, Controller(Gains(kp=[16, 1]), p), fixed_point(), **short),
+            "kp must be a number or an array, got the list",
+        ),
+        "x0 as a dict": (lambda: simulate(p, pid, fixed_point(), x0={"o": 1.0}, **short), "got dict"),
+        "x0 as strings": (
+            lambda: simulate(p, pid, fixed_point(), x0=tuple("abcde"), **short),
+            "x0.o must be a number",
+        ),
+        "x0 NaN": (
+            lambda: simulate(p, pid, fixed_point(), x0=(np.nan, 0, 0, 0, 0), **short),
+            "x0.o must be finite",
+        ),
+        "nominal None": (
+            lambda: simulate(p, Controller(Gains(), None), fixed_point(), **short),
+            "nominal plant must be hoopjax.PlantParams, got NoneType",
+        ),
+        "vector reference": (
+            lambda: simulate(p, pid, custom(lambda t: jnp.array([t, t])), **short),
+            "reference of shape (), but the reference gives (2,)",
+        ),
+        "float16 simulate": (
+            lambda: simulate(p, pid, fixed_point(), dtype="float16", **short),
+            "float32 or float64",
+        ),
+        "float16 sweep": (
+            lambda: sweep(box(), n=4, dtype="float16", progress=False, **short),
+            "float32 or float64",
+        ),
+        "timing built for another dt": (
+            lambda: simulate(p, pid, fixed_point(), hardware=Hardware(timing=sampled(100, 1e-3)), **short),
+            "built for dt = 0.001 s",
+        ),
+        "cast to int32": (lambda: cast_floats(p, "int32"), "floating dtype"),
+        "kx negative": (lambda: default_constants(p, kx=-1), "kx must be positive"),
+        "delta above 1": (lambda: default_constants(p, delta=2), "delta must be in [0, 1)"),
+        "NaN plant in the constants": (
+            lambda: default_constants(p.replace(m_h=np.nan)),
+            "m_h must be finite",
+        ),
+        "zero rollouts": (lambda: sweep(box(), n=0, progress=False, **short), "n must be a positive integer"),
+        "NaN speed bound": (
+            lambda: simulate(p, pid, fixed_point(), omega_a_limit=np.nan, **short),
+            "omega_a_limit must be positive",
+        ),
+        "negative step count": (lambda: rollout(loop, x0, 0.01, -5), "n_steps must be a whole number"),
+        "negative step": (lambda: rollout(loop, x0, -0.01, 5), "dt must be positive"),
+    }
+
+
+def test_every_api_misuse_is_a_value_error_naming_its_argument():
+    """Once JAX-internal messages, or silently wrong (float16 counted 30001 samples with 5876
+    distinct times; a 100 Hz timing at dt = 10 ms ran at 10 Hz)."""
+    for name, (call, message) in _misuses().items():
+        with pytest.raises(ValueError) as info:
+            call()
+        assert message in str(info.value), (name, str(info.value))

@@ -235,9 +235,14 @@ BAD = [
     (["--gains", "-16,7,4"], "write --flag=VALUE"),
     (["--plant", "m_h=1,m_h=2"], "m_h is given twice"),
     (["--T", "1e9", "--dt", "1e-3"], "more than a rollout can count"),
-    (["--seed", "-1"], "--seed must be in [0, 2^63)"),
+    (["--seed", "-1"], "--seed must be a whole number in [0, 2^63)"),
     (["--n", "5"], "unrecognized arguments: --n"),  # no prefix of --noise
     (["--controller", "lqi", "--gains", "1,2,3"], "the LQI controller has none"),
+    # once a warning and exit 0: a run that is NaN from its first step means nothing
+    (["--plant-scale", "1e30"], "not finite from its first step"),
+    (["--gains", "1e300,7,4"], "not finite from its first step"),
+    (["--friction", "rolling=1e30"], "not finite from its first step"),
+    (["--model", "sphere"], "invalid choice: 'sphere'"),
     (["--see", "5"], "unrecognized arguments: --see"),  # nor of --seed
 ]
 
@@ -448,3 +453,53 @@ def test_top_level_help_is_plain_text(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     assert "``" not in capsys.readouterr().out
+
+
+def test_ctrl_c_ends_a_command_with_one_line_and_exit_130(tmp_path):
+    """The console script under SIGINT (a terminal's Ctrl-C) mid-sweep: exit 130, one line,
+    no crash, nothing written. (It once died by a segmentation fault in 8 of 12 interrupts.)"""
+    import signal
+    import time
+
+    out = tmp_path / "sweep"
+    argv = [sys.executable, "-m", "hoopjax", "sweep", "--n", "200000", "--T", "40", "--no-progress",
+            "--no-compile-cache", "--cpu-devices", "1", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4)  # JAX started, the program compiling or running
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, (proc.returncode, stderr)
+    assert stderr == "hoopjax sweep: interrupted\n" and stdout == ""
+    assert not out.exists()
+
+
+def test_model_flag_and_robot_file_model(tmp_path, capsys):
+    robot = tmp_path / "robot.toml"
+    robot.write_text('model = "hoop"\n')
+    out = tmp_path / "run.npz"
+    args = ["simulate", "--T", "0.05", "--dt", "0.01", "--no-figure", "--out", str(out)]
+    assert main([*args, "--model", "hoop", "--robot", str(robot)]) == 0
+    assert json.loads(str(np.load(out)["config"]))["model"] == "hoop"
+    capsys.readouterr()
+    assert main([*args, "--model", "sphere"]) == 2
+    assert "argument --model: invalid choice: 'sphere'" in capsys.readouterr().err
+
+
+def test_a_reproduce_non_finite_from_the_first_step_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "r"
+    argv = [
+        "reproduce",
+        "--T",
+        "0.05",
+        "--dt",
+        "0.01",
+        "--plant-scale",
+        "1e30",
+        "--no-animation",
+        "--no-progress",
+    ]
+    assert main([*argv, "--out", str(out)]) == 2
+    assert "fixed_point: the loop is not finite from its first step" in capsys.readouterr().err
+    assert not out.exists() or not any(p for p in out.iterdir() if p.name != ".hoopjax-results")
+    # the failed run left no result kind behind that would refuse another command
+    assert main(["sweep", "--n", "8", "--T", "0.05", "--dt", "0.01", "--no-progress", "--out", str(out)]) == 0

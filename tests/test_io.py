@@ -46,7 +46,9 @@ def commit(directory, run, extra=()):
             files.write_bytes(name, run.encode())
 
 def state(directory):
-    # What a reader can open (a link to a file the current result lacks reads as absent).
+    # What a reader can open; a link to a file that does not exist is a defect of its own.
+    dangling = [p.name for p in directory.iterdir() if p.is_symlink() and not p.exists()]
+    assert not dangling, dangling
     names = sorted(p.name for p in directory.iterdir() if not p.name.startswith(".") and p.exists())
     runs = {json.loads((directory / "summary.json").read_text())["run"] if "summary.json" in names else None,
             str(np.load(directory / "results.npz")["run"]) if "results.npz" in names else None}
@@ -112,13 +114,21 @@ def test_a_kill_at_any_instant_leaves_one_complete_result(tmp_path):
         "committed": (["old-only.txt", "results.npz", "summary.json"], ["old"]),
     }
     new = (["new-only.txt", "results.npz", "summary.json"], ["new"])
+    # Between the switch of the current result and the link of a name it adds (or, before the
+    # switch, after the unlink of a name it drops) the name set cannot change atomically with
+    # the contents: a kill there shows the one result with that name missing, never a mix and
+    # never a link to nothing; the next commit completes the folder.
+    between = {
+        "legacy": [(["results.npz", "summary.json"], ["new"])],
+        "committed": [(["results.npz", "summary.json"], ["old"]), (["results.npz", "summary.json"], ["new"])],
+    }
     for name, seen in report.items():
         *kills, leftovers = seen
         assert kills[-1][0] == 0 and len(kills) > 10, name  # the last run was not killed
         outcomes = []
         for code, names, runs in kills:
             outcomes.append((names, runs))
-            assert (names, runs) in (old[name], new), (name, code, names, runs)
+            assert (names, runs) in (old[name], new, *between[name]), (name, code, names, runs)
         assert outcomes.count(old[name]) > 2 and outcomes.count(new) > 1, name  # both sides seen
         assert len(leftovers) == 2 and "current" in leftovers, leftovers
 
@@ -139,3 +149,77 @@ def test_a_failed_result_keeps_the_previous_one(tmp_path):
         ResultFiles.ensure_free(tmp_path, "sweep")
     with pytest.raises(ValueError, match="plain file name"), ResultFiles(tmp_path) as files:
         files.write_bytes("../escape.txt", b"x")
+
+
+def test_a_failed_first_result_leaves_no_kind_that_would_refuse_another_command(tmp_path):
+    from hoopjax._io import RESULTS_DIR, ResultFiles
+
+    with pytest.raises(RuntimeError), ResultFiles(tmp_path, "reproduce") as files:
+        files.write_bytes("a.txt", b"1")
+        raise RuntimeError("the run failed")
+    assert not (tmp_path / RESULTS_DIR / "reproduce").exists()
+    ResultFiles.ensure_free(tmp_path, "sweep")  # once refused: "holds a reproduce result"
+
+
+def test_two_commands_started_at_once_into_one_folder_leave_one_kind(tmp_path):
+    from hoopjax._io import ResultFiles
+
+    ResultFiles.ensure_free(tmp_path, "sweep")  # both pass the check before any work ...
+    ResultFiles.ensure_free(tmp_path, "falsify")
+    with ResultFiles(tmp_path, "sweep") as files:
+        files.write_bytes("summary.json", b"{}")
+    with (
+        pytest.raises(ValueError, match="now holds a sweep result"),
+        ResultFiles(tmp_path, "falsify") as files,
+    ):
+        files.write_bytes("worst.json", b"[]")  # ... and the second to commit is refused
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".hoopjax-results", "summary.json"]
+
+
+def test_a_failing_disk_on_a_folder_fsync_is_reported(tmp_path, monkeypatch):
+    import errno
+
+    from hoopjax._io import ResultFiles
+
+    real = os.fsync
+
+    def fsync(fd):
+        if os.path.isdir(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.EIO, "Input/output error")
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    with pytest.raises(OSError, match="Input/output error"), ResultFiles(tmp_path) as files:
+        files.write_bytes("a.txt", b"1")
+    assert not (tmp_path / "a.txt").exists()
+
+
+def test_a_killed_writers_temporaries_are_removed_by_the_next_write(tmp_path):
+    import subprocess
+    import sys
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True)
+    stale = tmp_path / f".checkpoint.{int(dead.stdout)}-abc123.npz"
+    stale.write_bytes(b"half")
+    live = tmp_path / f".checkpoint.{os.getppid()}-def456.npz"  # a live writer's is kept
+    live.write_bytes(b"busy")
+    atomic_write_bytes(tmp_path / "checkpoint.npz", b"whole")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [live.name, "checkpoint.npz"]
+
+
+def test_a_ctrl_c_during_a_commit_lands_after_it(tmp_path):
+    import signal
+
+    from hoopjax._io import ResultFiles
+
+    with pytest.raises(KeyboardInterrupt), ResultFiles(tmp_path) as files:
+        files.write_bytes("a.txt", b"1")
+        files.write_bytes("b.txt", b"2")
+        real = ResultFiles._switch
+
+        def switch(self, target):
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C in the middle of the commit
+            real(self, target)
+
+        files._switch = switch.__get__(files)
+    assert (tmp_path / "a.txt").read_bytes() == b"1" and (tmp_path / "b.txt").read_bytes() == b"2"

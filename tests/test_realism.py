@@ -332,15 +332,29 @@ def test_bad_hardware_input_is_one_line_exit_2_nothing_written(tmp_path, capsys,
 
 def test_bad_robot_and_motor_files(tmp_path, capsys):
     cases = {
-        "torque-limit = 10\nspeed = 3\n": "unknown setting 'speed'",
+        "torque_limit = 10\nspeed = 3\n": "unknown setting 'speed'",
         "[motor]\nresistance = -1.0\n": "resistance must be positive",
         "[motor]\nohms = 1.0\n": "unknown key 'ohms'",
         "[plant]\nm_a = 'heavy'\n": "must be a number",
-        "delay = 1.5\ncontrol-rate = 100\n": "whole number",
+        "delay = 1.5\ncontrol_rate = 100\n": "whole number",
         "actuator = 'wheel'\n": "actuator must be one of",
-        "torque-limit = = 3\n": "line 1",
-        "control-rate = 100\ndelay = inf\n": "must be finite",
+        "torque_limit = = 3\n": "line 1",
+        "control_rate = 100\ndelay = inf\n": "must be finite",
+        # the flag's bounds hold for the file too (these once divided by zero or escaped the bound)
+        "control_rate = 0\n": "control_rate must be positive and finite",
+        "control_rate = 1e300\n": "is above 100000 Hz",
+        "control_rate = 1e9\n": "is above 100000 Hz",
+        "torque_limit = -1\n": "torque_limit must be positive",
+        "encoder_counts = 0\n": "encoder_counts must be a whole number of counts",
+        "control_rate = 100\ndelay = -1\n": "delay must be a non-negative",
+        "control_rate = 100\ncontrol-rate = 100\n": "given twice",
+        "model = 'wheelbarrow'\n": "model must be one of hoop",
     }
+    bad_bytes = tmp_path / "latin1.toml"
+    bad_bytes.write_bytes("# r\xe9sistance\ntorque_limit = 1\n".encode("latin-1"))
+    assert main(["sweep", "--robot", str(bad_bytes), "--n", "4", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "latin1.toml" in err and "not UTF-8" in err and err.count("\n") == 1, err
     for i, (text, message) in enumerate(cases.items()):
         path = tmp_path / f"robot{i}.toml"
         path.write_text(text)
@@ -351,6 +365,27 @@ def test_bad_robot_and_motor_files(tmp_path, capsys):
         assert not out.exists()
     assert main(["sweep", "--motor", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "m")]) == 2
     assert "cannot read motor file" in capsys.readouterr().err
+
+
+def test_robot_file_keys_have_one_spelling_and_the_old_one_is_read_with_a_warning(tmp_path):
+    import warnings
+
+    from hoopjax import robot
+
+    new = tmp_path / "new.toml"
+    new.write_text("torque_limit = 3.0\ncontrol_rate = 100.0\nmodel = 'hoop'\n")
+    old = tmp_path / "old.toml"
+    old.write_text("torque-limit = 3.0\ncontrol-rate = 100.0\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        read_old = robot.load_robot(old)
+    assert {str(w.message).split(": ", 1)[1] for w in caught} == {
+        "write torque_limit for torque-limit (every key is spelled with underscores)",
+        "write control_rate for control-rate (every key is spelled with underscores)",
+    }
+    read_new = robot.load_robot(new)
+    assert (read_old.torque_limit, read_old.control_rate) == (read_new.torque_limit, read_new.control_rate)
+    assert read_new.model == "hoop" and read_old.model is None
 
 
 def test_bench_runs_the_example_robot_at_a_step_that_divides_its_period(capsys):

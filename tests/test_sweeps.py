@@ -205,15 +205,15 @@ def test_a_peer_that_never_joins_is_one_line_within_the_timeout(tmp_path):
     [
         (["--n", "0"], "--n must be a positive integer"),
         (["--chunk", "0"], "--chunk must be a positive integer"),
-        (["--seed", "-2"], "--seed must be non-negative"),
-        (["--seed", str(2**63)], "below 2^63"),
+        (["--seed", "-2"], "--seed must be a whole number in [0, 2^63)"),
+        (["--seed", str(2**63)], "[0, 2^63)"),
         (["--n", str(2**31)], "below 2^31"),
         (["--spread", "1.5"], "spread"),
         (["--beta-deg", "95"], "beta range"),
         (["--dt", "0"], "dt must be positive"),
         (["--T", "-3"], "T must be positive"),
         (["--gains", "1,2"], "3 comma-separated"),
-        (["--n", "many"], "invalid int"),
+        (["--n", "many"], "a positive integer below 2^31, got 'many'"),
         (["--num-processes", "2"], "needs --coordinator"),
         (["--coordinator", "localhost:0"], "port in 1-65535"),
         (["--coordinator", "localhost:70000"], "port in 1-65535"),
@@ -261,3 +261,13 @@ def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
         np.testing.assert_array_equal(data[key], value, err_msg=key)
     peaks = here.metrics["max_abs_tau"]
     assert peaks.max() <= 8.0 + 1e-6 and np.mean(peaks > 8.0 - 1e-3) > 0.5  # the limit binds
+
+
+def test_a_sweep_non_finite_from_the_first_step_is_refused(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert (
+        main(["sweep", "--n", "8", "--T", "0.5", "--gains", "1e300,7,4", "--no-progress", "--out", str(out)])
+        == 2
+    )
+    assert "not finite from its first step" in capsys.readouterr().err
+    assert not out.exists()

@@ -16,11 +16,20 @@ def register(sub, helpers) -> None:
     d = TuneConfig()
     p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
     init = ",".join(f"{x:g}" for x in d.init)
-    p.add_argument("--init", "--gains", dest="init", default=init, help=f"starting kp,kd,ki (default {init})")
-    p.add_argument("--iters", type=int, default=d.iters, help=f"optimizer iterations (default {d.iters})")
-    p.add_argument("--n-train", type=int, default=d.n_train, help=f"training rollouts (default {d.n_train})")
-    p.add_argument("--n-val", type=int, default=d.n_val, help=f"held-out rollouts (default {d.n_val})")
-    p.add_argument("--seed", type=int, default=d.seed, help=f"seed of the batches (default {d.seed})")
+    helpers.add_model_option(p)
+    p.add_argument(
+        "--gains", "--init", dest="init", default=init, metavar="KP,KD,KI",
+        help=f"starting kp,kd,ki (default {init}; --init is the older name)",
+    )  # fmt: skip
+    count = helpers.count_value
+    p.add_argument("--iters", type=count, default=d.iters, help=f"optimizer iterations (default {d.iters})")
+    p.add_argument(
+        "--n-train", type=count, default=d.n_train, help=f"training rollouts (default {d.n_train})"
+    )
+    p.add_argument("--n-val", type=count, default=d.n_val, help=f"held-out rollouts (default {d.n_val})")
+    p.add_argument(
+        "--seed", type=helpers.seed_value, default=d.seed, help=f"seed of the batches (default {d.seed})"
+    )
     p.add_argument(
         "--grad",
         choices=("forward", "reverse"),
@@ -109,6 +118,7 @@ def register(sub, helpers) -> None:
     p.set_defaults(run=lambda args: cmd_tune(args, helpers))
 
     p = sub.add_parser("falsify", help="worst-case plant search: gradient ascent over the uncertainty box")
+    helpers.add_model_option(p)
     p.add_argument(
         "--gains", default=helpers.GAINS_TEXT, help=f"kp,kd,ki to falsify (default {helpers.GAINS_TEXT})"
     )
@@ -117,9 +127,7 @@ def register(sub, helpers) -> None:
     )
     p.add_argument("--iters", type=int, default=20, help="ascent steps of each search (default 20)")
     p.add_argument("--step", type=float, default=0.1, help="Adam step in the unit box (default 0.1)")
-    p.add_argument(
-        "--seed", type=int, default=0, help="seed of the starts, samples and sensor noise (default 0)"
-    )
+    helpers.add_seed_option(p, "seed of the starts, samples and sensor noise")
     _add_problem_options(p, d)
     p.add_argument("--T", type=float, default=d.T_train, help=f"horizon, s (default {d.T_train:g})")
     p.add_argument("--dt", type=float, default=d.dt_train, help=f"RK4 step, s (default {d.dt_train:g})")
@@ -227,7 +235,7 @@ def cmd_tune(args, helpers) -> int:
     from tuning.plots import plot_history
 
     _resolve_mode_flags(args, helpers)
-    init = helpers.parse_floats(args.init, 3, "--init kp,kd,ki")
+    init = helpers.parse_floats(args.init, 3, "--gains kp,kd,ki")
     config = _config(
         args,
         init=tuple(init),
@@ -355,8 +363,6 @@ def cmd_falsify(args, helpers) -> int:
     for name in ("starts", "iters"):
         if not 1 <= getattr(args, name) <= 100_000:
             raise helpers.UsageError(f"--{name} must be between 1 and 100000, got {getattr(args, name)}")
-    if not 0 <= args.seed < 2**63:
-        raise helpers.UsageError(f"--seed must be in [0, 2^63), got {args.seed}")
     settings, hardware, dt = helpers.resolve_hardware(args, args.dt)
     config = _config(args, T_train=args.T, dt_train=dt)
     nominal = helpers.nominal(settings)

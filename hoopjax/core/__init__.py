@@ -12,7 +12,16 @@ from hoopjax.core._controller import AbstractController
 from hoopjax.core._integrators import rk4_step
 from hoopjax.core._loop import Signals, init_loop_state, loop_step, plant_response, reported_state
 from hoopjax.core._monitor import AbstractMonitor, Observation
-from hoopjax.core._monitors import Effort, RolloutError, Speed, Status, Tracking, raise_on_failure
+from hoopjax.core._monitors import (
+    NONFINITE_START_MESSAGE,
+    Effort,
+    RolloutError,
+    Speed,
+    Status,
+    Tracking,
+    nonfinite_from_the_start,
+    raise_on_failure,
+)
 from hoopjax.core._plant import AbstractPlant
 from hoopjax.core._references import (
     SCENARIO_REFERENCES,
@@ -48,6 +57,7 @@ __all__ = [
     "DEFAULT_ERROR_LIMIT",
     "DEFAULT_OMEGA_A_LIMIT",
     "MAX_STEPS",
+    "NONFINITE_START_MESSAGE",
     "SCENARIO_REFERENCES",
     "SETTLE_FLOOR",
     "SETTLE_FRACTION",
@@ -83,6 +93,7 @@ __all__ = [
     "linear_velocity",
     "loop_step",
     "make_loop_step",
+    "nonfinite_from_the_start",
     "num_steps",
     "plant_response",
     "raise_on_failure",

@@ -59,6 +59,23 @@ def raise_on_failure(metrics) -> None:
         )
 
 
+def nonfinite_from_the_start(status, failure_time, dt):
+    """Which rollouts became non-finite in their first step: no result of theirs can mean
+    anything (a parameter, gain or limit out of range for the precision); a command refuses
+    a run made only of them."""
+    import numpy as np
+
+    status, failure_time = np.asarray(status), np.asarray(failure_time, float)
+    return (status == Status.NONFINITE) & (failure_time <= float(dt) * (1 + 1e-6))
+
+
+#: What a command says of a run that is non-finite from its first step.
+NONFINITE_START_MESSAGE = (
+    "the loop is not finite from its first step: a parameter, gain or limit is out of range for "
+    "the precision (float32 unless --x64); nothing was written"
+)
+
+
 def _keep(alive, new, old):
     return jnp.where(alive, new, old)
 

@@ -37,6 +37,8 @@ class AbstractPlant(abc.ABC):
     name: ClassVar[str] = ""
     #: The shape of the command and of the joint speeds (one motor: ``()``).
     command_shape: ClassVar[tuple] = ()
+    #: The shape of the reference the output follows (a position on a line: ``()``).
+    reference_shape: ClassVar[tuple] = ()
 
     # The state --------------------------------------------------------------------------
 

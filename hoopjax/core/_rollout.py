@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 
 from hoopjax._pytree import cast_floats, resolve_dtype
-from hoopjax._validate import require_memory, require_positive
+from hoopjax._validate import require_finite, require_memory, require_positive
 from hoopjax.core._loop import init_loop_state, loop_step, reported_state, state_dtype
 from hoopjax.core._monitor import Observation
 from hoopjax.core._monitors import Effort, Speed, Status, Tracking, raise_on_failure
@@ -188,8 +188,10 @@ def rollout(
     acc0 = tuple(m.init(zero) for m in all_monitors)
     status0 = jnp.zeros(jnp.shape(zero), jnp.int32)
 
-    def body(carry, k):
-        s, acc, status, failure_time = carry
+    # The step index is carried, not scanned over: an arange of n_steps would hold 4 bytes a
+    # step in memory (8 GiB at 2^31 steps).
+    def body(carry, _):
+        s, acc, status, failure_time, k = carry
         s = s._replace(k=k)
         if gradient_window:
             s = _cut_sensitivity(s, (k > 0) & (k % gradient_window == 0))
@@ -213,13 +215,13 @@ def rollout(
         failure_time = jnp.where(failed_now, crossing, jnp.where(lost_now, t, failure_time))
         advance = alive & ~failed_now & ~lost_now
         next_state = jax.tree_util.tree_map(lambda new, old: jnp.where(advance, new, old), candidate, s)
-        return (next_state, acc, status, failure_time), ((s, signals) if record else None)
+        return (next_state, acc, status, failure_time, k + 1), ((s, signals) if record else None)
 
     if remat:
         body = jax.checkpoint(body)
-    carry0 = (s0, acc0, status0, zero + jnp.inf)
-    (final, acc, status, failure_time), recorded = jax.lax.scan(
-        body, carry0, jnp.arange(n_steps, dtype=jnp.int32), unroll=unroll
+    carry0 = (s0, acc0, status0, zero + jnp.inf, jnp.zeros((), jnp.int32))
+    (final, acc, status, failure_time, _), recorded = jax.lax.scan(
+        body, carry0, None, length=n_steps, unroll=unroll
     )
     final = final._replace(k=jnp.asarray(n_steps, jnp.int32))
     t_end = jnp.asarray(n_steps, dtype) * dt
@@ -306,6 +308,21 @@ def _require_memory_for_record(n_steps: int, dtype, delay: int) -> None:
     )
 
 
+def _batched_leaves_message(system, x0) -> str:
+    """Why one step changed the state's shapes: leaves with an axis that simulate does not
+    batch (a batch of systems needs jax.vmap, or a sweep)."""
+    arrays = [
+        f"{label}{jax.tree_util.keystr(path)} {tuple(jnp.shape(leaf))}"
+        for tree, label in ((system, "system"), (x0, "x0"))
+        for path, leaf in jax.tree_util.tree_leaves_with_path(tree)
+        if jnp.ndim(leaf) > 0
+    ]
+    return (
+        "simulate runs one system, but one step changes the state's shape: the array leaves "
+        f"{', '.join(arrays[:4]) or '(none)'} need jax.vmap over simulate's rollout, or a sweep"
+    )
+
+
 def simulate(
     system: ClosedLoop,
     x0,
@@ -340,19 +357,26 @@ def simulate(
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     _require_memory_for_record(n_steps, dtype, system.timing.delay)
+    for path, leaf in jax.tree_util.tree_leaves_with_path(x0):
+        require_finite(f"x0{jax.tree_util.keystr(path)}", leaf)
     system = cast_floats(system, dtype)
     x0 = cast_floats(x0, dtype)
-    trajectory, _ = _rollout_jit(
-        system,
-        x0,
-        jnp.asarray(dt, dtype),
-        n_steps,
-        record=True,
-        omega_a_limit=jnp.asarray(omega_a_limit, dtype),
-        error_limit=jnp.asarray(error_limit, dtype),
-        tail_start=jnp.asarray(n_steps * dt - tail_window, dtype),
-        key=jax.random.key(seed),
-    )
+    try:
+        trajectory, _ = _rollout_jit(
+            system,
+            x0,
+            jnp.asarray(dt, dtype),
+            n_steps,
+            record=True,
+            omega_a_limit=jnp.asarray(omega_a_limit, dtype),
+            error_limit=jnp.asarray(error_limit, dtype),
+            tail_start=jnp.asarray(n_steps * dt - tail_window, dtype),
+            key=jax.random.key(seed),
+        )
+    except TypeError as exc:
+        if "carry input and carry output" not in str(exc):
+            raise
+        raise ValueError(_batched_leaves_message(system, x0)) from None
     if throw:
         raise_on_failure(trajectory.metrics)
     return trajectory

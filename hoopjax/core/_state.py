@@ -54,12 +54,15 @@ class Timing:
 
     ``period_steps``: the control period in plant steps (None: a continuous
     controller, evaluated at every RK4 stage, as in the paper); ``delay``: whole
-    control periods between a measurement and the application of its command.
-    Build it from a rate with :func:`sampled`.
+    control periods between a measurement and the application of its command;
+    ``dt``: the plant step (s) the period was counted in, set by :func:`sampled`, so that
+    a rollout at another step (which would change the rate) is refused. Build it from a
+    rate with :func:`sampled`.
     """
 
     period_steps: int | None = static_field(default=None)
     delay: int = static_field(default=0)
+    dt: float | None = static_field(default=None)
 
     @property
     def sampled(self) -> bool:
@@ -89,7 +92,7 @@ def sampled(rate_hz: float, dt: float, delay: int = 0) -> Timing:
             f"dt = {dt:g} s (it is {ratio:.6g} steps); choose dt = {step_for_rate(rate_hz, dt):g} s "
             "or another rate"
         )
-    return Timing(period_steps=steps, delay=delay)
+    return Timing(period_steps=steps, delay=delay, dt=float(dt))
 
 
 def step_for_rate(rate_hz: float, dt_max: float) -> float:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import jax.numpy as jnp
+
+from hoopjax._pytree import is_concrete
 from hoopjax._validate import require_positive
 from hoopjax.core._actuator import AbstractActuator
 from hoopjax.core._controller import AbstractController
@@ -31,6 +34,25 @@ def require_interfaces(system: ClosedLoop) -> None:
         _require_component("sensors", system.sensors, AbstractSensors)
 
 
+def _validate_reference(system: ClosedLoop) -> None:
+    """The reference gives the plant's reference shape at t = 0 (traced once, not run)."""
+    import jax
+
+    if not is_concrete(system.reference):
+        return
+    try:
+        out = jax.eval_shape(system.reference, jnp.zeros((), jnp.float32))
+    except Exception as exc:  # a custom reference that cannot be evaluated at all
+        raise ValueError(f"reference: cannot be evaluated at t = 0: {str(exc).splitlines()[0]}") from None
+    expected = type(system.plant).reference_shape
+    shapes = [leaf.shape for leaf in jax.tree_util.tree_leaves(out)]
+    if shapes != [expected]:
+        raise ValueError(
+            f"reference: a {type(system.plant).__name__} follows a reference of shape {expected}, "
+            f"but the reference gives {shapes[0] if len(shapes) == 1 else shapes} at t = 0"
+        )
+
+
 def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> None:
     """Boundary checks on concrete inputs: ValueError for impossible ones, warnings otherwise.
 
@@ -42,6 +64,7 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
     """
     require_interfaces(system)
     system.controller.validate()  # first: a bad nominal model is named as written
+    _validate_reference(system)
     system.plant.validate()
     system.actuator.validate()
     if system.friction is not None:
@@ -54,6 +77,14 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
             or timing.period_steps < 1
         ):
             raise ValueError(f"timing: period_steps must be a positive integer, got {timing.period_steps!r}")
+        if dt is not None and timing.dt is not None and abs(float(dt) - timing.dt) > 1e-9 * timing.dt:
+            rate = 1.0 / (timing.period_steps * timing.dt)
+            raise ValueError(
+                f"timing: the {rate:g} Hz controller was built for dt = {timing.dt:g} s "
+                f"({timing.period_steps} steps a period), but the rollout steps dt = {float(dt):g} s, "
+                f"which would make it {1.0 / (timing.period_steps * float(dt)):g} Hz; "
+                f"build it with sampled(rate, {float(dt):g})"
+            )
     elif timing.delay:
         raise ValueError("a delay needs a sampled controller: give a control rate")
     if isinstance(timing.delay, bool) or not isinstance(timing.delay, int) or timing.delay < 0:

@@ -1,11 +1,17 @@
 """The plant registry: one folder per robot, named here by one line each (gymnax's registry).
 
 A robot's folder ``hoopjax/plants/NAME/`` holds everything specific to it and imports
-the core; its package exports ``PLANT``, a subclass of
-:class:`hoopjax.core.AbstractPlant`, and ``defaults`` (JAX-free) and ``examples`` (its
-components for the conformance suite, ``tests/test_conformance.py``) modules. The core
-imports nothing of any folder (tested). (The command line, sweeps and tuning still speak the
-hoop's parameters; a ``--model`` flag that picks a plant by its registry name is to come.)
+the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclass of
+:class:`hoopjax.core.AbstractPlant`) and these modules:
+
+- ``defaults``: every default, without JAX (the command line's ``--help`` reads it);
+- ``examples``: its components for the conformance suite (``tests/test_conformance.py``);
+- ``scenarios`` (``SCENARIOS``, ``paper_scenario``, ``to_npz_dict``), ``plots``,
+  ``animation`` and ``reproduce``: what ``simulate``, ``plot``, ``animate`` and
+  ``reproduce`` call for the plant that ``--model NAME`` (or a robot file's ``model``) names.
+
+The core imports nothing of any folder (tested). (The sweeps' box, the robot file's tables
+and the tuner still speak the hoop's parameters.)
 """
 
 from __future__ import annotations

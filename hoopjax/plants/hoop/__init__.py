@@ -12,6 +12,7 @@ The public names load on first use (PEP 562), so that reading :mod:`.defaults` s
 from __future__ import annotations
 
 from hoopjax._lazy import lazy_module
+from hoopjax.plants.hoop.defaults import NAME as NAME
 
 _EXPORTS = {
     "hoopjax.plants.hoop._api": ("StepInfo", "closed_loop", "make_step", "simulate", "step", "vector_field"),
@@ -38,5 +39,5 @@ _SUBMODULES = (
 #: ``PLANT``: the plant class the registry names ``hoop``.
 _ALIASES = {"PLANT": "Hoop"}
 
-__all__ = sorted([*(name for names in _EXPORTS.values() for name in names), *_ALIASES])
+__all__ = sorted(["NAME", *(name for names in _EXPORTS.values() for name in names), *_ALIASES])
 __getattr__, __dir__ = lazy_module(__name__, globals(), _EXPORTS, _SUBMODULES, _ALIASES)

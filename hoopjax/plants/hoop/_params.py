@@ -88,6 +88,8 @@ def validate_plant(plant: PlantParams, *, name: str = "plant", warn: bool = True
     Works on scalar or batched leaves (every element is checked); skipped for
     traced values, which cannot be inspected.
     """
+    if not isinstance(plant, PlantParams):
+        raise ValueError(f"{name} must be hoopjax.PlantParams, got {type(plant).__name__}")
     if not is_concrete(plant):
         return
     if plant.actuator not in ACTUATORS:

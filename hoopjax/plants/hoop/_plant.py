@@ -14,7 +14,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax._pytree import pytree_dataclass
+from hoopjax._pytree import pytree_dataclass, resolve_dtype
 from hoopjax._validate import describe, require_finite
 from hoopjax.core import AbstractPlant
 from hoopjax.plants.hoop import defaults, dynamics
@@ -52,8 +52,14 @@ class PlantState(NamedTuple):
 PAPER_INITIAL_STATE = State(*defaults.PAPER_INITIAL_STATE)
 
 
-def as_state(x, dtype) -> State:
-    """A :class:`State` (or a length-5 sequence) as a State of ``dtype`` arrays."""
+def as_state(x, dtype=None) -> State:
+    """A :class:`State` (or a length-5 sequence) as a State of ``dtype`` arrays (default float32)."""
+    dtype = resolve_dtype(dtype)
+    if isinstance(x, (dict, str, bytes)) or not hasattr(x, "__iter__"):
+        raise ValueError(
+            "an initial state is a State or 5 numbers (o, omega, theta_a, omega_a, o_int), "
+            f"got {type(x).__name__} {x!r}"
+        )
     if not isinstance(x, State):
         values = tuple(x)
         if len(values) != 5:
@@ -61,6 +67,9 @@ def as_state(x, dtype) -> State:
                 f"an initial state has 5 components (o, omega, theta_a, omega_a, o_int), got {len(values)}"
             )
         x = State(*values)
+    for name, value in zip(State._fields, x, strict=True):
+        if isinstance(value, (str, bytes, list, tuple, dict)):
+            raise ValueError(f"x0.{name} must be a number or an array, got {value!r}")
     return State(*(jnp.asarray(v, dtype=dtype) for v in x))
 
 

@@ -32,8 +32,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import is_concrete
+from hoopjax._validate import describe, require_finite, require_positive
 from hoopjax.plants.hoop import dynamics
-from hoopjax.plants.hoop._params import PlantParams
+from hoopjax.plants.hoop._params import PlantParams, validate_plant
 from hoopjax.plants.hoop._pid import Gains
 
 DEFAULT_KX = 100.0  #: rad/s, the Corollary's bound k_X on the actuator speed
@@ -59,8 +60,18 @@ def default_constants(
 ) -> Constants:
     """The constants derived from ``nominal``; any of them can be overridden.
 
-    ``kappa`` defaults to 1.5/mu with the (possibly overridden) mu.
+    ``kappa`` defaults to 1.5/mu with the (possibly overridden) mu. Concrete values are
+    checked as the command line checks them: a valid plant, ``kx``, ``mu``, ``kappa``, ``r``
+    positive and finite, ``delta`` in [0, 1) (ValueError).
     """
+    validate_plant(nominal, name="nominal", warn=False)
+    for name, value in (("kx", kx), ("mu", mu), ("kappa", kappa), ("r", r)):
+        if value is not None:
+            require_positive(name, value)
+    if delta is not None:
+        values = require_finite("delta", delta)
+        if values is not None and not np.all((values >= 0) & (values < 1)):
+            raise ValueError(f"delta must be in [0, 1), got {describe(values)}")
     i_max = nominal.I_h + dynamics.total_mass(nominal) * nominal.r**2
     coupling_sq = dynamics.coupling(nominal) ** 2
     J = dynamics.actuator_inertia(nominal)

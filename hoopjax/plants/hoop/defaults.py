@@ -7,6 +7,9 @@ incline 20 deg, the true plant's masses and inertias 1.5 x nominal, initial stat
 
 from __future__ import annotations
 
+#: The registry name of this plant (hoopjax.plants.REGISTRY).
+NAME = "hoop"
+
 #: k_p, k_d, k_I of eq. (PIDcontroller), the paper's.
 PAPER_GAINS = (16.0, 7.0, 4.0)
 #: deg, the paper's incline.
@@ -20,6 +23,8 @@ PAPER_T = 30.0
 PAPER_DT = 1e-3
 #: The paper's three references (the keys of hoopjax.core.SCENARIO_REFERENCES, equal by test).
 SCENARIOS = ("fixed_point", "linear_velocity", "sinusoidal")
+#: The controllers a scenario, sweep or tune can run (the first is the default).
+CONTROLLERS = ("pid", "lqi")
 #: The actuator presets.
 ACTUATORS = ("pendulum", "cart")
 #: A sweep's horizon (s) and RK4 step (s): success agrees with dt = 1 ms on 99.9 % of box

@@ -16,6 +16,7 @@ import pathlib
 import numpy as np
 
 from hoopjax._io import ResultFiles
+from hoopjax.core import NONFINITE_START_MESSAGE, nonfinite_from_the_start
 from hoopjax.plants.hoop.scenarios import (
     SCENARIOS,
     Scenario,
@@ -90,6 +91,9 @@ def reproduce(
         for name, scenario in scenarios.items():
             bar.set_postfix_str(f"simulating {name}")
             trajectory = scenario.run(dtype=dtype)
+            m = trajectory.metrics
+            if nonfinite_from_the_start(m.status, m.failure_time, scenario.dt):
+                raise ValueError(f"{name}: {NONFINITE_START_MESSAGE}")
             runs[name] = (scenario, trajectory)
             summary[name] = summarize(trajectory, scenario.T, fixed_point=name == "fixed_point")
             bar.update(1)

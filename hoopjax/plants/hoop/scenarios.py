@@ -30,11 +30,9 @@ from hoopjax.plants.hoop._lqi import lqi
 from hoopjax.plants.hoop._params import PARAM_FIELDS, PlantParams, preset
 from hoopjax.plants.hoop._pid import Controller, Gains, GeometricPID
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, State
-from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_SCALE, PAPER_T
+from hoopjax.plants.hoop.defaults import CONTROLLERS, PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_SCALE, PAPER_T
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
-#: The controllers a scenario can run.
-CONTROLLERS = ("pid", "lqi")
 
 
 @dataclasses.dataclass(frozen=True)

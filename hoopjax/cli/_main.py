@@ -1,0 +1,90 @@
+"""The ``hoopjax`` entry point: parse, check outputs against inputs, run, and report.
+
+Bad input ends with one line on stderr and exit status 2; warnings are one line each;
+Ctrl-C ends with one line and exit status 130; an I/O error (a full disk) with one line and
+exit status 1, the previous result kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import signal
+import sys
+import warnings
+
+from hoopjax.cli._cache import add_cache_option, enable_compile_cache
+from hoopjax.cli._devices import SUPERVISED, distributed_options, supervise
+from hoopjax.cli._errors import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError, warn
+from hoopjax.cli._outputs import refuse_outputs_that_are_inputs
+from hoopjax.cli._registry import register_commands
+
+DESCRIPTION = "The hoopjax command line: thin wrappers around the library."
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(prog="hoopjax", description=DESCRIPTION)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    register_commands(sub)
+    for command in sub.choices.values():
+        add_cache_option(command)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    command = "hoopjax"
+    try:
+        args, unknown = parser.parse_known_args(argv)
+        command = f"hoopjax {args.command}"
+        if unknown:  # named by its subcommand, whose options they are not
+            raise UsageError(f"unrecognized arguments: {' '.join(unknown)}", prog=command)
+        refuse_outputs_that_are_inputs(args)
+        enable_compile_cache(args)
+        if distributed_options(args) and os.environ.get(SUPERVISED) != "1":
+            return supervise(list(sys.argv[1:] if argv is None else argv), args)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with contextlib.suppress(BrokenPipeError):
+                code = args.run(args)
+        for message in dict.fromkeys(str(w.message).splitlines()[0] for w in caught):
+            warn(message)
+        return code
+    except (UsageError, ValueError) as exc:
+        command = getattr(exc, "prog", None) or command
+        print(f"{command}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:  # a full disk, an I/O error: the previous result is kept, as the commit promises
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(
+            f"{command}: error: {exc.strerror or exc}{where} (no file is left half-written)", file=sys.stderr
+        )
+        return 1
+
+
+def console_main() -> None:
+    """The ``hoopjax`` console script: :func:`main` in a process of its own.
+
+    Ctrl-C ends the process at once with one line and exit status 130, as a kill would (every
+    result is committed atomically, and a commit in progress finishes first): raising
+    KeyboardInterrupt instead can be swallowed inside JAX's callbacks, and a teardown under a
+    running XLA computation can crash. Once the work is done, a late Ctrl-C is ignored.
+    """
+    prog = f"hoopjax {sys.argv[1]}" if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "hoopjax"
+
+    def interrupted(signum, frame):
+        if os.environ.get(SUPERVISED) != "1":  # the supervising parent reports it
+            with contextlib.suppress(OSError):
+                sys.stdout.flush()
+                sys.stderr.write(f"{prog}: interrupted\n")
+                sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
+
+    signal.signal(signal.SIGINT, interrupted)
+    code = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(code)

@@ -1,0 +1,88 @@
+"""Numbers, gains and ``name=value`` lists from the command line, checked in one place."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from hoopjax.cli._errors import UsageError
+from hoopjax.plants.hoop.defaults import PAPER_GAINS
+
+#: The paper's gains as the command line writes them.
+GAINS_TEXT = ",".join(f"{k:g}" for k in PAPER_GAINS)
+
+
+def parse_floats(text: str, count: int, what: str) -> list[float]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != count:
+        raise UsageError(f"{what} needs {count} comma-separated numbers, got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise UsageError(f"{what} needs {count} comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise UsageError(f"{what} must be finite, got {text!r}")
+    return values
+
+
+def parse_gains(text: str):
+    from hoopjax.control import Gains
+
+    kp, kd, ki = parse_floats(text, 3, "--gains kp,kd,ki")
+    return Gains(kp=kp, kd=kd, ki=ki)
+
+
+def parse_pairs(text: str | None, flag: str, known) -> dict:
+    """``name=value,name=value`` into a dict of floats (names from ``known``)."""
+    if not text:
+        return {}
+    values = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UsageError(f"{flag} takes name=value pairs separated by commas, got {item!r}")
+        if key not in known:
+            raise UsageError(f"{flag}: unknown parameter {key!r}; known: {', '.join(known)}")
+        if key in values:
+            raise UsageError(f"{flag}: {key} is given twice ({text!r})")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise UsageError(f"{flag}: {key} needs a number, got {value.strip()!r}") from None
+        if not math.isfinite(values[key]):
+            raise UsageError(f"{flag}: {key} must be finite, got {value.strip()!r}")
+    return values
+
+
+def parse_plant(text: str | None) -> dict:
+    from hoopjax.model import PARAM_FIELDS
+
+    return parse_pairs(text, "--plant", PARAM_FIELDS)
+
+
+#: Seeds are 64-bit (JAX's keys) and counts index int32 arrays.
+SEED_BOUND = 2**63
+COUNT_BOUND = 2**31
+
+
+def seed_value(text: str) -> int:
+    """An argparse ``type``: a seed, a whole number in [0, 2^63)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number in [0, 2^63), got {text!r}") from None
+    if not 0 <= value < SEED_BOUND:
+        raise argparse.ArgumentTypeError(f"must be a whole number in [0, 2^63), got {text!r}")
+    return value
+
+
+def count_value(text: str) -> int:
+    """An argparse ``type``: a count of rollouts, steps or iterations, a whole number in [1, 2^31)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer below 2^31, got {text!r}") from None
+    if not 1 <= value < COUNT_BOUND:
+        raise argparse.ArgumentTypeError(f"must be a positive integer below 2^31, got {text!r}")
+    return value

@@ -1,0 +1,90 @@
+"""``hoopjax simulate``: one closed-loop scenario, saved as .npz with its figure."""
+
+from __future__ import annotations
+
+import math
+
+from hoopjax.cli._errors import UsageError, warn
+from hoopjax.cli._outputs import output_file
+from hoopjax.cli._problem import (
+    add_scenario_options,
+    add_seed_option,
+    dtype_of,
+    plant_package,
+    scenario_kwargs,
+)
+from hoopjax.plants.hoop.defaults import SCENARIOS
+
+
+def register(sub, helpers) -> None:
+    p = sub.add_parser("simulate", help="simulate one closed-loop scenario and save it as .npz")
+    p.add_argument(
+        "--scenario",
+        choices=SCENARIOS,
+        default=SCENARIOS[0],
+        help=f"the reference: a set point, a ramp or a sinusoid (default {SCENARIOS[0]})",
+    )
+    add_scenario_options(p)
+    add_seed_option(p, "seed of the sensor noise")
+    p.add_argument(
+        "--omega-a-limit", type=float, default=100.0, metavar="RAD/S",
+        help="freeze and flag the run when |omega_a| exceeds this (default 100; inf: never)",
+    )  # fmt: skip
+    p.add_argument(
+        "--no-figure", action="store_true",
+        help="write only the .npz (default: also its figure, the same name with .png)",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, help="output .npz file (and its figure, .png beside it)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    import json
+
+    import numpy as np
+
+    from hoopjax import __version__, robot
+    from hoopjax._io import atomic_savez
+    from hoopjax.core import NONFINITE_START_MESSAGE, nonfinite_from_the_start
+    from hoopjax.simulation import STATUS_NAMES
+
+    out = output_file(args.out, "--out", suffix=".npz")
+    dtype = dtype_of(args)
+    kwargs, settings = scenario_kwargs(args)
+    plant = plant_package(settings)
+    scenario = plant.scenarios.paper_scenario(args.scenario, **kwargs)
+    if math.isnan(args.omega_a_limit) or args.omega_a_limit <= 0:
+        raise UsageError(f"--omega-a-limit must be positive, got {args.omega_a_limit:g}")
+    trajectory = scenario.run(dtype=dtype, seed=args.seed, omega_a_limit=args.omega_a_limit)
+    m = trajectory.metrics
+    if nonfinite_from_the_start(m.status, m.failure_time, scenario.dt):
+        raise UsageError(NONFINITE_START_MESSAGE)
+    config = {"command": "simulate", "model": plant.NAME, "scenario": args.scenario, **scenario.describe(),
+              "seed": args.seed,
+              "omega_a_limit": args.omega_a_limit,
+              "hardware": robot.describe(settings, scenario.hardware, scenario.dt),
+              "dtype": "float64" if args.x64 else "float32", "hoopjax_version": __version__}  # fmt: skip
+    metrics = {f"metric_{k}": np.asarray(v) for k, v in trajectory.metrics.arrays().items()}
+    arrays = plant.scenarios.to_npz_dict(trajectory)
+    atomic_savez(out, **arrays, **metrics, config=np.asarray(json.dumps(config)))
+    figure = None
+    if not args.no_figure:
+        figure = out.with_suffix(".png")
+        plant.plots.save(arrays, config, plant.plots.metrics_of(metrics), figure)
+    status = int(m.status)
+    settling = float(m.settling_time)
+    if status:
+        settled = f"none (the run failed at t = {float(m.failure_time):.4g} s; ISE up to then)"
+    else:
+        settled = f"{settling:.4g} s" if math.isfinite(settling) else "never (within the run)"
+    print(
+        f"ISE {float(m.ise):.4g} m^2 s, settling time {settled}"
+        + f", peak position {float(m.peak_position):.4g} m at {float(m.peak_time):.4g} s, "
+        f"max |tau| {float(m.max_abs_tau):.4g} N m, max |omega_a| {float(m.max_abs_omega_a):.4g} rad/s, "
+        f"status: {STATUS_NAMES[status]}"
+    )
+    if status:
+        when = float(m.failure_time)
+        warn(f"rollout stopped at t = {when:g} s ({STATUS_NAMES[status]}); states after it are frozen")
+    print(f"wrote {out} ({trajectory.t.shape[0]} samples)" + (f" and {figure}" if figure else ""))
+    return 0
