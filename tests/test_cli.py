@@ -173,14 +173,22 @@ def test_animate_draws_a_run_and_refuses_what_is_not_one(tmp_path, capsys):
     assert main(["animate", str(run), "--out", str(tmp_path / "run.gif")]) == 0
     with Image.open(tmp_path / "run.gif") as gif:
         assert gif.n_frames == 11 and gif.size[0] > 300  # 1 s at 10 frames per second
+    assert "(11 frames at 10 per second, real time)" in capsys.readouterr().out
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     np.savez(tmp_path / "other.npz", x=np.arange(3))
+    with np.load(run) as data:  # an all-NaN run (once "Axis limits cannot be NaN or Inf")
+        np.savez(
+            tmp_path / "nan.npz",
+            **{k: data[k] for k in data.files if k != "o"},
+            o=np.full_like(data["o"], np.nan),
+        )
     capsys.readouterr()
     for argv, message in (
         ([str(tmp_path / "missing.npz")], "no such file"),
         ([str(tmp_path / "junk.npz")], "not an npz archive"),
         ([str(tmp_path / "other.npz")], "lacks t, o, theta_a, o_ref, config"),
         ([str(run), "--fps", "0"], "--fps must be between 1 and 60"),
+        ([str(tmp_path / "nan.npz")], "no finite position to draw"),
     ):
         assert main(["animate", *argv, "--out", str(tmp_path / "x.gif")]) == 2
         err = capsys.readouterr().err

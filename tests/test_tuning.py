@@ -66,6 +66,19 @@ def test_patience_stops_a_run_and_resume_checks_its_settings(tmp_path):
     )
     again = tune(eager, out_dir=tmp_path / "stop", resume=True, progress=False)
     assert len(again.history) == len(stopped.history)
+    # A stopped or finished run can be extended: more patience, or more iterations (the same
+    # program: neither is compiled in). Fewer iterations than done are refused.
+    more = TuneConfig(**{**eager.__dict__, "patience": 3})
+    extended = tune(more, out_dir=tmp_path / "stop", resume=True, progress=False, stop_after=2)
+    assert len(extended.history) == len(stopped.history) + 2
+    assert extended.history[: len(stopped.history)] == stopped.history
+    with pytest.raises(ValueError, match="give --iters above it to extend the run"):
+        tune(
+            TuneConfig(**{**more.__dict__, "iters": 2}),
+            out_dir=tmp_path / "stop",
+            resume=True,
+            progress=False,
+        )
     with pytest.raises(ValueError, match=r"made for another configuration \(seed differ"):
         tune(
             TuneConfig(**{**eager.__dict__, "seed": 1}),

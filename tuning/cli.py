@@ -309,6 +309,7 @@ def cmd_tune(args, helpers) -> int:
     report["tuned_minus_paper"] = paired_difference(result.held_out, paper_run)
     report["next_step"] = next_step(report["tuned_minus_paper"], report["paper_gains"]["satisfied"])
     report.update(version)
+    report = rounded_report(report)
     from hoopjax.utils import ResultFiles
 
     with ResultFiles(out, "tune") as files:  # committed together: a kill leaves the old set or the new one
@@ -333,6 +334,22 @@ def cmd_tune(args, helpers) -> int:
         print(f"next step: {report['next_step']}")
     print(f"wrote gains.json, history.json and tuning.png to {out}")
     return 0
+
+
+def rounded_report(report: dict) -> dict:
+    """gains.json as written: every figure to 6 significant digits, with a units block; the
+    gains themselves kept exactly (they are what the next command will run)."""
+    from hoopjax._io import rounded
+    from tuning.config import GAIN_UNITS, REPORT_UNITS
+
+    def walk(value):
+        if isinstance(value, dict):
+            return {k: v if k in GAIN_UNITS and isinstance(v, float) else walk(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [walk(v) for v in value]
+        return rounded(value)
+
+    return {**walk(report), "units": REPORT_UNITS}
 
 
 def next_step(difference: dict, paper_satisfied: bool) -> str | None:
@@ -370,6 +387,7 @@ def cmd_falsify(args, helpers) -> int:
 
     from hoopjax import __version__, robot
     from hoopjax.utils import ResultFiles
+    from tuning.config import WORST_UNITS
     from tuning.falsify import falsify, simulate_command
     from tuning.plots import plot_falsification
 
@@ -395,6 +413,7 @@ def cmd_falsify(args, helpers) -> int:
         "problem": {"nominal": nominal.as_dict(), "hardware": robot.describe(settings, hardware, dt),
                     "spread": config.spread, "beta_deg": config.beta_deg, "scenario": config.scenario,
                     "T": config.T_train, "dt": config.dt_train, "seed": args.seed},
+        "units": {**WORST_UNITS, "worst.json": "the entries of worst.json carry these units and z_names"},
         "hoopjax_version": __version__,
     }  # fmt: skip
     with ResultFiles(out, "falsify") as files:
@@ -554,6 +573,7 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
                     "hardware": robot.describe(settings, hardware, args.dt_train)},
         "hoopjax_version": __version__,
     }  # fmt: skip
+    report = rounded_report(report)
     with ResultFiles(out, "adversarial") as files:
         files.write_bytes("gains.json", (json.dumps(report, indent=2) + "\n").encode())
         files.write_bytes("history.json", (json.dumps(result.history, indent=1) + "\n").encode())

@@ -80,3 +80,34 @@ class TuneConfig:
         init = tuple(self.init)
         if len(init) != 3 or not all(np.isfinite(float(x)) and float(x) > 0 for x in init):
             raise ValueError(f"init must be three positive finite gains (kp, kd, ki), got {self.init!r}")
+
+
+#: The gains' units: the linearized loop is s^3 + k_d s^2 + r k_p s + r k_I = 0 (docs/model.md).
+GAIN_UNITS = {"kp": "1/(m s^2)", "kd": "1/s", "ki": "1/(m s^3)"}
+
+#: Units and definitions of the fields of gains.json (tune) and of its held-out scores.
+REPORT_UNITS = {
+    **GAIN_UNITS,
+    "val_success_rate": "fraction of the held-out rollouts that succeed (the sweep's definition)",
+    "val_diverged_rate": "fraction of the held-out rollouts that diverge",
+    "val_mean_capped_ise": "m^2 s: mean ISE, a failed rollout counting the cap",
+    "val_max_abs_tau_p95": "N m: 95th percentile of the peak |tau| of the surviving rollouts",
+    "val_rms_error": "m: sqrt(mean ISE / T) of the surviving rollouts",
+    "*_se": "one standard error of the field it follows (binomial for rates, of the mean for ISE)",
+    "loss": "m^2 s: the training objective, per rollout capped ISE plus the weighted terms",
+    "ki_max, kp_min": "the bounds of (kICond) and (kpCond) at these gains, in the gains' units",
+    "tuned_minus_paper": "the tuned gains' score minus the paper's on the same held-out rollouts",
+    "T, T_train, T_val, dt, dt_train": "s",
+    "beta_deg": "deg",
+    "wall_time_s": "s",
+}
+
+#: Units and definitions of the fields of each worst.json entry (falsify).
+WORST_UNITS = {
+    "plant": "SI: m_h, m_a in kg; I_h, I_a in kg m^2; r, l in m",
+    "beta_deg": "deg",
+    "cost": "m^2 s: the training objective of the rollout (capped ISE plus the weighted terms)",
+    "ise": "m^2 s",
+    "failure_time": "s (null: the rollout did not fail)",
+    "z": "the point in the box's unit cube, in the order of z_names (0: a range's low end, 1: its high end)",
+}

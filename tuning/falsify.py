@@ -33,7 +33,7 @@ from hoopjax.control import Gains
 from hoopjax.model import PARAM_FIELDS
 from hoopjax.plants.hoop.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
-from tuning.config import TuneConfig
+from tuning.config import WORST_UNITS, TuneConfig
 from tuning.objective import default_training_distribution, gains_cost
 from tuning.optimize import make_objective
 
@@ -197,6 +197,8 @@ class _Scorer:
             "status_message": STATUS_NAMES[int(m.status)],
             "failure_time": float(m.failure_time) if math.isfinite(float(m.failure_time)) else None,
             "z": [float(v) for v in np.asarray(z)],
+            "z_names": [*(name for name, _ in box.factors), "beta"],
+            "units": WORST_UNITS,
         }
 
 

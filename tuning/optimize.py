@@ -238,7 +238,7 @@ def _load_checkpoint(path: pathlib.Path, config: TuneConfig, u_template, templat
             f"checkpoint {path} was made for another configuration (the robot or the problem differs)"
         )
     mine = json.loads(json.dumps(dataclasses.asdict(config)))
-    changed = sorted(k for k in mine if saved_config.get(k) != mine[k])
+    changed = sorted(k for k in mine if saved_config.get(k) != mine[k] and k not in EXTENSIBLE)
     if changed:
         raise ValueError(
             f"checkpoint {path} was made for another configuration ({', '.join(changed)} differ)"
@@ -253,8 +253,13 @@ def _load_checkpoint(path: pathlib.Path, config: TuneConfig, u_template, templat
         if name != "best_loss" and not np.all(np.isfinite(data[name])):
             raise corrupt(f"{name} is not finite")
     iteration = int(data["iteration"])
-    if not 0 <= iteration <= config.iters or len(history) != iteration:
+    if iteration < 0 or len(history) != iteration:
         raise corrupt(f"iteration {iteration} does not match its history of {len(history)} rows")
+    if iteration > config.iters:
+        raise ValueError(
+            f"checkpoint {path} has {iteration} iterations done: give --iters above it to extend the run "
+            f"(got {config.iters})"
+        )
     leaves = [
         jnp.asarray(data[name], dtype=np.asarray(leaf).dtype)
         for name, leaf in zip(opt_names, opt_leaves, strict=True)
@@ -266,6 +271,11 @@ def _load_checkpoint(path: pathlib.Path, config: TuneConfig, u_template, templat
         history,
         (jnp.asarray(data["best_u"], dtype=np.asarray(u_template).dtype), float(data["best_loss"])),
     )
+
+
+#: Settings a resumed run may change: more iterations extend a finished run (the cosine
+#: schedule then spans the new count from the iteration reached), and the patience.
+EXTENSIBLE = ("iters", "patience")
 
 
 def tune(

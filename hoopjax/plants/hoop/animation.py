@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-#: Frames per second of the GIF; runs longer than ``MAX_FRAMES / FPS`` seconds are sped up.
+#: Frames per second of the GIF; runs longer than ``MAX_FRAMES / fps`` seconds are sped up
+#: (the GIF's time readout and the command's report say by how much).
 FPS = 10
 MAX_FRAMES = 200
 DPI = 72
@@ -47,6 +48,13 @@ def load_run(path) -> tuple[dict, dict]:
     return arrays, config
 
 
+def frame_count(duration: float, fps: int = FPS) -> tuple[int, float]:
+    """(frames, speed-up over real time) of a run of ``duration`` s: ``fps`` frames a second of
+    the run, at most :data:`MAX_FRAMES` (then the GIF plays faster than real time)."""
+    frames = max(2, min(MAX_FRAMES, int(duration * fps) + 1))
+    return frames, duration / max(frames / fps, 1e-9)
+
+
 def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS) -> int:
     """Draw the run and hand the animation to ``write(animation, writer)``; returns the frame count.
 
@@ -63,7 +71,7 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
     r, l = float(config["plant"]["r"]), float(config["plant"]["l"])
     beta = math.radians(float(config["beta_deg"]))
     duration = float(t[-1] - t[0])
-    frames = max(2, min(MAX_FRAMES, int(duration * fps) + 1))
+    frames, speed = frame_count(duration, fps)
     times = np.linspace(t[0], t[-1], frames)
     sample = lambda x: np.interp(times, t, x)  # noqa: E731
     o_f, th_f, ref_f = sample(o), sample(theta_a), sample(o_ref)
@@ -71,8 +79,11 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
     world = lambda x, y: rot @ np.array([x, y])  # noqa: E731
 
     finite = np.isfinite(o_f)
-    lo = float(np.nanmin(np.concatenate([o_f[finite], ref_f]))) - 3 * r
-    hi = float(np.nanmax(np.concatenate([o_f[finite], ref_f]))) + 3 * r
+    shown = np.concatenate([o_f[finite], ref_f[np.isfinite(ref_f)]])
+    if not finite.any() or not np.all(np.isfinite([r, l, beta])):
+        raise ValueError("the run has no finite position to draw (it was not finite from its start)")
+    lo = float(shown.min()) - 3 * r
+    hi = float(shown.max()) + 3 * r
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     slope = np.array([world(lo, 0.0), world(hi, 0.0)])
     ax.plot(slope[:, 0], slope[:, 1], color="0.3", lw=2)
@@ -84,7 +95,8 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
     (arm,) = ax.plot([], [], color="0.2", lw=1.5)
     (bob,) = ax.plot([], [], "o", color="tab:red", ms=9)
     (marker,) = ax.plot([], [], "v", color="tab:green", ms=10, label="reference o_ref")
-    stamp = ax.text(0.02, 0.92, "", transform=ax.transAxes, fontsize=9)
+    # The readout sits at the bottom, clear of the scale bar (top left) and the legend (top right).
+    stamp = ax.text(0.02, 0.02, "", transform=ax.transAxes, fontsize=9)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_aspect("equal")
     pad = 2 * r + l
@@ -99,6 +111,8 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
     actuator = config.get("actuator_preset", "pendulum")
     ax.set_title(title or f"{actuator} hoop robot on a {math.degrees(beta):g} deg incline", fontsize=8)
 
+    pace = f"   ({speed:.2g}x real time)" if speed > 1.05 else ""
+
     def draw(i):
         if not np.isfinite(o_f[i]):
             return circle, spoke, arm, bob, marker, stamp
@@ -112,11 +126,10 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
         bob.set_data([mass[0]], [mass[1]])
         tip = world(ref_f[i], 0.0) + rot @ np.array([0.0, 0.06])
         marker.set_data([tip[0]], [tip[1]])
-        stamp.set_text(f"t = {times[i]:5.2f} s   o = {o_f[i]:+.3f} m   o_ref = {ref_f[i]:+.3f} m")
+        stamp.set_text(f"t = {times[i]:5.2f} s   o = {o_f[i]:+.3f} m   o_ref = {ref_f[i]:+.3f} m{pace}")
         return circle, spoke, arm, bob, marker, stamp
 
     animation = FuncAnimation(fig, draw, frames=frames, blit=True)
-    speed = duration / max(frames / fps, 1e-9)
     write(animation, PillowWriter(fps=fps, metadata={"comment": f"{speed:.2g}x real time"}))
     plt.close(fig)
     return frames
