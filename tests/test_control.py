@@ -123,3 +123,37 @@ def test_controller_needs_no_incline():
 
     assert "beta" not in inspect.signature(control).parameters
     jax.make_jaxpr(control)(hj.Controller(), *([0.0] * 7))
+
+
+def test_the_differentiable_riccati_gain_equals_scipy_and_its_derivative_finite_differences():
+    """lqr_gain (Newton-Kleinman from the default design, traceable) against scipy's
+    solve_continuous_are, at the default weights and at weights e^+-3 away; and its derivative
+    in the weights against central differences (float64)."""
+    from scipy.linalg import solve_continuous_are
+
+    from hoopjax.control import DEFAULT_Q, DEFAULT_R, linearization, lqi
+    from hoopjax.plants.hoop import lqr_gain
+
+    with jax.enable_x64(True):
+        nominal = hj.pendulum()
+        A, B = linearization(nominal)
+        K0 = np.asarray(lqi(nominal).K)
+        for scale in (np.exp(-3.0), 1.0, np.exp(3.0)):
+            Q, R = np.asarray(DEFAULT_Q) * scale, DEFAULT_R / scale
+            P = solve_continuous_are(A, B, np.diag(Q), np.array([[R]]))
+            expected = (B.T @ P / R).ravel()
+            K = np.asarray(lqr_gain(A, B, jnp.asarray(Q), jnp.asarray(R), K0))
+            np.testing.assert_allclose(K, expected, rtol=1e-10)
+
+        def k0(q, r):
+            return lqr_gain(A, B, q, r, K0)[0]
+
+        q, r = jnp.asarray(DEFAULT_Q), jnp.asarray(DEFAULT_R)
+        grad_q, grad_r = jax.grad(k0, argnums=(0, 1))(q, r)
+        h = 1e-6
+        for i in range(5):
+            e = jnp.zeros(5).at[i].set(h)
+            assert float(grad_q[i]) == pytest.approx(float((k0(q + e, r) - k0(q - e, r)) / (2 * h)), rel=1e-6)
+        assert float(grad_r) == pytest.approx(
+            float((k0(q, r + h * 1e-2) - k0(q, r - h * 1e-2)) / (2e-2 * h)), rel=1e-5
+        )

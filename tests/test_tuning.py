@@ -452,3 +452,44 @@ def test_adversarial_tuning_trains_on_the_worst_plants_and_reports_against_the_p
     assert "--adversarial must be between 1 and 1000" in capsys.readouterr().err
     assert main(["tune", "--adversarial-starts", "2", *flags, "--out", str(tmp_path / "new")]) == 2
     assert "--adversarial-starts applies to --adversarial only" in capsys.readouterr().err
+
+
+def test_tune_controller_lqi_tunes_the_weights_and_scores_them_against_the_default_design(tmp_path, capsys):
+    """The tuner iterates on the LQI's log-weights (its gain redesigned by a differentiable
+    Riccati solve at every step); the report gives the weights, the gain K they design, and
+    the score against the default weights on the same held-out rollouts."""
+    from hoopjax.control import DEFAULT_Q, DEFAULT_R, LQI, lqi
+    from hoopjax.model import pendulum
+    from hoopjax.sweeps import sweep
+    from tuning.objective import default_training_distribution
+    from tuning.optimize import VALIDATION_SEED_OFFSET
+
+    argv = ["tune", "--controller", "lqi", "--iters", "2", "--n-train", "8", "--n-val", "16",
+            "--T-train", "2", "--T-val", "2", "--no-progress", "--cpu-devices", "1"]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "gains.json").read_text())
+    names = ("q_o_e", "q_omega_e", "q_theta_a", "q_omega_a", "q_xi", "r_tau")
+    assert report["controller"] == "lqi" and "kp" not in report and set(names) <= set(report["units"])
+    default = report["default_weights"]
+    assert [default[k] for k in names] == pytest.approx([*DEFAULT_Q, DEFAULT_R], rel=1e-6)
+    history = json.loads((tmp_path / "history.json").read_text())
+    assert len(history) == 2 and set(names) <= set(history[0])
+    # The reported K is the design of the reported weights (the numpy Riccati solve), and its
+    # held-out score is the sweep of that controller.
+    tuned = lqi(pendulum(), Q=[report[k] for k in names[:5]], R=report["r_tau"])
+    assert report["K"] == pytest.approx(np.asarray(tuned.K).tolist(), rel=1e-4)
+    config = TuneConfig(**{**report["config"], "init": tuple(report["config"]["init"])})
+    controller = LQI(K=np.asarray(report["K"]), r=0.18)
+    scored = sweep(default_training_distribution(None, config.spread, config.beta_deg), n=16,
+                   seed=config.seed + VALIDATION_SEED_OFFSET, controller=controller,
+                   T=2.0, dt=config.dt_train, progress=False)  # fmt: skip
+    assert report["val_mean_capped_ise"] == pytest.approx(scored.summary["mean_capped_ise"], rel=1e-3)
+    out = capsys.readouterr().out
+    assert "tuned - default on the same 16 rollouts" in out and "q_o_e" in out
+    for extra, message in (
+        (["--gains", "1,2,3"], "--gains sets the PID's starting gains"),
+        (["--front", "3"], "--front tunes the PID's gains"),
+        (["--adversarial", "2"], "--adversarial tunes the PID's gains"),
+    ):
+        assert main([*argv, *extra, "--out", str(tmp_path / "x")]) == 2
+        assert message in capsys.readouterr().err

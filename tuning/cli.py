@@ -17,9 +17,11 @@ def register(sub, helpers) -> None:
     p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
     init = ",".join(f"{x:g}" for x in d.init)
     helpers.add_model_option(p)
+    helpers.add_controller_option(p)
     p.add_argument(
-        "--gains", "--init", dest="init", default=init, metavar="KP,KD,KI",
-        help=f"starting kp,kd,ki (default {init}; --init is the older name)",
+        "--gains", "--init", dest="init", default=None, metavar="KP,KD,KI",
+        help=f"the PID's starting kp,kd,ki (default {init}; --init is the older name; the LQI starts "
+        "from its default weights)",
     )  # fmt: skip
     count = helpers.count_value
     p.add_argument("--iters", type=count, default=d.iters, help=f"optimizer iterations (default {d.iters})")
@@ -231,13 +233,25 @@ def _config(args, **fields):
 
 def cmd_tune(args, helpers) -> int:
     helpers.configure_devices(args)
-    from tuning.optimize import gains_dict, held_out, paired_difference, score, tune
+    from tuning.config import TuneConfig
+    from tuning.optimize import held_out, paired_difference, score, tune
+    from tuning.parametrization import for_controller
     from tuning.plots import plot_history
 
     _resolve_mode_flags(args, helpers)
-    init = helpers.parse_floats(args.init, 3, "--gains kp,kd,ki")
+    if args.controller != "pid":
+        if args.init is not None:
+            raise helpers.UsageError(f"--gains sets the PID's starting gains; the {args.controller.upper()} "
+                                     "is tuned from its default weights")  # fmt: skip
+        for flag, value in (("--front", args.front), ("--adversarial", args.adversarial)):
+            if value is not None:
+                raise helpers.UsageError(f"{flag} tunes the PID's gains; drop it or use --controller pid")
+    init = helpers.parse_floats(
+        args.init or ",".join(f"{x:g}" for x in TuneConfig.init), 3, "--gains kp,kd,ki"
+    )
     config = _config(
         args,
+        controller=args.controller,
         init=tuple(init),
         iters=args.iters,
         n_train=args.n_train,
@@ -294,39 +308,45 @@ def cmd_tune(args, helpers) -> int:
     )
     import jax
 
-    from hoopjax.control import Gains
-
-    paper_run = held_out(Gains(), config, nominal, hardware)
+    parametrization = for_controller(config.controller, nominal)
+    baseline, label = parametrization.baseline()
+    paper_run = held_out(baseline, config, nominal, hardware)
     if jax.process_index() != 0:  # process 0 writes the result
         return 0
     paper = score(paper_run)
     report = dict(result.report)
-    from hoopjax.conditions import bounds, default_constants
-
-    paper_bounds = bounds(Gains(), default_constants(nominal))
-    report["paper_gains"] = {**gains_dict(Gains()), "satisfied": bool(paper_bounds.satisfied), **paper}
-    # Tuned minus paper on the same held-out rollouts (paired standard errors).
-    report["tuned_minus_paper"] = paired_difference(result.held_out, paper_run)
-    report["next_step"] = next_step(report["tuned_minus_paper"], report["paper_gains"]["satisfied"])
+    conditions = parametrization.conditions(baseline)
+    row = (
+        "paper_gains"
+        if label == "paper"
+        else f"{label}_{'gains' if config.controller == 'pid' else 'weights'}"
+    )
+    report[row] = {**parametrization.describe(baseline), **({"satisfied": conditions["satisfied"]}
+                   if conditions else {}), **paper}  # fmt: skip
+    # Tuned minus the baseline on the same held-out rollouts (paired standard errors).
+    report[f"tuned_minus_{label}"] = paired_difference(result.held_out, paper_run)
+    report["next_step"] = next_step(report[f"tuned_minus_{label}"], conditions.get("satisfied", True), label)
     report.update(version)
-    report = rounded_report(report)
+    report = rounded_report(report, exact=tuple(parametrization.describe(baseline)))
     from hoopjax.utils import ResultFiles
 
     with ResultFiles(out, "tune") as files:  # committed together: a kill leaves the old set or the new one
         files.write_bytes("gains.json", (json.dumps(report, indent=2) + "\n").encode())
         files.write_bytes("history.json", (json.dumps(result.history, indent=1) + "\n").encode())
-        plot_history(result.history, files, paper)
+        plot_history(result.history, files, paper, names=tuple(parametrization.describe(baseline)),
+                     baseline=label)  # fmt: skip
     print(f"tune: {report['stop_reason']}")
-    d = report["tuned_minus_paper"]
-    for label, row in (("tuned", report), ("paper", report["paper_gains"])):
+    d = report[f"tuned_minus_{label}"]
+    for name, values in (("tuned", report), (label, report[row])):
+        described = ", ".join(f"{k} {values[k]:.4g}" for k in parametrization.describe(baseline))
         print(
-            f"{label}: kp {row['kp']:.4g}, kd {row['kd']:.4g}, ki {row['ki']:.4g}; held-out success "
-            f"{row['val_success_rate']:.3f} ± {row['val_success_rate_se']:.3f}, "
-            f"diverged {row['val_diverged_rate']:.3f}, mean capped ISE "
-            f"{row['val_mean_capped_ise']:.4g} ± {row['val_mean_capped_ise_se']:.2g} m^2 s"
+            f"{name}: {described}; held-out success "
+            f"{values['val_success_rate']:.3f} ± {values['val_success_rate_se']:.3f}, "
+            f"diverged {values['val_diverged_rate']:.3f}, mean capped ISE "
+            f"{values['val_mean_capped_ise']:.4g} ± {values['val_mean_capped_ise_se']:.2g} m^2 s"
         )
     print(
-        f"tuned - paper on the same {config.n_val} rollouts: success {d['success_rate']:+.3f} ± "
+        f"tuned - {label} on the same {config.n_val} rollouts: success {d['success_rate']:+.3f} ± "
         f"{d['success_rate_se']:.3f}, mean capped ISE {d['mean_capped_ise']:+.4g} ± "
         f"{d['mean_capped_ise_se']:.2g} m^2 s"
     )
@@ -336,29 +356,39 @@ def cmd_tune(args, helpers) -> int:
     return 0
 
 
-def rounded_report(report: dict) -> dict:
+def rounded_report(report: dict, exact=("kp", "kd", "ki")) -> dict:
     """gains.json as written: every figure to 6 significant digits, with a units block; the
-    gains themselves kept exactly (they are what the next command will run)."""
+    tuned parameters ``exact`` kept exactly (they are what the next command will run)."""
     from hoopjax._io import rounded
     from tuning.config import GAIN_UNITS, REPORT_UNITS
+    from tuning.parametrization import LQIWeights
 
     def walk(value):
         if isinstance(value, dict):
-            return {k: v if k in GAIN_UNITS and isinstance(v, float) else walk(v) for k, v in value.items()}
+            return {k: v if k in exact and isinstance(v, float) else walk(v) for k, v in value.items()}
         if isinstance(value, list):
             return [walk(v) for v in value]
         return rounded(value)
 
-    return {**walk(report), "units": REPORT_UNITS}
+    units = REPORT_UNITS
+    if report.get("controller", "pid") != "pid":
+        units = {
+            **{k: v for k, v in REPORT_UNITS.items() if k not in GAIN_UNITS and "kp" not in k},
+            **LQIWeights.units,
+        }
+    return {**walk(report), "units": units}
 
 
-def next_step(difference: dict, paper_satisfied: bool) -> str | None:
+def next_step(difference: dict, paper_satisfied: bool, baseline: str = "paper") -> str | None:
     """What to do when the tuned gains score worse than the paper's on the held-out rollouts
     (beyond two standard errors on success or on capped ISE); None when they do not."""
     worse_success = difference["success_rate"] < -2 * (difference["success_rate_se"] or 0.0)
     worse_ise = difference["mean_capped_ise"] > 2 * (difference["mean_capped_ise_se"] or 0.0)
     if not (worse_success or worse_ise):
         return None
+    if baseline != "paper":
+        return (f"the tuned controller scores worse than the {baseline} design on the held-out rollouts: "
+                "keep that design, or tune longer (--iters, --n-train) (docs/tuning.md)")  # fmt: skip
     advice = (
         "the tuned gains score worse than the paper's on the held-out rollouts: keep the paper's gains"
         if paper_satisfied

@@ -6,7 +6,14 @@ import dataclasses
 
 import numpy as np
 
-from hoopjax.plants.hoop.defaults import SCENARIOS, SWEEP_BETA_DEG, SWEEP_DT, SWEEP_SPREAD, SWEEP_T
+from hoopjax.plants.hoop.defaults import (
+    CONTROLLERS,
+    SCENARIOS,
+    SWEEP_BETA_DEG,
+    SWEEP_DT,
+    SWEEP_SPREAD,
+    SWEEP_T,
+)
 
 GRAD_MODES = ("forward", "reverse")
 #: The training-gradient estimators (tuning.gradients).
@@ -17,7 +24,9 @@ GRADIENTS = ("clipped", "windowed", "smoothed")
 class TuneConfig:
     """Everything that defines a tuning run (stored in its checkpoint; resume checks it)."""
 
-    init: tuple = (4.0, 2.0, 0.5)
+    #: What is tuned: the PID's gains, or the LQI's weights (tuning.parametrization).
+    controller: str = "pid"
+    init: tuple = (4.0, 2.0, 0.5)  #: the PID's starting gains (the LQI starts at its default weights)
     iters: int = 120
     n_train: int = 256
     n_val: int = 2048
@@ -47,6 +56,8 @@ class TuneConfig:
     patience: int = 30  #: stop after this many iterations without a new best loss (0: never)
 
     def validate(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
         if self.grad not in GRAD_MODES:
             raise ValueError(f"grad must be one of {', '.join(GRAD_MODES)}, got {self.grad!r}")
         if self.gradient not in GRADIENTS:
@@ -96,7 +107,8 @@ REPORT_UNITS = {
     "*_se": "one standard error of the field it follows (binomial for rates, of the mean for ISE)",
     "loss": "m^2 s: the training objective, per rollout capped ISE plus the weighted terms",
     "ki_max, kp_min": "the bounds of (kICond) and (kpCond) at these gains, in the gains' units",
-    "tuned_minus_paper": "the tuned gains' score minus the paper's on the same held-out rollouts",
+    "tuned_minus_paper, tuned_minus_default": "the tuned score minus the baseline's (the paper's gains, "
+    "the LQI's default weights) on the same held-out rollouts",
     "T, T_train, T_val, dt, dt_train": "s",
     "beta_deg": "deg",
     "wall_time_s": "s",

@@ -21,12 +21,15 @@ feasible gains back (for starting points).
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import jax
 import jax.numpy as jnp
 
 from hoopjax.conditions import Constants, bounds, ki_upper_bound, kp_lower_bounds
-from hoopjax.control import Gains
+from hoopjax.control import Controller, Gains
+from tuning.config import GAIN_UNITS
+from tuning.parametrization import ControllerParametrization
 
 
 def _smooth_max(values, temperature):
@@ -35,8 +38,11 @@ def _smooth_max(values, temperature):
 
 
 @dataclasses.dataclass(frozen=True)
-class FeasibleGains:
+class FeasibleGains(ControllerParametrization):
     """The parametrization; ``constants`` are those of :func:`hoopjax.conditions.default_constants`."""
+
+    controller_name: ClassVar[str] = "pid"
+    units: ClassVar[dict] = GAIN_UNITS
 
     constants: Constants
     margin: float = 0.02
@@ -69,6 +75,27 @@ class FeasibleGains:
         ki = ki_upper_bound(kd, self.constants) * (m + (1.0 - 2.0 * m) * jax.nn.sigmoid(u[1]))
         kp = self._kp_floor(kd, ki) + self.kp_span * jax.nn.sigmoid(u[2])
         return Gains(kp=kp, kd=kd, ki=ki)
+
+    def controller(self, params: Gains, nominal):
+        return Controller(gains=params, nominal=nominal)
+
+    def start(self, config):
+        return self.inverse(Gains(*config.init))
+
+    def baseline(self) -> tuple:
+        return Gains(), "paper"
+
+    def describe(self, params: Gains) -> dict:
+        return {"kp": float(params.kp), "kd": float(params.kd), "ki": float(params.ki)}
+
+    def conditions(self, params: Gains) -> dict:
+        b = bounds(params, self.constants)
+        return {
+            "constants": {k: float(v) for k, v in self.constants._asdict().items()},
+            "satisfied": bool(b.satisfied),
+            "ki_max": float(b.ki_max),
+            "kp_min": float(b.kp_min),
+        }
 
     def inverse(self, gains: Gains):
         """u with ``self(u) == gains``; ValueError if the gains lie outside the image."""

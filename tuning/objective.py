@@ -43,12 +43,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from hoopjax.control import SCENARIO_REFERENCES, Controller
+from hoopjax.control import SCENARIO_REFERENCES
 from hoopjax.simulation import STATUS_OK, Hardware, closed_loop, num_steps, rollout
 from hoopjax.sweeps import AXIS, DEFAULT_DT, SENSOR_STREAM, Criteria, Sample, box
 from hoopjax.utils import cast_floats, resolve_dtype
 from tuning.config import GRAD_MODES
-from tuning.feasible import FeasibleGains
+from tuning.parametrization import ControllerParametrization
 
 
 class Batch(NamedTuple):
@@ -102,7 +102,7 @@ def replicate(tree):
 class Objective:
     """Static description of the training cost (hashable: part of the jit key)."""
 
-    parametrization: FeasibleGains
+    parametrization: ControllerParametrization  #: what u means: PID gains, LQI weights, ...
     nominal: object
     T: float = 40.0
     dt: float = DEFAULT_DT
@@ -144,12 +144,14 @@ def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=No
 
 
 def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=None, weights=None):
-    """(cost, diverged, metrics) of one rollout under ``gains`` (the cost of :func:`rollout_cost`)."""
+    """(cost, diverged, metrics) of one rollout under ``gains``: the controller's parameters in
+    the objective's parametrization (the PID's :class:`Gains`, the LQI's weights; the cost of
+    :func:`rollout_cost`)."""
     tail_weight = objective.tail_weight if weights is None else weights.tail_weight
     failure_weight = objective.failure_weight if weights is None else weights.failure_weight
     dtype = jnp.result_type(sample.beta)
     gains = cast_floats(gains, dtype)
-    controller = Controller(gains=gains, nominal=cast_floats(objective.nominal, dtype))
+    controller = objective.parametrization.controller(gains, cast_floats(objective.nominal, dtype))
     reference = cast_floats(reference or SCENARIO_REFERENCES[objective.scenario](), dtype)
     crit = objective.criteria
     tail_start = max(objective.n_steps * objective.dt - crit.tail_window, 0.0)

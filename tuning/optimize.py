@@ -21,26 +21,25 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from hoopjax.conditions import bounds, default_constants
 from hoopjax.control import Gains
 from hoopjax.model import pendulum
 from hoopjax.simulation import Hardware
 from hoopjax.sweeps import DEFAULT_DT, sweep
 from hoopjax.utils import atomic_savez
 from tuning.config import TuneConfig
-from tuning.feasible import FeasibleGains
 from tuning.gradients import GradientEstimator, estimator_for
 from tuning.objective import Objective, default_training_distribution, draw_batch, replicate
+from tuning.parametrization import for_controller
 
 CHECKPOINT = "checkpoint.npz"
 VALIDATION_SEED_OFFSET = 1_000_003  #: held-out rollouts come from another seed than any training batch
 GRADIENT_SEED_OFFSET = 2_000_003  #: a smoothed gradient's perturbations, apart from every batch
 #: The estimator settings of a checkpoint written before they existed (resumable with these).
-PRE_ESTIMATOR_SETTINGS = {"gradient": "clipped", "window": 5.0, "sigma": 0.2}
+PRE_ESTIMATOR_SETTINGS = {"gradient": "clipped", "window": 5.0, "sigma": 0.2, "controller": "pid"}
 
 
 class TuneResult(NamedTuple):
-    gains: Gains
+    gains: Gains  #: the tuned parameters: the PID's Gains, or the LQI's weights
     history: list
     report: dict
     held_out: object = None  #: the reported gains' held-out sweep (a SweepResult)
@@ -60,7 +59,7 @@ def make_objective(config: TuneConfig, nominal=None, hardware: Hardware | None =
     nominal = nominal or pendulum()
     return Objective(
         hardware=hardware or Hardware(),
-        parametrization=FeasibleGains(default_constants(nominal)),
+        parametrization=for_controller(config.controller, nominal),
         nominal=nominal,
         T=config.T_train,
         dt=config.dt_train,
@@ -113,16 +112,20 @@ def noise_key(noise):
 
 
 def held_out(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware | None = None):
-    """The sweep (a :class:`hoopjax.sweeps.SweepResult`) of ``gains`` on the held-out batch:
+    """The sweep (a :class:`hoopjax.sweeps.SweepResult`) of ``gains`` (the parameters of
+    ``config.controller``: the PID's gains, the LQI's weights) on the held-out batch:
     horizon ``T_val`` (40 s by default), dt 2.5 ms (or the training step for a robot's loop)."""
     from hoopjax.control import SCENARIO_REFERENCES
 
     hardware = hardware or Hardware()
+    distribution = default_training_distribution(nominal, config.spread, config.beta_deg)
+    parametrization = for_controller(config.controller, distribution.nominal)
+    controller = parametrization.controller(gains, distribution.nominal)
     return sweep(
-        default_training_distribution(nominal, config.spread, config.beta_deg),
+        distribution,
         n=config.n_val,
         seed=config.seed + VALIDATION_SEED_OFFSET,
-        gains=gains,
+        controller=controller,
         T=config.T_val,
         reference=SCENARIO_REFERENCES[config.scenario](),
         # The robot's loop is scored at its training step (a sampled controller or an inductive
@@ -303,9 +306,8 @@ def tune(
     objective = make_objective(config, nominal, hardware)
     problem = problem or {}
     parametrization = objective.parametrization
-    constants = parametrization.constants
     optimizer = make_optimizer(config)
-    u = parametrization.inverse(Gains(*config.init))
+    u = parametrization.start(config)
     opt_state = optimizer.init(u)
     start, history = 0, []
     best = (u, float("inf"))  # the iterate with the lowest training loss so far
@@ -347,7 +349,7 @@ def tune(
             row = {
                 "iter": it,
                 "loss": float(g.loss),
-                **gains_dict(gains),
+                **parametrization.describe(gains),
                 "grad_norm": float(jnp.linalg.norm(g.grad)),
                 "median_rollout_grad_norm": float(g.median_norm),
                 "masked_rollouts": int(g.masked),
@@ -356,7 +358,7 @@ def tune(
             }
             if (it + 1) % config.validate_every == 0 or it + 1 == config.iters:
                 row.update(held_out_score(parametrization(u), config, nominal, hardware))
-                row["val_gains"] = gains_dict(parametrization(u))
+                row["val_gains"] = parametrization.describe(parametrization(u))
             history.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}")
             bar.update(1)
@@ -366,7 +368,7 @@ def tune(
     # survivors' gradient cannot see it coming. Report the best iterate, not the last.
     final = parametrization(best[0])
     scored = held_out(final, config, nominal, hardware)
-    report = _report(final, constants, config, history, score(scored), problem)
+    report = _report(final, parametrization, config, history, score(scored), problem)
     return TuneResult(gains=final, history=history, report=report, held_out=scored)
 
 
@@ -375,8 +377,7 @@ def _best_iteration(history) -> int:
     return min(range(len(history)), key=lambda i: history[i]["loss"]) if history else -1
 
 
-def _report(gains: Gains, constants, config: TuneConfig, history, scores: dict, problem) -> dict:
-    b = bounds(gains, constants)
+def _report(gains, parametrization, config: TuneConfig, history, scores: dict, problem) -> dict:
     best_iter = _best_iteration(history) if history else None
     done = len(history)
     if config.patience and history and done - best_iter > config.patience:
@@ -386,11 +387,10 @@ def _report(gains: Gains, constants, config: TuneConfig, history, scores: dict, 
     else:
         stop = f"ran all {config.iters} iterations; best iteration {best_iter}"
     return {
-        **gains_dict(gains),
-        "constants": {k: float(v) for k, v in constants._asdict().items()},
-        "satisfied": bool(b.satisfied),
-        "ki_max": float(b.ki_max),
-        "kp_min": float(b.kp_min),
+        "controller": parametrization.controller_name,
+        **parametrization.describe(gains),
+        **parametrization.conditions(gains),
+        **parametrization.extra(gains),
         **scores,
         "iterations_done": len(history),
         "stop_reason": stop,

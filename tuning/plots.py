@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 
-def plot_history(history: list, files, paper: dict | None = None) -> None:
-    """``tuning.png`` into ``files`` (a :class:`hoopjax.utils.ResultFiles`)."""
+def plot_history(
+    history: list, files, paper: dict | None = None, names=("kp", "kd", "ki"), baseline: str = "paper"
+) -> None:
+    """``tuning.png`` into ``files`` (a :class:`hoopjax.utils.ResultFiles`): the loss, the tuned
+    parameters ``names`` (the PID's gains, or the LQI's weights) and the held-out score against
+    the ``baseline``'s (``paper``: its scores)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -18,13 +22,13 @@ def plot_history(history: list, files, paper: dict | None = None) -> None:
     axes[0].plot([it[best]], [losses[best]], "k*", ms=10, label=f"reported: iteration {it[best]}")
     axes[0].legend(fontsize=8)
     axes[0].set_title("training loss (mean cost)")
-    for key in ("kp", "kd", "ki"):
+    for key in names:
         axes[1].plot(it, [h[key] for h in history], label=key)
     for ax in axes[:2]:
         ax.axvline(it[best], color="0.5", lw=0.8, ls="--")
     axes[1].set_yscale("log")
-    axes[1].legend()
-    axes[1].set_title("gains (every iterate feasible)")
+    axes[1].legend(fontsize=8)
+    axes[1].set_title("gains (every iterate feasible)" if tuple(names) == ("kp", "kd", "ki") else "weights")
     val = [h for h in history if "val_mean_capped_ise" in h]
     if val:
         ax = axes[2]
@@ -35,8 +39,10 @@ def plot_history(history: list, files, paper: dict | None = None) -> None:
         ax2.plot([h["iter"] for h in val], [h["val_success_rate"] for h in val], "s--", color="tab:green",
                  label="tuned: success")  # fmt: skip
         if paper:
-            ax.axhline(paper["val_mean_capped_ise"], color="tab:blue", ls=":", label="paper: capped ISE")
-            ax2.axhline(paper["val_success_rate"], color="tab:green", ls=":", label="paper: success")
+            ax.axhline(
+                paper["val_mean_capped_ise"], color="tab:blue", ls=":", label=f"{baseline}: capped ISE"
+            )
+            ax2.axhline(paper["val_success_rate"], color="tab:green", ls=":", label=f"{baseline}: success")
         ax.set_ylabel("mean capped ISE (m$^2$ s)")
         ax2.set_ylabel("success rate")
         ax.legend(loc="upper left", fontsize=8)

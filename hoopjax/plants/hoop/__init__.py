@@ -20,7 +20,7 @@ _EXPORTS = {
         "Friction", "joint_friction_torque", "joint_speed", "rolling_resistance_torque",
     ),
     "hoopjax.plants.hoop._lqi": (
-        "DEFAULT_Q", "DEFAULT_R", "LQI", "LQIState", "linearization", "lqi", "solve_care",
+        "DEFAULT_Q", "DEFAULT_R", "LQI", "LQIState", "linearization", "lqi", "lqr_gain", "solve_care",
     ),
     "hoopjax.plants.hoop._params": (
         "ACTUATORS", "PARAM_FIELDS", "SCALED_FIELDS", "PlantParams", "PlantWarning", "cart", "max_incline",

@@ -114,6 +114,58 @@ def solve_care(A, B, Q, R) -> np.ndarray:
     return 0.5 * (P + P.T)
 
 
+#: Newton-Kleinman iterations of :func:`lqr_gain`: quadratic convergence from the default
+#: design reaches float64 round-off within 8 for weights within e^+-3 of the default (tested).
+NEWTON_ITERATIONS = 12
+
+
+def lqr_gain(A, B, Q, R, K0, iterations: int = NEWTON_ITERATIONS):
+    r"""The LQR gain ``K = R^{-1} B^T P`` by Newton-Kleinman iteration, traceable and
+    differentiable in ``Q`` (the diagonal, 5 weights) and ``R`` (a scalar).
+
+    From a stabilizing ``K0`` (any weights' design: every iterate then stays stabilizing,
+    Kleinman 1968), each step solves the Lyapunov equation
+    :math:`(A - B K)^T P + P (A - B K) + Q + K^T R K = 0` (a 25 x 25 linear system in the
+    entries of P) and sets :math:`K = R^{-1} B^T P`. ``A``, ``B``, ``K0``: the concrete
+    design's arrays (:func:`linearization`, :func:`lqi`).
+    """
+    A, B = jnp.asarray(A), jnp.asarray(B)
+    dtype = jnp.result_type(Q)
+    A, B = A.astype(dtype), B.astype(dtype)
+    n = A.shape[0]
+    Qm = jnp.diag(jnp.asarray(Q, dtype))
+    eye = jnp.eye(n, dtype=dtype)
+    R = jnp.asarray(R, dtype)
+
+    def newton(_, K):
+        closed = A - B @ K
+        lyapunov = jnp.kron(closed.T, eye) + jnp.kron(eye, closed.T)
+        rhs = -(Qm + R * K.T @ K)
+        P = _gauss_jordan_solve(lyapunov, rhs.reshape(-1)).reshape(n, n)
+        P = 0.5 * (P + P.T)
+        return (B.T @ P) / R
+
+    return jax.lax.fori_loop(0, iterations, newton, jnp.asarray(K0, dtype).reshape(1, n)).reshape(n)
+
+
+def _gauss_jordan_solve(M, b):
+    """``M^{-1} b`` by Gauss-Jordan elimination with partial pivoting, in plain array operations.
+
+    LAPACK's solver is a custom call; inside a program sharded over several CPU devices (a
+    tuning step) it deadlocked XLA's thread pool on a 2-core machine, which plain operations
+    do not. For the 25 x 25 Lyapunov system: 25 small steps.
+    """
+    n = M.shape[0]
+    rows = jnp.arange(n)
+    A = jnp.concatenate([M, b[:, None]], axis=1)
+    for j in range(n):  # unrolled (static indices): a fori_loop here gave wrong derivatives
+        pivot = jnp.argmax(jnp.where(rows >= j, jnp.abs(A[:, j]), -1.0))
+        A = A[jnp.where(rows == j, pivot, jnp.where(rows == pivot, j, rows))]
+        A = A.at[j].set(A[j] / A[j, j])
+        A = A - jnp.outer(jnp.where(rows == j, 0.0, A[:, j]), A[j])
+    return A[:, n]
+
+
 def lqi(nominal: PlantParams | None = None, Q=DEFAULT_Q, R=DEFAULT_R) -> LQI:
     """Design the LQI controller for ``nominal`` (default: the paper's robot).
 
