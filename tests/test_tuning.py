@@ -91,6 +91,7 @@ def test_patience_stops_a_run_and_resume_checks_its_settings(tmp_path):
 def test_a_damaged_checkpoint_is_one_line_before_any_work(tmp_path, capsys):
     """Truncated, empty, garbage, a directory, missing or misshapen arrays, non-finite values, another
     problem: each is named in one line, before anything compiles."""
+    from tuning import best as best_iterate
     from tuning.optimize import _save_checkpoint, make_optimizer
 
     config = TuneConfig(**TINY)
@@ -98,7 +99,7 @@ def test_a_damaged_checkpoint_is_one_line_before_any_work(tmp_path, capsys):
     state = make_optimizer(config).init(u)
     good = tmp_path / "good" / "checkpoint.npz"
     good.parent.mkdir()
-    _save_checkpoint(good, config, u, state, 0, [], (u, float("inf")), {})
+    _save_checkpoint(good, config, u, state, 0, [], best_iterate.init(u), {})
     arrays = dict(np.load(good))
 
     def variant(name, **changes):
@@ -493,3 +494,31 @@ def test_tune_controller_lqi_tunes_the_weights_and_scores_them_against_the_defau
     ):
         assert main([*argv, *extra, "--out", str(tmp_path / "x")]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_the_best_iterate_is_the_first_minimum_and_patience_counts_from_it():
+    """tuning.best, which tune, the front, min-max tuning and falsify share: for K runs at once
+    the kept iterate is each run's first minimum (first maximum with maximize), frozen runs keep
+    theirs, and patience P is exhausted P iterations after the best."""
+    from tuning import best as best_iterate
+
+    rng = np.random.default_rng(0)
+    values = rng.integers(0, 5, size=(12, 3)).astype(float)  # ties on purpose
+    best = best_iterate.init(jnp.zeros((3, 2)), (3,))
+    for it, row in enumerate(values):
+        u = jnp.full((3, 2), float(it))
+        best = best_iterate.update(best, u, row, it)
+    first_min = values.argmin(axis=0)
+    assert best.iteration.tolist() == first_min.tolist()
+    assert np.asarray(best.u)[:, 0].tolist() == first_min.astype(float).tolist()
+    assert best.value.tolist() == values.min(axis=0).tolist()
+    worst = best_iterate.init(jnp.zeros(3), (3,), maximize=True)
+    for it, row in enumerate(values):
+        worst = best_iterate.update(
+            worst, jnp.full(3, float(it)), row, it, maximize=True, active=[True, True, it < 4]
+        )
+    assert worst.iteration[:2].tolist() == values[:, :2].argmax(axis=0).tolist()
+    assert worst.iteration[2] == values[:4, 2].argmax()  # frozen after iteration 3
+    one = best_iterate.update(best_iterate.init(jnp.zeros(2)), jnp.ones(2), 1.0, 5)
+    assert best_iterate.exhausted(one, 7, 3) == np.False_ and best_iterate.exhausted(one, 8, 3) == np.True_
+    assert not best_iterate.exhausted(one, 10**6, 0)  # patience 0: never

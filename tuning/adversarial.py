@@ -32,6 +32,7 @@ import numpy as np
 
 from hoopjax.control import Gains
 from hoopjax.simulation import Hardware
+from tuning import best as best_iterate
 from tuning.config import TuneConfig
 from tuning.falsify import REPORTED, point_costs, search
 from tuning.objective import Batch, default_training_distribution, replicate, shard
@@ -146,22 +147,21 @@ def tune_adversarial(
         pool_z = points[order]
         batch = with_pool(base, box, pool_z, jax.random.key(noise_seed))
         start_gains = gains_dict(gains)
-        best = (u, float("inf"))
+        best = best_iterate.init(u)
         for _ in range(per_round):
             u_before = u
             u, opt_state, g = train(u, opt_state, batch, gradient_noise(config, it))
-            if float(g.loss) < best[1]:
-                best = (u_before, float(g.loss))
+            best = best_iterate.update(best, u_before, float(g.loss), it)
             history.append({"iter": it, "round": r, "loss": float(g.loss), **gains_dict(param(u_before)),
                             "grad_norm": float(jnp.linalg.norm(g.grad))})  # fmt: skip
             it += 1
-        u = best[0]
+        u = best.u
         results.append(u)
         log.append({
             "round": r, "gains_at_start": start_gains, "gains_at_end": gains_dict(param(u)),
             "searched_worst_cost_before": worst, "pool_mean_cost": float(np.mean(scores[order])),
             "pool": [box_point(box, point) for point in np.asarray(pool_z)],
-            "best_training_loss": best[1],
+            "best_training_loss": float(best.value),
         })  # fmt: skip
         bar.update(1)
     bar.close()

@@ -33,6 +33,7 @@ from hoopjax.control import Gains
 from hoopjax.model import PARAM_FIELDS
 from hoopjax.plants.hoop.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
+from tuning import best as best_iterate
 from tuning.config import WORST_UNITS, TuneConfig
 from tuning.objective import default_training_distribution, gains_cost
 from tuning.optimize import make_objective
@@ -119,22 +120,19 @@ def search(gains: Gains, objective, box, *, starts: int, iters: int, step: float
     optimizer = optax.adam(step)
     z = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 1), (starts, box.dimension), jnp.float32)
     opt_state = optimizer.init(z)
-    best_z, best_cost = z, jnp.full((starts,), -jnp.inf)
+    best = best_iterate.init(z, (starts,), maximize=True)
     history = []
     if progress:
         tqdm.write(f"falsify: compiling the search for {starts} starts x {objective.n_steps} steps (10-60 s)")
-    for _ in tqdm(range(iters), disable=not progress, desc="falsify", unit="iter", leave=False):
+    for it in tqdm(range(iters), disable=not progress, desc="falsify", unit="iter", leave=False):
         z_before = z
         z, opt_state, value = ascend(gains, noise_key, z, opt_state)
         history.append(np.asarray(value))
-        better = value > best_cost
-        best_z = jnp.where(better[:, None], z_before, best_z)
-        best_cost = jnp.where(better, value, best_cost)
+        best = best_iterate.update(best, z_before, history[-1], it, maximize=True)
     final, _ = evaluate(gains, noise_key, z)
     history.append(np.asarray(final))
-    better = final > best_cost
-    best_z = jnp.where(better[:, None], z, best_z)
-    return best_z, np.asarray(jnp.where(better, final, best_cost)), np.stack(history)
+    best = best_iterate.update(best, z, history[-1], iters, maximize=True)
+    return best.u, best.value, np.stack(history)
 
 
 def point_costs(gains: Gains, objective, box, z, seed: int, step: float = 0.1, chunk: int | None = None):

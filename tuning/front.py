@@ -24,6 +24,7 @@ import numpy as np
 import optax
 
 from hoopjax.simulation import Hardware
+from tuning import best as best_iterate
 from tuning.config import TuneConfig
 from tuning.gradients import estimator_for
 from tuning.objective import Weights, loss, replicate
@@ -95,8 +96,7 @@ def tune_front(
         failure_weight=jnp.asarray(config.failure_weight * factors, dtype),
     )
     U, states, weights = replicate((U, states, weights))
-    best_u, best_loss = U, np.full(k, np.inf)
-    best_iter = np.full(k, -1)
+    best = best_iterate.init(U, (k,))
     frozen = np.zeros(k, bool)
     history = []
     batch, batch_draw = None, None
@@ -113,25 +113,21 @@ def tune_front(
             U, states, losses = step(U, states, batch, weights, replicate(jnp.asarray(frozen)), noise)
             losses = np.asarray(losses)
             history.append(losses)
-            better = (losses < best_loss) & ~frozen
-            best_u = jnp.where(jnp.asarray(better)[:, None], U_before, best_u)
-            best_loss = np.where(better, losses, best_loss)
-            best_iter = np.where(better, it, best_iter)
-            if config.patience:
-                frozen |= it - best_iter >= config.patience
+            best = best_iterate.update(best, U_before, losses, it, active=~frozen)
+            frozen |= best_iterate.exhausted(best, it, config.patience)
             bar.set_postfix(frozen=int(frozen.sum()))
             bar.update(1)
             if frozen.all():
                 break
     points = []
     for i in range(k):
-        gains = parametrization(best_u[i])
+        gains = parametrization(best.u[i])
         scores = score(held_out(gains, config, objective.nominal, hardware))
         point_weights = {name: float(value[i]) for name, value in weights._asdict().items()}
         points.append({
             **gains_dict(gains),
             "weights": {**point_weights, "factor": float(factors[i])},
-            "best_iteration": int(best_iter[i]), "training_loss": float(best_loss[i]),
+            "best_iteration": int(best.iteration[i]), "training_loss": float(best.value[i]),
             **scores,
         })  # fmt: skip
     return FrontResult(points=points, history=np.stack(history))

@@ -26,6 +26,7 @@ from hoopjax.model import pendulum
 from hoopjax.simulation import Hardware
 from hoopjax.sweeps import DEFAULT_DT, sweep
 from hoopjax.utils import atomic_savez
+from tuning import best as best_iterate
 from tuning.config import TuneConfig
 from tuning.gradients import GradientEstimator, estimator_for
 from tuning.objective import Objective, default_training_distribution, draw_batch, replicate
@@ -197,8 +198,8 @@ def _save_checkpoint(path: pathlib.Path, config, u, opt_state, iteration, histor
     atomic_savez(  # a crash leaves the previous checkpoint intact
         path,
         u=np.asarray(u),
-        best_u=np.asarray(best[0]),
-        best_loss=np.asarray(best[1]),
+        best_u=np.asarray(best.u),
+        best_loss=np.asarray(best.value),
         iteration=np.asarray(iteration),
         config=np.asarray(json.dumps(dataclasses.asdict(config))),
         problem=np.asarray(json.dumps(problem)),
@@ -272,7 +273,11 @@ def _load_checkpoint(path: pathlib.Path, config: TuneConfig, u_template, templat
         jax.tree_util.tree_unflatten(treedef, leaves),
         iteration,
         history,
-        (jnp.asarray(data["best_u"], dtype=np.asarray(u_template).dtype), float(data["best_loss"])),
+        best_iterate.BestIterate(
+            u=jnp.asarray(data["best_u"], dtype=np.asarray(u_template).dtype),
+            value=np.asarray(float(data["best_loss"])),
+            iteration=np.asarray(_best_iteration(history)),
+        ),
     )
 
 
@@ -310,7 +315,7 @@ def tune(
     u = parametrization.start(config)
     opt_state = optimizer.init(u)
     start, history = 0, []
-    best = (u, float("inf"))  # the iterate with the lowest training loss so far
+    best = best_iterate.init(u)  # the iterate with the lowest training loss so far
     checkpoint = pathlib.Path(out_dir) / CHECKPOINT if out_dir is not None else None
     if resume:
         if checkpoint is None or not checkpoint.exists():
@@ -332,7 +337,7 @@ def tune(
         total=config.iters, initial=start, disable=not progress, desc="tune", unit="iter", leave=False
     ) as bar:
         for it in range(start, end):
-            if config.patience and it - _best_iteration(history) > config.patience:
+            if best_iterate.exhausted(best, it - 1, config.patience):
                 # The loss has not improved for `patience` iterations: past the cliff
                 # the survivors' gradient keeps climbing (docs/tuning.md); stop here.
                 if checkpoint is not None:
@@ -344,8 +349,7 @@ def tune(
             gains = parametrization(u)
             u_before = u
             u, opt_state, g = step(u, opt_state, batch, gradient_noise(config, it))
-            if float(g.loss) < best[1]:
-                best = (u_before, float(g.loss))
+            best = best_iterate.update(best, u_before, float(g.loss), it)
             row = {
                 "iter": it,
                 "loss": float(g.loss),
@@ -366,7 +370,7 @@ def tune(
                 _save_checkpoint(checkpoint, config, u, opt_state, it + 1, history, best, problem)
     # The training loss is not monotone: where more rollouts cross into divergence the
     # survivors' gradient cannot see it coming. Report the best iterate, not the last.
-    final = parametrization(best[0])
+    final = parametrization(best.u)
     scored = held_out(final, config, nominal, hardware)
     report = _report(final, parametrization, config, history, score(scored), problem)
     return TuneResult(gains=final, history=history, report=report, held_out=scored)
