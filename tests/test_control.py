@@ -138,18 +138,20 @@ def test_the_differentiable_riccati_gain_equals_scipy_and_its_derivative_finite_
         nominal = hj.pendulum()
         A, B = linearization(nominal)
         K0 = np.asarray(lqi(nominal).K)
+        gain = jax.jit(lambda q, r: lqr_gain(A, B, q, r, K0))
         for scale in (np.exp(-3.0), 1.0, np.exp(3.0)):
             Q, R = np.asarray(DEFAULT_Q) * scale, DEFAULT_R / scale
             P = solve_continuous_are(A, B, np.diag(Q), np.array([[R]]))
             expected = (B.T @ P / R).ravel()
-            K = np.asarray(lqr_gain(A, B, jnp.asarray(Q), jnp.asarray(R), K0))
+            K = np.asarray(gain(jnp.asarray(Q), jnp.asarray(R)))
             np.testing.assert_allclose(K, expected, rtol=1e-10)
 
+        @jax.jit  # one compile for the twelve evaluations below
         def k0(q, r):
             return lqr_gain(A, B, q, r, K0)[0]
 
         q, r = jnp.asarray(DEFAULT_Q), jnp.asarray(DEFAULT_R)
-        grad_q, grad_r = jax.grad(k0, argnums=(0, 1))(q, r)
+        grad_q, grad_r = jax.jacfwd(k0, argnums=(0, 1))(q, r)  # forward mode, as the tuner differentiates
         h = 1e-6
         for i in range(5):
             e = jnp.zeros(5).at[i].set(h)
