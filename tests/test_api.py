@@ -326,3 +326,19 @@ def test_every_api_misuse_is_a_value_error_naming_its_argument():
         with pytest.raises(ValueError) as info:
             call()
         assert message in str(info.value), (name, str(info.value))
+
+
+def test_rollout_tail_metrics_default_to_the_last_five_seconds():
+    """rollout's tail window defaulted to the whole run, so its tail_max_abs_error was the
+    initial error (3 m here); it is the last DEFAULT_TAIL_WINDOW seconds, as in simulate."""
+    from hoopjax.core import DEFAULT_TAIL_WINDOW
+
+    nominal = hj.pendulum()
+    loop = closed_loop(nominal, hj.Controller(hj.Gains(), nominal), hj.fixed_point())
+    x0 = hj.as_state(hj.PAPER_INITIAL_STATE)
+    run = jax.jit(rollout, static_argnames=("n_steps", "record"))
+    _, default = run(loop, x0, 0.01, n_steps=3000, record=False)
+    _, last = run(loop, x0, 0.01, n_steps=3000, record=False, tail_start=30.0 - DEFAULT_TAIL_WINDOW)
+    _, whole = run(loop, x0, 0.01, n_steps=3000, record=False, tail_start=0.0)
+    assert float(default.tail_max_abs_error) == float(last.tail_max_abs_error) < 0.05
+    assert float(whole.tail_max_abs_error) == pytest.approx(3.0)

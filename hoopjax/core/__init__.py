@@ -34,6 +34,7 @@ from hoopjax.core._references import (
 from hoopjax.core._rollout import (
     DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
+    DEFAULT_TAIL_WINDOW,
     MAX_STEPS,
     SETTLE_FLOOR,
     SETTLE_FRACTION,
@@ -56,6 +57,7 @@ from hoopjax.core._torque_source import TorqueSource
 __all__ = [
     "DEFAULT_ERROR_LIMIT",
     "DEFAULT_OMEGA_A_LIMIT",
+    "DEFAULT_TAIL_WINDOW",
     "MAX_STEPS",
     "NONFINITE_START_MESSAGE",
     "SCENARIO_REFERENCES",

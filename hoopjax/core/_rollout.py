@@ -129,6 +129,10 @@ def _observe(system: ClosedLoop, k, t, x, signals) -> Observation:
     )
 
 
+#: s, the final window of a rollout's tail metrics when none is given (the sweep's criterion's).
+DEFAULT_TAIL_WINDOW = 5.0
+
+
 def rollout(
     system: ClosedLoop,
     x0,
@@ -138,7 +142,7 @@ def rollout(
     record: bool = True,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
     error_limit=DEFAULT_ERROR_LIMIT,
-    tail_start=0.0,
+    tail_start=None,
     settle_fraction=SETTLE_FRACTION,
     settle_floor=SETTLE_FLOOR,
     unroll: int = 1,
@@ -155,9 +159,10 @@ def rollout(
     omega_a_limit: |omega_a| bound (rad/s, default 100, the sweep's; ``jnp.inf`` for
     none) above which the rollout is frozen and flagged. error_limit: the tracking-error bound
     (m, default 10; ``jnp.inf`` for none) beyond which it is frozen and flagged as
-    ``Status.LOST_TRACK``. tail_start: start of the tail
-    window (s). The settling band is ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the
-    sensor noise (default ``jax.random.key(0)``). monitors: extra monitors
+    ``Status.LOST_TRACK``. tail_start: start of the tail window (s; default the last
+    :data:`DEFAULT_TAIL_WINDOW` s of the run, or all of a shorter one). The settling band is
+    ``max(settle_fraction |o_e(0)|, settle_floor)`` (m). key: PRNG key of the sensor noise
+    (default ``jax.random.key(0)``). monitors: extra monitors
     (:class:`~hoopjax.core.AbstractMonitor`) whose results go to ``Metrics.extra``.
 
     Pure and traceable: jit it with ``n_steps``, ``record`` and ``unroll``
@@ -182,6 +187,8 @@ def rollout(
     dtype = state_dtype(s0.plant)
     dt = jnp.asarray(dt, dtype)
     o_e0 = system.plant.tracking_error(s0.plant, system.reference(jnp.zeros((), dtype)))
+    if tail_start is None:
+        tail_start = jnp.maximum(n_steps * dt - DEFAULT_TAIL_WINDOW, 0.0)
     tracking = Tracking(tail_start=tail_start, settle_band=jnp.maximum(settle_fraction * o_e0, settle_floor))
     all_monitors = (tracking, Speed(), Effort(), *monitors)
     zero = jnp.zeros_like(system.plant.actuator_speed(s0.plant))
@@ -332,7 +339,7 @@ def simulate(
     dtype=None,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
     error_limit=DEFAULT_ERROR_LIMIT,
-    tail_window: float = 5.0,
+    tail_window: float = DEFAULT_TAIL_WINDOW,
     seed: int = 0,
     throw: bool = False,
 ) -> Trajectory:

@@ -25,6 +25,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_memory, require_positive
 from hoopjax.control import Controller, Gains, Reference, fixed_point
+from hoopjax.core import DEFAULT_TAIL_WINDOW
 from hoopjax.model import PARAM_FIELDS
 from hoopjax.plants.hoop.defaults import SWEEP_DT, SWEEP_T
 from hoopjax.simulation import (
@@ -58,7 +59,7 @@ class Criteria(NamedTuple):
     """What counts as success (paper's fixed-point task, project defaults)."""
 
     omega_a_max: float = 100.0  #: rad/s, bound on |omega_a| throughout (also the freeze bound)
-    tail_window: float = 5.0  #: s, the final window in which the error is judged
+    tail_window: float = DEFAULT_TAIL_WINDOW  #: s, the final window in which the error is judged
     tolerance: float = 0.01  #: m, max |o_e| allowed over the final window
     ise_cap: float = 20.0  #: m^2 s, cap on ISE (a failed rollout counts the cap)
     error_limit: float = DEFAULT_ERROR_LIMIT  #: m, bound on |o_e| throughout (beyond it: lost track)

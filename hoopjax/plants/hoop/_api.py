@@ -17,6 +17,7 @@ from hoopjax._validate import require_positive
 from hoopjax.core import (
     DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
+    DEFAULT_TAIL_WINDOW,
     ClosedLoop,
     Hardware,
     Reference,
@@ -102,7 +103,7 @@ def simulate(
     dtype=None,
     omega_a_limit=DEFAULT_OMEGA_A_LIMIT,
     error_limit=DEFAULT_ERROR_LIMIT,
-    tail_window: float = 5.0,
+    tail_window: float = DEFAULT_TAIL_WINDOW,
     hardware: Hardware | None = None,
     seed: int = 0,
     throw: bool = False,
