@@ -66,23 +66,22 @@ SEED_BOUND = 2**63
 COUNT_BOUND = 2**31
 
 
-def seed_value(text: str) -> int:
-    """An argparse ``type``: a seed, a whole number in [0, 2^63)."""
+def _whole_number(text: str, low: int, high: int, what: str) -> int:
+    """``text`` as a whole number in [low, high), or argparse's one-line error naming ``what``."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number in [0, 2^63), got {text!r}") from None
-    if not 0 <= value < SEED_BOUND:
-        raise argparse.ArgumentTypeError(f"must be a whole number in [0, 2^63), got {text!r}")
+        value = None
+    if value is None or not low <= value < high:
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
     return value
+
+
+def seed_value(text: str) -> int:
+    """An argparse ``type``: a seed, a whole number in [0, 2^63)."""
+    return _whole_number(text, 0, SEED_BOUND, "a whole number in [0, 2^63)")
 
 
 def count_value(text: str) -> int:
     """An argparse ``type``: a count of rollouts, steps or iterations, a whole number in [1, 2^31)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer below 2^31, got {text!r}") from None
-    if not 1 <= value < COUNT_BOUND:
-        raise argparse.ArgumentTypeError(f"must be a positive integer below 2^31, got {text!r}")
-    return value
+    return _whole_number(text, 1, COUNT_BOUND, "a positive integer below 2^31")
