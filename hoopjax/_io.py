@@ -35,15 +35,11 @@ def interrupts_deferred():
     """Hold a Ctrl-C (SIGINT) that arrives inside the block until the block ends, so that a
     commit finishes before the interruption takes effect; then the handler that was in place
     runs (Python's raises KeyboardInterrupt). Outside the main thread it does nothing."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is None:
+        yield  # another thread, or a handler not installed from Python: nothing to defer
         return
     held = []
-    try:
-        previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(frame))
-    except ValueError:  # no signals here (an embedded interpreter)
-        yield
-        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(frame))
     try:
         yield
     finally:
@@ -136,7 +132,8 @@ def _remove_dead_temporaries(path: pathlib.Path) -> None:
         return
     for entry in entries:
         match = pattern.match(entry)
-        if match and not _alive_pid(int(match.group(1))):
+        pid = int(match.group(1)) if match else None
+        if pid is not None and pid != os.getpid() and not _alive_pid(pid):
             with contextlib.suppress(OSError):
                 os.unlink(path.parent / entry)
 
@@ -193,9 +190,10 @@ class ResultFiles:
     def __enter__(self) -> ResultFiles:
         if pathlib.Path(self.kind).name != self.kind or self.kind in ("", ".", ".."):
             raise ValueError(f"a result kind needs a plain name, got {self.kind!r}")
-        self._root.mkdir(parents=True, exist_ok=True)
-        # The writer's pid names its stage: a later commit removes the stages of dead writers only.
-        self._stage = pathlib.Path(tempfile.mkdtemp(prefix=f"run-{os.getpid()}-", dir=self._root))
+        with _locked(self.directory / RESULTS_DIR):  # a failed writer's cleanup cannot remove _root now
+            self._root.mkdir(parents=True, exist_ok=True)
+            # The writer's pid names its stage: a later commit removes the stages of dead writers only.
+            self._stage = pathlib.Path(tempfile.mkdtemp(prefix=f"run-{os.getpid()}-", dir=self._root))
         os.chmod(self._stage, _permissions(directory=True))
         return self
 
@@ -204,7 +202,8 @@ class ResultFiles:
             self._discard()
             return
         try:
-            with interrupts_deferred(), _locked(self.directory / RESULTS_DIR):
+            # The lock first: a Ctrl-C while waiting for another writer's commit acts at once.
+            with _locked(self.directory / RESULTS_DIR), interrupts_deferred():
                 self._commit()
         except BaseException:
             if os.path.realpath(self._root / _CURRENT) != os.path.realpath(self._stage):
@@ -215,10 +214,10 @@ class ResultFiles:
         """Remove the stage, and the kind's folder when it holds nothing committed (a failed
         first run leaves no trace that :meth:`ensure_free` would read as a result)."""
         shutil.rmtree(self._stage, ignore_errors=True)
-        if not os.path.lexists(self._root / _CURRENT):
-            with contextlib.suppress(OSError):
-                self._root.rmdir()
-                self._root.parent.rmdir()  # the results folder too, when no other kind is there
+        with _locked(self.directory / RESULTS_DIR):  # not between another writer's mkdir and mkdtemp
+            if not os.path.lexists(self._root / _CURRENT):
+                with contextlib.suppress(OSError):
+                    self._root.rmdir()
 
     def write_bytes(self, name: str, data: bytes) -> None:
         with open(self._claim(name), "wb") as f:
@@ -359,7 +358,11 @@ def _locked(root: pathlib.Path):
     with open(root / ".lock", "a") as f:
         try:
             fcntl.flock(f.fileno(), fcntl.LOCK_EX)
-        except OSError:
+        except OSError as err:  # e.g. ENOLCK on a network file system
+            import warnings
+
+            warnings.warn(f"{root}: no lock ({err.strerror or err}); commits into this folder are not "
+                          "serialized", UserWarning, 2)  # fmt: skip
             yield
             return
         try:

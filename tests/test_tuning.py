@@ -66,8 +66,9 @@ def test_patience_stops_a_run_and_resume_checks_its_settings(tmp_path):
     )
     again = tune(eager, out_dir=tmp_path / "stop", resume=True, progress=False)
     assert len(again.history) == len(stopped.history)
-    # A stopped or finished run can be extended: more patience, or more iterations (the same
-    # program: neither is compiled in). Fewer iterations than done are refused.
+    # A stopped or finished run can be extended: more patience (the same program), or more
+    # iterations (the cosine schedule's length is compiled in: one more compile). Fewer
+    # iterations than done are refused.
     more = TuneConfig(**{**eager.__dict__, "patience": 3})
     extended = tune(more, out_dir=tmp_path / "stop", resume=True, progress=False, stop_after=2)
     assert len(extended.history) == len(stopped.history) + 2

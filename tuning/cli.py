@@ -327,7 +327,8 @@ def cmd_tune(args, helpers) -> int:
     report[f"tuned_minus_{label}"] = paired_difference(result.held_out, paper_run)
     report["next_step"] = next_step(report[f"tuned_minus_{label}"], conditions.get("satisfied", True), label)
     report.update(version)
-    report = rounded_report(report, exact=tuple(parametrization.describe(baseline)))
+    exact = (*parametrization.describe(baseline), *parametrization.units)  # what runs (gains, K): exactly
+    report = rounded_report(report, exact=exact)
     from hoopjax.utils import ResultFiles
 
     with ResultFiles(out, "tune") as files:  # committed together: a kill leaves the old set or the new one
@@ -365,7 +366,7 @@ def rounded_report(report: dict, exact=("kp", "kd", "ki")) -> dict:
 
     def walk(value):
         if isinstance(value, dict):
-            return {k: v if k in exact and isinstance(v, float) else walk(v) for k, v in value.items()}
+            return {k: v if k in exact else walk(v) for k, v in value.items()}
         if isinstance(value, list):
             return [walk(v) for v in value]
         return rounded(value)

@@ -377,8 +377,12 @@ def tune(
 
 
 def _best_iteration(history) -> int:
-    """Index of the lowest training loss so far (-1 before the first iteration)."""
-    return min(range(len(history)), key=lambda i: history[i]["loss"]) if history else -1
+    """Index of the lowest training loss so far (-1 before the first iteration, or when no loss
+    was a number): the first strict minimum, the iterate :func:`tuning.best.update` keeps."""
+    best = best_iterate.init(jnp.zeros(()))
+    for i, row in enumerate(history):
+        best = best_iterate.update(best, jnp.zeros(()), row["loss"], i)
+    return int(best.iteration)
 
 
 def _report(gains, parametrization, config: TuneConfig, history, scores: dict, problem) -> dict:
@@ -401,7 +405,7 @@ def _report(gains, parametrization, config: TuneConfig, history, scores: dict, p
         "stopped_early": len(history) < config.iters,
         "devices": jax.device_count(),  # the training batch is split over all of them
         "best_iteration": best_iter,
-        "best_training_loss": history[best_iter]["loss"] if history else None,
+        "best_training_loss": history[best_iter]["loss"] if history and best_iter >= 0 else None,
         "config": dataclasses.asdict(config),
         "problem": problem,
     }

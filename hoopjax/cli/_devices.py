@@ -98,8 +98,12 @@ def supervise(argv: list[str], args) -> int:
     report that cleanly.
     """
     import os
+    import signal
     import subprocess
 
+    # This parent waits for its child on Ctrl-C (the child ends itself, its commit first),
+    # instead of the console script's immediate exit.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     env = dict(os.environ, **{SUPERVISED: "1"})
     child = subprocess.Popen([sys.executable, "-m", "hoopjax", *argv], env=env, stderr=subprocess.PIPE)
     fatal = []
@@ -119,6 +123,7 @@ def supervise(argv: list[str], args) -> int:
             sys.stderr.flush()
         code = child.wait()
     except KeyboardInterrupt:
+        child.send_signal(signal.SIGINT)  # a terminal's Ctrl-C reached it too; a kill of the parent did not
         child.wait()
         print(f"hoopjax {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -44,10 +44,14 @@ def main(argv=None) -> int:
         enable_compile_cache(args)
         if distributed_options(args) and os.environ.get(SUPERVISED) != "1":
             return supervise(list(sys.argv[1:] if argv is None else argv), args)
+        code = 0
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            with contextlib.suppress(BrokenPipeError):
+            try:
                 code = args.run(args)
+            except BrokenPipeError:  # `hoopjax ... | head`: the reader left; so does the output
+                with contextlib.suppress(OSError, ValueError):
+                    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         for message in dict.fromkeys(str(w.message).splitlines()[0] for w in caught):
             warn(message)
         return code
@@ -77,11 +81,11 @@ def console_main() -> None:
     prog = f"hoopjax {sys.argv[1]}" if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "hoopjax"
 
     def interrupted(signum, frame):
+        # Raw writes: the handler may have interrupted a buffered write, whose buffer would
+        # raise "reentrant call" rather than write.
         if os.environ.get(SUPERVISED) != "1":  # the supervising parent reports it
-            with contextlib.suppress(OSError):
-                sys.stdout.flush()
-                sys.stderr.write(f"{prog}: interrupted\n")
-                sys.stderr.flush()
+            with contextlib.suppress(Exception):
+                os.write(2, f"{prog}: interrupted\n".encode())
         os._exit(EXIT_INTERRUPTED)
 
     signal.signal(signal.SIGINT, interrupted)

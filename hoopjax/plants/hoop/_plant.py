@@ -55,7 +55,7 @@ PAPER_INITIAL_STATE = State(*defaults.PAPER_INITIAL_STATE)
 def as_state(x, dtype=None) -> State:
     """A :class:`State` (or a length-5 sequence) as a State of ``dtype`` arrays (default float32)."""
     dtype = resolve_dtype(dtype)
-    if isinstance(x, (dict, str, bytes)) or not hasattr(x, "__iter__"):
+    if isinstance(x, (dict, str, bytes)) or (not isinstance(x, State) and np.ndim(x) == 0):
         raise ValueError(
             "an initial state is a State or 5 numbers (o, omega, theta_a, omega_a, o_int), "
             f"got {type(x).__name__} {x!r}"
