@@ -2,6 +2,7 @@
 and min-max tuning (gradients: test_gradients.py)."""
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -279,7 +280,13 @@ def test_feasible_gains_compare_every_field_and_configs_reject_bad_values():
         ({"scenario": "circle"}, "scenario must be one of"),
         ({"spread": 1.0}, "spread must be in"),
         ({"init": (4.0, 2.0, float("inf"))}, "three positive finite gains"),
+        ({"controller": "mpc"}, "controller must be one of pid, lqi"),
+        # once XLA's out-of-memory message after an empty folder was made
+        ({"n_train": 100_000_000}, "needs about 762.9 GiB"),
+        ({"grad": "reverse", "gradient": "clipped", "n_train": 1_000_000}, "train on fewer rollouts"),
     ):
+        if "GiB" in message and os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") > 2**40:
+            continue  # a machine with over a TiB would take it
         with pytest.raises(ValueError, match=message):
             TuneConfig(**bad).validate()
 

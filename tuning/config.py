@@ -20,6 +20,12 @@ GRAD_MODES = ("forward", "reverse")
 GRADIENTS = ("clipped", "windowed", "smoothed")
 
 
+#: Bytes a training rollout holds in a step (its state, stages and derivative directions),
+#: generously; in reverse mode, plus this per step for the checkpointed carry.
+BYTES_PER_TRAINING_ROLLOUT = 8192
+BYTES_PER_REVERSE_STEP = 256
+
+
 @dataclasses.dataclass(frozen=True)
 class TuneConfig:
     """Everything that defines a tuning run (stored in its checkpoint; resume checks it)."""
@@ -55,6 +61,23 @@ class TuneConfig:
     failure_weight: float = 20.0
     patience: int = 30  #: stop after this many iterations without a new best loss (0: never)
 
+    def training_bytes(self, copies: int = 1) -> float:
+        """About how many bytes one training step holds for ``copies`` batches at once (a front
+        runs one per weighting): each rollout's loop state and derivative directions, and in
+        reverse mode its checkpointed state at every step."""
+        per_rollout = BYTES_PER_TRAINING_ROLLOUT
+        if self.grad == "reverse" and self.gradient != "smoothed":
+            per_rollout += BYTES_PER_REVERSE_STEP * round(self.T_train / self.dt_train)
+        return float(copies) * self.n_train * per_rollout
+
+    def require_memory(self, copies: int = 1) -> None:
+        """ValueError, before any work, when a training step would not fit in memory."""
+        from hoopjax._validate import require_memory
+
+        require_memory(self.training_bytes(copies), f"training on n_train = {self.n_train} rollouts"
+                       + (f" x {copies} weightings" if copies > 1 else ""),
+                       "train on fewer rollouts (--n-train; 256 is the default)")  # fmt: skip
+
     def validate(self) -> None:
         if self.controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
@@ -88,6 +111,7 @@ class TuneConfig:
         if self.gradient == "windowed" and not self.dt_train <= self.window < self.T_train:
             raise ValueError(f"window must be at least dt_train ({self.dt_train:g} s) and shorter than "
                              f"T_train ({self.T_train:g} s), got {self.window!r}")  # fmt: skip
+        self.require_memory()
         init = tuple(self.init)
         if len(init) != 3 or not all(np.isfinite(float(x)) and float(x) > 0 for x in init):
             raise ValueError(f"init must be three positive finite gains (kp, kd, ki), got {self.init!r}")

@@ -80,6 +80,7 @@ def tune_front(
     from tqdm.auto import tqdm
 
     config.validate()
+    config.require_memory(copies=k)
     factors = front_factors(k, low, high)
     objective = make_objective(config, nominal, hardware)
     parametrization = objective.parametrization
