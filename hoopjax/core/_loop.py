@@ -56,7 +56,7 @@ def plant_response(system: ClosedLoop, x, actuator_state, command):
 def _energy_rate(signals: Signals):
     # Integrated only for an actuator with a supply: a rectangle rule is biased (the torque and
     # the acceleration it causes are correlated within a step), and RK4 costs 8 % of a step.
-    return () if signals.power_in is None else signals.power_in
+    return () if signals.power_in is None else jnp.sum(signals.power_in)  # all motors' supply
 
 
 def continuous_field(system: ClosedLoop, y, t):

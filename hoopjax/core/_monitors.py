@@ -170,7 +170,8 @@ class Speed(AbstractMonitor):
 @pytree_dataclass
 class Effort(AbstractMonitor):
     """Actuator effort: peak |tau| and |command|, integral of tau^2 (rectangle rule over the
-    steps), peak mechanical power |tau (omega - omega_a)|. (The supply energy is integrated
+    steps), peak mechanical power |tau (omega - omega_a)|; over all motors of a vector command
+    (the largest |tau_i|, the sum of tau_i^2, the total power). (The supply energy is integrated
     with the plant, ``LoopState.energy``, since a rectangle rule is biased for it: the torque
     and the acceleration it causes are correlated within a step.)"""
 
@@ -180,16 +181,17 @@ class Effort(AbstractMonitor):
     def update(self, acc, obs: Observation, alive):
         peak_tau, peak_command, sum_sq_tau, peak_power = acc
         s = obs.signals
+        # Over the motors of a vector command (a scalar one: the values themselves).
         return (
-            _keep(alive, jnp.maximum(peak_tau, jnp.abs(s.tau)), peak_tau),
-            _keep(alive, jnp.maximum(peak_command, jnp.abs(s.command)), peak_command),
-            _keep(alive, sum_sq_tau + s.tau**2, sum_sq_tau),
-            _keep(alive, jnp.maximum(peak_power, jnp.abs(s.tau * s.joint_speed)), peak_power),
+            _keep(alive, jnp.maximum(peak_tau, jnp.max(jnp.abs(s.tau))), peak_tau),
+            _keep(alive, jnp.maximum(peak_command, jnp.max(jnp.abs(s.command))), peak_command),
+            _keep(alive, sum_sq_tau + jnp.sum(s.tau**2), sum_sq_tau),
+            _keep(alive, jnp.maximum(peak_power, jnp.abs(jnp.sum(s.tau * s.joint_speed))), peak_power),
         )
 
     def finish(self, acc, last: Observation, alive, dt) -> dict:
         peak_tau, peak_command, sum_sq_tau, peak_power = self.update(acc, last, alive)
-        end_sample = _keep(alive, last.signals.tau**2, 0.0)  # the end sample starts no step
+        end_sample = _keep(alive, jnp.sum(last.signals.tau**2), 0.0)  # the end sample starts no step
         return dict(
             max_abs_tau=peak_tau,
             max_abs_command=peak_command,

@@ -10,8 +10,7 @@ Its state ``x`` is a pytree of the plant's own continuous state; the loop
 integrates ``dx/dt = field(x, tau, friction, reflected_inertia)`` by RK4. The
 command ``tau`` and the joint speeds have the shape :attr:`AbstractPlant.command_shape`
 (``()`` for one motor); actuators act elementwise on it, and the delay line holds its shape.
-(The built-in effort monitor and the supply energy are scalars: a plant of several motors
-needs them summed over its motors, which is not written yet.)
+The effort monitor and the supply energy sum over the motors (tested with a two-motor plant).
 
 Methods with a body are optional capabilities: a plant overrides them when its
 robot has them.
