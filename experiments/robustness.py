@@ -29,7 +29,7 @@ import numpy as np
 
 from hoopjax.model import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
 from hoopjax.simulation import PAPER_INITIAL_STATE, State
-from hoopjax.sweeps import Sample, sweep
+from hoopjax.sweeps import AbstractDistribution, Sample, sweep
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 FIGURES, RESULTS = ROOT / "docs" / "figures", ROOT / "docs" / "results"
@@ -38,7 +38,7 @@ SPREADS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 
 
 @dataclasses.dataclass(frozen=True)
-class StratifiedBox:
+class StratifiedBox(AbstractDistribution):
     """``per_cell`` box draws for each (spread, beta) cell; index -> (cell, draw)."""
 
     betas: tuple

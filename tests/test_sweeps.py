@@ -95,10 +95,20 @@ def test_grid_covers_the_product():
         sweep(grid, n=10, **SMALL)
 
 
+class _DuckBox:
+    nominal = hj.pendulum()
+    size = None
+
+    def draw(self, key, index, dtype):
+        return box().draw(key, index, dtype)
+
+
 @pytest.mark.parametrize(
     "call,message",
     [
         (lambda: sweep(n=0, **SMALL), "n must be a positive integer"),
+        # a duck-typed object with draw, nominal and size: the interface is a base class
+        (lambda: sweep(_DuckBox(), n=4, **SMALL), "must subclass hoopjax.sweeps.AbstractDistribution"),
         (lambda: sweep(n=4, chunk=0, **SMALL), "chunk must be a positive integer"),
         (lambda: sweep(n=4, devices=[], **SMALL), "devices must name at least one JAX device"),
         (lambda: sweep(n=4, seed=-1, **SMALL), "seed"),

@@ -1,5 +1,6 @@
 """Monte-Carlo robustness sweeps: distributions, sharded batch rollouts, outcomes."""
 
+from hoopjax.sweeps._distribution import AbstractDistribution
 from hoopjax.sweeps._distributions import Box, Grid, Sample, box
 from hoopjax.sweeps._sweep import (
     AXIS,
@@ -19,6 +20,7 @@ __all__ = [
     "AXIS",
     "DEFAULT_DT",
     "SENSOR_STREAM",
+    "AbstractDistribution",
     "Box",
     "ChunkInputs",
     "Criteria",

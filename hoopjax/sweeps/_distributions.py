@@ -21,6 +21,7 @@ import numpy as np
 from hoopjax._pytree import cast_floats
 from hoopjax.model import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
 from hoopjax.simulation import PAPER_INITIAL_STATE, State
+from hoopjax.sweeps._distribution import AbstractDistribution
 
 STATE_FIELDS = State._fields
 
@@ -51,7 +52,7 @@ def _check_range(name: str, bounds, *, positive: bool = False) -> tuple[float, f
 
 
 @dataclasses.dataclass(frozen=True)
-class Box:
+class Box(AbstractDistribution):
     """Independent uniform draws (the project's default "box").
 
     ``factors``: name -> (low, high) multiplying the nominal value of a plant
@@ -154,7 +155,7 @@ def box(
 
 
 @dataclasses.dataclass(frozen=True)
-class Grid:
+class Grid(AbstractDistribution):
     """The Cartesian product of fixed values (row-major in the order plant, beta, x0).
 
     ``factors``: name -> values multiplying the nominal parameter; ``beta``:

@@ -40,6 +40,7 @@ from hoopjax.simulation import (
     rollout,
     validate_system,
 )
+from hoopjax.sweeps._distribution import AbstractDistribution
 from hoopjax.sweeps._distributions import STATE_FIELDS, Sample, box
 
 DEFAULT_CHUNK_PER_DEVICE = 8192
@@ -294,10 +295,10 @@ def sweep(
     A ``Grid`` runs each grid point once (``n`` defaults to the grid size).
     """
     distribution = box() if distribution is None else distribution
-    if not all(hasattr(distribution, a) for a in ("draw", "nominal", "size")):
+    if not isinstance(distribution, AbstractDistribution):
         raise ValueError(
-            "distribution must be a Box, a Grid, or hashable with draw(key, index, dtype), nominal and size; "
-            f"got {type(distribution).__name__}"
+            "distribution must subclass hoopjax.sweeps.AbstractDistribution (a Box, a Grid, or your own "
+            f"with draw(key, index, dtype), nominal and size); got {type(distribution).__name__}"
         )
     if n is None:
         n = distribution.size or 4096
