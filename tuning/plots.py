@@ -27,7 +27,7 @@ def plot_history(
     for ax in axes[:2]:
         ax.axvline(it[best], color="0.5", lw=0.8, ls="--")
     axes[1].set_yscale("log")
-    axes[1].legend(fontsize=8)
+    axes[1].legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=8)
     axes[1].set_title("gains (every iterate feasible)" if tuple(names) == ("kp", "kd", "ki") else "weights")
     val = [h for h in history if "val_mean_capped_ise" in h]
     if val:
@@ -45,14 +45,15 @@ def plot_history(
             ax2.axhline(paper["val_success_rate"], color="tab:green", ls=":", label=f"{baseline}: success")
         ax.set_ylabel("mean capped ISE (m$^2$ s)")
         ax2.set_ylabel("success rate")
-        ax.legend(loc="upper left", fontsize=8)
-        ax2.legend(loc="upper right", fontsize=8)
+        # One legend for both axes, below the panel: inside, it covered the curves.
+        handles = [*ax.get_legend_handles_labels()[0], *ax2.get_legend_handles_labels()[0]]
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=8)
         ax.set_title("held-out score")
     for ax in axes:
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    files.savefig(fig, "tuning.png", dpi=120)
+    files.savefig(fig, "tuning.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
