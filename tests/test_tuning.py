@@ -530,3 +530,14 @@ def test_the_best_iterate_is_the_first_minimum_and_patience_counts_from_it():
     one = best_iterate.update(best_iterate.init(jnp.zeros(2)), jnp.ones(2), 1.0, 5)
     assert best_iterate.exhausted(one, 7, 3) == np.False_ and best_iterate.exhausted(one, 8, 3) == np.True_
     assert not best_iterate.exhausted(one, 10**6, 0)  # patience 0: never
+
+
+def test_every_controller_the_commands_offer_has_a_parametrization_to_tune():
+    from hoopjax.plants.hoop.defaults import CONTROLLERS
+    from tuning.parametrization import PARAMETRIZATIONS, ControllerParametrization, for_controller
+
+    assert tuple(PARAMETRIZATIONS) == CONTROLLERS
+    for name in CONTROLLERS:
+        parametrization = for_controller(name, hj.pendulum())
+        assert isinstance(parametrization, ControllerParametrization)
+        assert parametrization.controller_name == name

@@ -145,14 +145,19 @@ class LQIWeights(ControllerParametrization):
         return dict(zip(LQI_WEIGHT_NAMES, values, strict=True))
 
 
-#: The parametrizations by controller name.
-def for_controller(name: str, nominal):
-    """The parametrization that ``--controller name`` tunes."""
-    if name == "pid":
-        from hoopjax.conditions import default_constants
-        from tuning.feasible import FeasibleGains
+def _feasible_gains(nominal):
+    from hoopjax.conditions import default_constants
+    from tuning.feasible import FeasibleGains
 
-        return FeasibleGains(default_constants(nominal))
-    if name == "lqi":
-        return LQIWeights.for_nominal(nominal)
-    raise ValueError(f"controller must be pid or lqi, got {name!r}")
+    return FeasibleGains(default_constants(nominal))
+
+
+#: controller name (``--controller``) -> the parametrization of it for a nominal model.
+PARAMETRIZATIONS = {"pid": _feasible_gains, "lqi": LQIWeights.for_nominal}
+
+
+def for_controller(name: str, nominal) -> ControllerParametrization:
+    """The parametrization that ``--controller name`` tunes."""
+    if name not in PARAMETRIZATIONS:
+        raise ValueError(f"controller must be one of {', '.join(PARAMETRIZATIONS)}, got {name!r}")
+    return PARAMETRIZATIONS[name](nominal)

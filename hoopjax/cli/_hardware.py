@@ -106,10 +106,7 @@ def hardware_settings(args):
         motor_file=str(pathlib.Path(args.motor).resolve()) if args.motor else None,
     )
     for name in ("torque_limit", "control_rate", "delay", "encoder_counts", "velocity_filter"):
-        try:
-            robot.check_setting(name, getattr(args, name), f"--{name.replace('_', '-')}")
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
+        robot.check_setting(name, getattr(args, name), f"--{name.replace('_', '-')}")  # one line, exit 2
     model = getattr(args, "model", None)
     if model is not None and settings.model not in (None, model):
         raise UsageError(f"--model {model} contradicts the robot file's model = {settings.model!r}")

@@ -20,6 +20,7 @@ from hoopjax.core import AbstractPlant
 from hoopjax.plants.hoop import defaults, dynamics
 from hoopjax.plants.hoop._friction import joint_friction_torque, joint_speed, rolling_resistance_torque
 from hoopjax.plants.hoop._params import PlantParams, validate_plant, warn_if_no_equilibrium
+from hoopjax.plants.hoop.defaults import NAME
 
 
 class State(NamedTuple):
@@ -85,7 +86,7 @@ class Hoop(AbstractPlant):
     params: PlantParams = PlantParams()
     beta: float = 0.0
 
-    name = "hoop"
+    name = NAME
 
     def initial_state(self, x0) -> PlantState:
         return PlantState(x0.o, x0.omega, x0.theta_a, x0.omega_a)
