@@ -6,8 +6,6 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from hoopjax.plants.hoop.defaults import ACTUATORS
-
 
 def register(sub, helpers) -> None:
     """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
@@ -76,7 +74,7 @@ def register(sub, helpers) -> None:
         default=d.patience,
         help=f"stop after N iterations without a better training loss, 0 never (default {d.patience})",
     )
-    _add_problem_options(p, d)
+    _add_problem_options(p, d, helpers)
     p.add_argument(
         "--T-train", type=float, default=d.T_train, help=f"training horizon, s (default {d.T_train:g})"
     )
@@ -130,7 +128,7 @@ def register(sub, helpers) -> None:
     p.add_argument("--iters", type=int, default=20, help="ascent steps of each search (default 20)")
     p.add_argument("--step", type=float, default=0.1, help="Adam step in the unit box (default 0.1)")
     helpers.add_seed_option(p, "seed of the starts, samples and sensor noise")
-    _add_problem_options(p, d)
+    _add_problem_options(p, d, helpers)
     p.add_argument("--T", type=float, default=d.T_train, help=f"horizon, s (default {d.T_train:g})")
     p.add_argument("--dt", type=float, default=d.dt_train, help=f"RK4 step, s (default {d.dt_train:g})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -139,7 +137,7 @@ def register(sub, helpers) -> None:
     p.set_defaults(run=lambda args: cmd_falsify(args, helpers))
 
 
-def _add_problem_options(p, d) -> None:
+def _add_problem_options(p, d, helpers) -> None:
     """The problem (box, reference, actuator) and the objective's weights, for tune and falsify."""
     from tuning.config import SCENARIOS
 
@@ -159,7 +157,7 @@ def _add_problem_options(p, d) -> None:
     g.add_argument(
         "--scenario", choices=SCENARIOS, default=d.scenario, help=f"reference (default {d.scenario})"
     )
-    g.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
+    helpers.add_actuator_option(g)
     w = p.add_argument_group("objective weights (per rollout: capped ISE in m^2 s plus these terms)")
     w.add_argument(
         "--effort-weight",

@@ -123,7 +123,7 @@ def nominal_model(settings):
     """The controller's model: the actuator preset with the robot file's [plant] values."""
     from hoopjax.model import preset
 
-    return preset(settings.actuator or "pendulum").replace(**(settings.plant or {}))
+    return preset(settings.actuator or ACTUATORS[0]).replace(**(settings.plant or {}))
 
 
 def loop_gains(args):
@@ -148,7 +148,7 @@ def scenario_kwargs(args) -> dict:
         beta_deg=args.beta_deg,
         plant_overrides=parse_plant(args.plant),
         plant_scale=plant_scale(args),
-        actuator=settings.actuator or "pendulum",
+        actuator=settings.actuator or ACTUATORS[0],
         nominal_overrides=settings.plant,
         gains=loop_gains(args),
         T=args.T,

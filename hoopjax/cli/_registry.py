@@ -39,6 +39,7 @@ class Helpers:
     add_model_option = staticmethod(_problem.add_model_option)
     add_controller_option = staticmethod(_problem.add_controller_option)
     add_gains_option = staticmethod(_problem.add_gains_option)
+    add_actuator_option = staticmethod(_problem.add_actuator_option)
     add_seed_option = staticmethod(_problem.add_seed_option)
     add_progress_option = staticmethod(_problem.add_progress_option)
     add_hardware_options = staticmethod(_hardware.add_hardware_options)
