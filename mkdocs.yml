@@ -11,12 +11,14 @@ nav:
   - Hardware in the loop: realism.md
   - Monte-Carlo sweeps: sweeps.md
   - Gain tuning: tuning.md
+  - The controller as C: export.md
   - Performance: performance.md
   - API reference:
       - The core: api/core.md
       - The hoop: api/hoop.md
       - Hardware, sweeps, robot files: api/hardware.md
       - Tuning: api/tuning.md
+      - C export: api/export.md
 plugins:
   - search
   - mkdocstrings:

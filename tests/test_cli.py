@@ -310,7 +310,8 @@ raise SystemExit(main(sys.argv[1:]))
 
 
 @pytest.mark.parametrize(
-    "command", ["", "simulate", "reproduce", "animate", "sweep", "bench", "conditions", "tune", "falsify"]
+    "command",
+    ["", "simulate", "reproduce", "animate", "sweep", "bench", "conditions", "export", "tune", "falsify"],
 )
 def test_help_needs_no_jax(command):
     """--help answers at once: nothing imports JAX until a command runs."""

@@ -44,15 +44,23 @@ def cases():
 
 def closed_loop(name, controller, actuator, timing):
     example = plants.load(name).examples.conformance()
-    system = hj.ClosedLoop(plant=example["plant"], controller=example["controllers"][controller],
-                           reference=example["reference"], actuator=ACTUATORS[actuator])  # fmt: skip
+    system = hj.ClosedLoop(
+        plant=example["plant"],
+        controller=example["controllers"][controller],
+        reference=example["reference"],
+        actuator=ACTUATORS[actuator],
+    )
     if timing != "continuous":
         hardware = hj.Hardware(
             actuator=ACTUATORS[actuator], timing=hj.sampled(100.0, DT, delay=int(timing != "sampled"))
         )
         if timing == "sampled_delay_sensors_friction":
-            hardware = hj.Hardware(actuator=hardware.actuator, sensors=example["sensors"],
-                                   friction=example["friction"], timing=hardware.timing)  # fmt: skip
+            hardware = hj.Hardware(
+                actuator=hardware.actuator,
+                sensors=example["sensors"],
+                friction=example["friction"],
+                timing=hardware.timing,
+            )
         system = system.with_hardware(hardware)
     return jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), system), example
 
@@ -111,8 +119,11 @@ def covering(controllers) -> list[tuple[str, str, str]]:
     """One case per (timing, actuator) pair, the controllers in turn: with two controllers every
     pair of (controller, actuator, timing) values is in some case."""
     names = tuple(controllers)
-    return [(names[(i + j) % len(names)], actuator, timing)
-            for i, timing in enumerate(TIMINGS) for j, actuator in enumerate(ACTUATORS)]  # fmt: skip
+    return [
+        (names[(i + j) % len(names)], actuator, timing)
+        for i, timing in enumerate(TIMINGS)
+        for j, actuator in enumerate(ACTUATORS)
+    ]
 
 
 COVERING = [
@@ -149,8 +160,16 @@ def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware():
     from hoopjax.sweeps import box, sweep
 
     system, _ = closed_loop("hoop", "pid", "dc_motor", "sampled_delay_sensors_friction")
-    result = sweep(box(), n=64, T=1.0, dt=DT, controller=system.controller, hardware=system.hardware,
-                   progress=False, dtype="float64")  # fmt: skip
+    result = sweep(
+        box(),
+        n=64,
+        T=1.0,
+        dt=DT,
+        controller=system.controller,
+        hardware=system.hardware,
+        progress=False,
+        dtype="float64",
+    )
     assert result.summary["n"] == 64 and np.all(np.isfinite(result.metrics["ise"]))
     assert set(np.unique(result.metrics["status"])) <= {int(s) for s in hj.Status}
 
@@ -165,3 +184,34 @@ def test_the_core_imports_no_plant():
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
     )
     assert out.stdout.strip() == "[]", out.stdout
+
+
+@pytest.mark.skipif(
+    not any(__import__("shutil").which(c) for c in ("cc", "gcc", "clang")), reason="needs a C compiler"
+)
+@pytest.mark.parametrize("name", plants.names())
+def test_every_controller_of_every_plant_exports_to_c_equal_to_its_program(tmp_path, name):
+    """Each controller, with each actuator's limit, goes through the plant's ``export`` interface
+    to C that compiles under the strict flags and equals the controller on a random sequence."""
+    from hoopjax.export import CLibrary, ControllerProgram, compile_library, generate, relative_difference
+
+    package = plants.load(name)
+    example = package.examples.conformance()
+    like = example["plant"].initial_state(example["x0"])
+    rng = np.random.default_rng(0)
+    n_y = len(jax.tree_util.tree_leaves(like))
+    for (controller, law), (actuator, device) in itertools.product(
+        example["controllers"].items(), ACTUATORS.items()
+    ):
+        program = ControllerProgram(
+            law, device, example["plant"], like, period=0.01, interface=package.export.interface(controller)
+        )
+        folder = tmp_path / f"{controller}-{actuator}"
+        folder.mkdir()
+        generate(program, "conformance", "test").write(folder)
+        prefix = program.interface.prefix
+        library = CLibrary.for_program(program, compile_library(folder / f"{prefix}.c", folder / "lib.so"))
+        ys = rng.normal(size=(50, n_y))
+        refs = rng.normal(size=(50, len(program.interface.reference)))
+        expected, _ = program.replay(ys[0], ys, refs)
+        assert relative_difference(library.replay(ys[0], ys, refs), expected) < 1e-12, (controller, actuator)

@@ -312,7 +312,9 @@ def cmd_tune(args, helpers) -> int:
     if jax.process_index() != 0:  # process 0 writes the result
         return 0
     paper = score(paper_run)
-    report = dict(result.report)
+    from hoopjax.plants import DEFAULT_PLANT
+
+    report = {"model": settings.model or DEFAULT_PLANT, **result.report}  # `export --from` checks it
     conditions = parametrization.conditions(baseline)
     row = (
         "paper_gains"

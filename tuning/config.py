@@ -8,6 +8,7 @@ import numpy as np
 
 from hoopjax.plants.hoop.defaults import (
     CONTROLLERS,
+    GAIN_UNITS,
     SCENARIOS,
     SWEEP_BETA_DEG,
     SWEEP_DT,
@@ -116,9 +117,6 @@ class TuneConfig:
         if len(init) != 3 or not all(np.isfinite(float(x)) and float(x) > 0 for x in init):
             raise ValueError(f"init must be three positive finite gains (kp, kd, ki), got {self.init!r}")
 
-
-#: The gains' units: the linearized loop is s^3 + k_d s^2 + r k_p s + r k_I = 0 (docs/model.md).
-GAIN_UNITS = {"kp": "1/(m s^2)", "kd": "1/s", "ki": "1/(m s^3)"}
 
 #: Units and definitions of the fields of gains.json (tune) and of its held-out scores.
 REPORT_UNITS = {

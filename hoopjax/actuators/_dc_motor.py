@@ -98,6 +98,9 @@ class DCMotor(AbstractActuator):
     def limit(self, command):
         return limit_torque(command, self.tau_max, self.smooth)
 
+    def without_limit(self):
+        return dataclasses.replace(self, tau_max=None)
+
     def init(self, dtype):
         return jnp.zeros((), dtype) if self.inductive else ()
 

@@ -38,12 +38,13 @@ def main(argv=None) -> int:
     try:
         args, unknown = parser.parse_known_args(argv)
         command = f"hoopjax {args.command}"
+        args.argv = list(sys.argv[1:] if argv is None else argv)  # the command line, for the records
         if unknown:  # named by its subcommand, whose options they are not
             raise UsageError(f"unrecognized arguments: {' '.join(unknown)}", prog=command)
         refuse_outputs_that_are_inputs(args)
         enable_compile_cache(args)
         if distributed_options(args) and os.environ.get(SUPERVISED) != "1":
-            return supervise(list(sys.argv[1:] if argv is None else argv), args)
+            return supervise(args.argv, args)
         code = 0
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

@@ -65,8 +65,9 @@ def add_step_option(p: argparse.ArgumentParser, default: float) -> None:
     )  # fmt: skip
 
 
-def add_scenario_options(p: argparse.ArgumentParser) -> None:
-    """Model, incline, true plant, actuator, controller, horizon, step, precision and hardware."""
+def add_scenario_options(p: argparse.ArgumentParser, precision: bool = True) -> None:
+    """Model, incline, true plant, actuator, controller, horizon, step, precision (``--x64``,
+    unless the command has its own) and hardware."""
     add_model_option(p)
     p.add_argument("--beta-deg", type=float, default=PAPER_BETA_DEG,
                    help=f"incline angle in degrees (default {PAPER_BETA_DEG:g})")  # fmt: skip
@@ -87,7 +88,8 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
         "--T", type=float, default=PAPER_T, help=f"horizon in seconds (default {PAPER_T:g}, the paper's)"
     )
     add_step_option(p, PAPER_DT)
-    add_x64_option(p)
+    if precision:
+        add_x64_option(p)
     add_hardware_options(p)
 
 

@@ -21,6 +21,7 @@ COMMANDS = {
     "sweep": "hoopjax.cli._sweep",
     "bench": "hoopjax.cli._bench",
     "conditions": "hoopjax.cli._conditions",
+    "export": "hoopjax.cli._export",
 }
 #: The entry-point group of commands from other packages.
 PLUGIN_GROUP = "hoopjax.commands"

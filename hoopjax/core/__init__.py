@@ -10,7 +10,15 @@ from hoopjax.core import trig
 from hoopjax.core._actuator import AbstractActuator, Drive
 from hoopjax.core._controller import AbstractController
 from hoopjax.core._integrators import rk4_step
-from hoopjax.core._loop import Signals, init_loop_state, loop_step, plant_response, reported_state
+from hoopjax.core._interface import ControllerInterface, Signal
+from hoopjax.core._loop import (
+    Signals,
+    controller_step,
+    init_loop_state,
+    loop_step,
+    plant_response,
+    reported_state,
+)
 from hoopjax.core._monitor import AbstractMonitor, Observation
 from hoopjax.core._monitors import (
     NONFINITE_START_MESSAGE,
@@ -74,6 +82,7 @@ __all__ = [
     "AbstractPlant",
     "AbstractSensors",
     "ClosedLoop",
+    "ControllerInterface",
     "Drive",
     "Effort",
     "Hardware",
@@ -82,6 +91,7 @@ __all__ = [
     "Observation",
     "Reference",
     "RolloutError",
+    "Signal",
     "Signals",
     "Speed",
     "Status",
@@ -89,6 +99,7 @@ __all__ = [
     "TorqueSource",
     "Tracking",
     "Trajectory",
+    "controller_step",
     "custom",
     "fixed_point",
     "init_loop_state",

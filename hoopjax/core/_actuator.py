@@ -10,7 +10,8 @@ command, whose shape is the plant's ``command_shape``:
 - ``drive(state, command, w) -> Drive``: the torque it applies at joint speed
   ``w`` (rad/s, from the plant) given the command in effect, and the time
   derivative of its state; evaluated at every RK4 stage.
-- ``reflected_inertia()``: the inertia it adds to the joint (kg m^2), or None.
+- ``reflected_inertia()``: the inertia it adds to the joint (kg m^2), or None;
+- ``without_limit()``: itself without the command limit (where the controller applies it).
 
 and ``validate()`` / ``validate_step(dt)`` for boundary checks on concrete values.
 """
@@ -50,6 +51,11 @@ class AbstractActuator(abc.ABC):
     def reflected_inertia(self):
         """Inertia added to the joint (kg m^2), or None (default)."""
         return None
+
+    def without_limit(self) -> AbstractActuator:
+        """This actuator with its command limit taken out (for a controller that applies the
+        limit itself, as exported C does). Default: the actuator itself, for one without a limit."""
+        return self
 
     def validate(self, name: str = "actuator") -> None:
         """ValueError for impossible concrete parameters (default: none)."""

@@ -77,6 +77,19 @@ def held_field(system: ClosedLoop, y, t, command):
     return (dx, a_dot, _energy_rate(signals)), signals._replace(o_ref=system.reference(t))
 
 
+def controller_step(controller, actuator, state, y, ref, period):
+    """``(command, next controller state)`` at one control instant: the controller's command
+    from the measurement ``y`` and the reference ``ref``, limited by the actuator, and its state
+    advanced over the period (:meth:`~hoopjax.core.AbstractController.discrete_update`).
+
+    The one definition of what a sampled controller computes: the loop calls it, and
+    :mod:`hoopjax.export` translates it to C.
+    """
+    command, state_dot = controller.evaluate(state, y, ref)
+    next_state = controller.discrete_update(state, state_dot, period)
+    return actuator.limit(command), next_state
+
+
 def control_instant(system: ClosedLoop, s: LoopState, t, period) -> LoopState:
     """The loop state after the control instant at ``t``: new controller state, sensor
     state and delay line."""
@@ -85,9 +98,9 @@ def control_instant(system: ClosedLoop, s: LoopState, t, period) -> LoopState:
     else:
         key = jax.random.fold_in(s.key, s.k)
         y, sensors = system.sensors.measure(s.sensors, system.plant, s.plant, key, period)
-    command, c_dot = system.controller.evaluate(s.controller, y, system.reference.derivatives(t))
-    controller = system.controller.discrete_update(s.controller, c_dot, period)
-    command = system.actuator.limit(command)
+    command, controller = controller_step(
+        system.controller, system.actuator, s.controller, y, system.reference.derivatives(t), period
+    )
     queue = jnp.concatenate([jnp.reshape(command, (1, *jnp.shape(command))), s.queue[:-1]])
     return s._replace(controller=controller, sensors=sensors, queue=queue)
 

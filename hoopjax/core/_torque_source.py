@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax.numpy as jnp
 
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
@@ -23,6 +25,9 @@ class TorqueSource(AbstractActuator):
 
     def limit(self, command):
         return limit_torque(command, self.tau_max, self.smooth)
+
+    def without_limit(self):
+        return dataclasses.replace(self, tau_max=None)
 
     def init(self, dtype):
         del dtype

@@ -8,7 +8,9 @@ the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclas
 - ``examples``: its components for the conformance suite (``tests/test_conformance.py``);
 - ``scenarios`` (``SCENARIOS``, ``paper_scenario``, ``to_npz_dict``), ``plots``,
   ``animation`` and ``reproduce``: what ``simulate``, ``plot``, ``animate`` and
-  ``reproduce`` call for the plant that ``--model NAME`` (or a robot file's ``model``) names.
+  ``reproduce`` call for the plant that ``--model NAME`` (or a robot file's ``model``) names;
+- ``export``: ``interface(controller)`` (a :class:`hoopjax.core.ControllerInterface`: the C
+  names and units) and ``controller_from_report`` (a tuning result's controller), for ``export``.
 
 The core imports nothing of any folder (tested). (The sweeps' box, the robot file's tables
 and the tuner still speak the hoop's parameters.)

@@ -33,8 +33,8 @@ _EXPORTS = {
     "hoopjax.plants.hoop._plant": ("PAPER_INITIAL_STATE", "Hoop", "PlantState", "State", "as_state"),
 }  # fmt: skip
 _SUBMODULES = (
-    "animation", "conditions", "defaults", "dynamics", "examples", "lagrangian", "plots", "reproduce",
-    "scenarios",
+    "animation", "conditions", "defaults", "dynamics", "examples", "export", "lagrangian", "plots",
+    "reproduce", "scenarios",
 )  # fmt: skip
 #: ``PLANT``: the plant class the registry names ``hoop``.
 _ALIASES = {"PLANT": "Hoop"}

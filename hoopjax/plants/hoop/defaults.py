@@ -34,3 +34,18 @@ SWEEP_DT = 0.0025
 #: The sweep's box: m_h, I_h, m_a, I_a x U[1 - s, 1 + s], beta ~ U[-B, B] deg.
 SWEEP_SPREAD = 0.5
 SWEEP_BETA_DEG = 20.0
+
+#: SI units of the plant parameters (robot files, summaries, exported C).
+PARAMETER_UNITS = {
+    "m_h": "kg",
+    "I_h": "kg m^2",
+    "r": "m",
+    "m_a": "kg",
+    "I_a": "kg m^2",
+    "l": "m",
+    "g": "m/s^2",
+}
+#: The PID gains' units: the linearized loop is s^3 + k_d s^2 + r k_p s + r k_I = 0 (docs/model.md).
+GAIN_UNITS = {"kp": "1/(m s^2)", "kd": "1/s", "ki": "1/(m s^3)"}
+#: The units of the LQI's gains K on (o_e, omega_e, theta_a, omega_a, xi).
+LQI_GAIN_UNITS = ("N m/m", "N m s/rad", "N m/rad", "N m s/rad", "N m/(m s)")
