@@ -251,8 +251,10 @@ REALISM_FLAGS = (
 
 
 def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
-    """Bit for bit, with a torque limit, sampled control, delay, noise and encoders in the loop
-    (the ideal loop on two processes: test_two_processes_with_jax_distributed_equal_one)."""
+    """Bit for bit, with a torque limit, sampled control, delay, noise and encoders in the loop,
+    where each device's shard has the same size (37 rollouts: one block of 64 per device either
+    way; docs/sweeps.md measures shards of other sizes). The ideal loop on two processes:
+    test_two_processes_with_jax_distributed_equal_one."""
     from hoopjax import robot
 
     settings = robot.RobotSettings(
