@@ -77,6 +77,7 @@ def main() -> int:
                     [str(binary), str(out / "test_vectors.csv")], capture_output=True, text=True, check=True
                 ).stdout
                 ns = float(re.search(r"([0-9.]+) ns per update", replay).group(1))
+                empty = float(re.search(r"([0-9.]+) ns a call to an empty function", replay).group(1))
                 lines = (out / "hoop_controller.c").read_text().count("\n")
                 rows.append(
                     {
@@ -84,6 +85,7 @@ def main() -> int:
                         "precision": precision,
                         **check,
                         "ns_per_update": ns,
+                        "ns_per_empty_call": empty,
                         "source_lines": lines,
                     }
                 )
@@ -99,7 +101,8 @@ def main() -> int:
         "units": {
             "test_vectors_relative_difference": "largest |C - hoopjax| command over the largest |command|",
             "in_loop_max_position_difference_m": "m, over the 30 s run",
-            "ns_per_update": "ns per call of the update on this host (-O2)",
+            "ns_per_update": "ns per update on this host (-O2), less ns_per_empty_call",
+            "ns_per_empty_call": "ns per call of an empty function through the same loop",
         },
     }
     target = ROOT / "docs" / "results" / "export_check.json"

@@ -204,7 +204,13 @@ def test_every_controller_of_every_plant_exports_to_c_equal_to_its_program(tmp_p
         example["controllers"].items(), ACTUATORS.items()
     ):
         program = ControllerProgram(
-            law, device, example["plant"], like, period=0.01, interface=package.export.interface(controller)
+            law,
+            device,
+            example["plant"],
+            like,
+            period_steps=2,
+            dt=0.005,
+            interface=package.export.interface(controller),
         )
         folder = tmp_path / f"{controller}-{actuator}"
         folder.mkdir()

@@ -34,7 +34,7 @@ COMPILERS = [c for c in ("gcc", "clang") if shutil.which(c)]
 DT = 1e-3
 
 
-def scenario(controller="pid", delay=1, limit=20.0, T=6.0):
+def scenario(controller="pid", delay=1, limit: float | None = 20.0, T=6.0):
     hardware = Hardware(actuator=TorqueSource(tau_max=limit), timing=sampled(100.0, DT, delay=delay))
     return scenarios.paper_scenario("fixed_point", hardware=hardware, T=T, dt=DT, controller=controller)
 
@@ -46,7 +46,8 @@ def program_of(sc, controller="pid", precision="float64"):
         actuator=s.actuator,
         plant=s.plant,
         like=s.plant.initial_state(sc.x0),
-        period=s.timing.period_steps * sc.dt,
+        period_steps=s.timing.period_steps,
+        dt=sc.dt,
         interface=hoop_export.interface(controller),
         precision=precision,
     )
@@ -114,6 +115,7 @@ def test_the_generated_c_compiles_warning_free_and_its_example_replays_the_vecto
     ):
         assert (out / name).is_file()
     source = (out / "hoop_controller.c").read_text()
+    assert "*/" not in source.split("*/", 1)[1].split("\n#include")[0]  # the banner closes once
     assert "malloc" not in source and "static double" in source  # helpers only: no heap, no globals
     assert [line for line in source.splitlines() if line.startswith("#include")] == [
         '#include "hoop_controller.h"',
@@ -140,7 +142,7 @@ def test_the_generated_c_compiles_warning_free_and_its_example_replays_the_vecto
         [str(replay), str(out / "test_vectors.csv")], capture_output=True, text=True, check=False
     )
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "201 updates" in run.stdout and "ns per update" in run.stdout
+    assert "200 updates" in run.stdout and "ns per update" in run.stdout
     # A vector changed by one part in 1e9 is caught.
     lines = (out / "test_vectors.csv").read_text().splitlines()
     fields = lines[50].split(",")
@@ -285,7 +287,7 @@ def test_export_from_a_tuning_result_uses_its_gains_and_checks_them(tmp_path, ca
     record = json.loads((out / "export.json").read_text())
     assert record["parameters"]["gains.kd"] == 3.275 and record["control_rate_hz"] == 200.0
     check = record["check"]
-    assert check["compiled"] and check["updates"] == 601
+    assert check["compiled"] and check["updates"] == 600
     assert check["test_vectors_relative_difference"] < 1e-12
     assert check["in_loop_max_position_difference_m"] < 1e-9 and check["in_loop_agrees_until_s"] is None
     assert "checked: compiled with" in captured.out
@@ -305,6 +307,11 @@ BAD = [
     (["--from", "{not_json}"], "is not a JSON file"),
     (["--from", "{gains_bad}"], "needs a finite number 'kd'"),
     (["--controller", "lqi", "--gains", "1,2,3"], "the LQI controller has none"),
+    (["--from", ""], "--from needs a gains.json file"),
+    (["--from", "{gains_huge}"], "needs a finite number 'kp'"),
+    (["--from", "{gains_null_nominal}"], "needs a finite number 'problem.nominal.m_a'"),
+    (["--from", "{gains_string_k}"], "needs a finite number 'K[0]'"),
+    (["--from", "{gains_short_k}"], "needs 'K', five finite LQI gains"),
 ]
 
 
@@ -318,10 +325,20 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, extr
         ),
         "gains_pid": write_gains(tmp_path / "g4.json", kp=1.0, kd=1.0, ki=1.0),
         "gains_bad": write_gains(tmp_path / "g5.json", kp=1.0, kd="fast", ki=1.0),
+        "gains_huge": write_gains(tmp_path / "g6.json", kp=10**400, kd=1.0, ki=1.0),
+        "gains_null_nominal": write_gains(
+            tmp_path / "g7.json", kp=1.0, kd=1.0, ki=1.0, problem={"nominal": {"m_a": None}}
+        ),
+        "gains_string_k": write_gains(
+            tmp_path / "g8.json", controller="lqi", K=["1", "2", "3", "4", "5"], r=0.18
+        ),
+        "gains_short_k": write_gains(tmp_path / "g9.json", controller="lqi", K=[1, 2], r=0.18),
         "missing": str(tmp_path / "none.json"),
         "not_json": str((tmp_path / "x.json", (tmp_path / "x.json").write_text("kp = 1"))[0]),
     }
     rate = [] if any("--control-rate" in a for a in extra) or not extra else ["--control-rate", "100"]
+    if extra == ["--from", ""]:
+        rate = ["--control-rate", "100"]
     out = tmp_path / "e"
     args = ["export", "--T", "1", *rate, *[a.format(**files) for a in extra], "--out", str(out)]
     assert main(args) == 2
@@ -329,3 +346,144 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, extr
     assert err.count("\n") == 1 and err.startswith("hoopjax export: error:"), err
     assert message in err
     assert not out.exists()
+
+
+# Controllers of other shapes than the hoop's two: the translation must not depend on them.
+from hoopjax._pytree import pytree_dataclass  # noqa: E402
+from hoopjax.core import AbstractController  # noqa: E402
+
+
+@pytree_dataclass
+class TapDelay(AbstractController):
+    """A three-tap filter of the position: its state only moves (c1 <- c0 <- o)."""
+
+    gain: float = 2.0
+
+    def init(self, x0):
+        return (jnp.zeros_like(x0.o), jnp.zeros_like(x0.o))
+
+    def evaluate(self, state, y, ref):
+        return -self.gain * (y.o + state[0] + state[1]) + ref[0], (y.o, state[0])
+
+    def discrete_update(self, state, state_dot, period):
+        return state_dot
+
+
+@pytree_dataclass
+class Proportional(AbstractController):
+    """Stateless, reads no reference, and computes a max it never uses."""
+
+    gain: float = 3.0
+
+    def init(self, x0):
+        return ()
+
+    def evaluate(self, state, y, ref):
+        jnp.maximum(y.omega, 0.0)  # dead: its helper must not be emitted either
+        return -self.gain * y.o, ()
+
+
+@pytest.mark.parametrize("law", [TapDelay(), Proportional()], ids=["tap_delay", "stateless"])
+def test_controllers_of_any_shape_translate_and_compile(tmp_path, law):
+    sc = scenario(limit=None)
+    interface = dataclasses.replace(hoop_export.interface("pid"), parameters={"gain": ("1", "gain")})
+    program = ControllerProgram(
+        law,
+        sc.system.actuator,
+        sc.system.plant,
+        sc.system.plant.initial_state(sc.x0),
+        period_steps=10,
+        dt=DT,
+        interface=interface,
+    )
+    library = build(program, tmp_path)
+    ys = np.array([[1.0, 0.0, 0.0, 0.0], [2.0, 0.0, 0.0, 0.0], [4.0, 0.0, 0.0, 0.0], [8.0, 0.0, 0.0, 0.0]])
+    refs = np.zeros((4, 3))
+    expected, _ = program.replay(ys[0], ys, refs)
+    np.testing.assert_array_equal(library.replay(ys[0], ys, refs), expected)
+    if isinstance(law, TapDelay):
+        np.testing.assert_array_equal(expected, [-2.0, -6.0, -14.0, -28.0])  # the state moves, in order
+    assert "propagating_max" not in (tmp_path / "hoop_controller.c").read_text()
+
+
+def test_the_c_follows_xla_at_the_edges_of_its_arithmetic(tmp_path):
+    """XLA's saturating float-to-integer conversion (NaN to 0; a C cast would be undefined), and
+    max and min of signed zeros and NaN, as XLA computes them."""
+    import ctypes
+
+    def f(a, b):
+        to_int = jnp.stack([a, b]).astype(jnp.int32).astype(jnp.float64)
+        return jnp.concatenate([jnp.stack([jnp.maximum(a, b), jnp.minimum(a, b)]), to_int])
+
+    with jax.enable_x64(True):
+        jaxpr = jax.make_jaxpr(f)(jnp.zeros(()), jnp.zeros(()))
+        emitter = Emitter()
+        (out,) = emitter.run(
+            jaxpr, [np.array(emitter.typed("a", "double")), np.array(emitter.typed("b", "double"))]
+        )
+        body = emitter.statements([str(o) for o in out])
+        source = [
+            "#include <math.h>",
+            *emitter.helper_definitions(body),
+            "void f(double a, double b, double *out)",
+            "{",
+            *body,
+            *(f"    out[{i}] = {o};" for i, o in enumerate(out)),
+            "}",
+            "",
+        ]
+        (tmp_path / "f.c").write_text("\n".join(source))
+        c_f = ctypes.CDLL(str(compile_library(tmp_path / "f.c", tmp_path / "f.so"))).f
+        c_f.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.POINTER(ctypes.c_double)]
+        cases = [
+            (0.0, -0.0),
+            (-0.0, 0.0),
+            (-0.0, -0.0),
+            (np.nan, 1.0),
+            (1.0, np.nan),
+            (2.5, -3.5),
+            (3e9, -3e9),
+            (np.inf, -np.inf),
+            (-2147483648.0, 2147483647.5),
+        ]
+        for a, b in cases:
+            got = (ctypes.c_double * 4)()
+            c_f(a, b, got)
+            ours = np.asarray(jax.jit(f)(jnp.float64(a), jnp.float64(b)))
+            np.testing.assert_array_equal(np.asarray(got[:]), ours, err_msg=f"{a}, {b}")
+            np.testing.assert_array_equal(np.signbit(got[:]), np.signbit(ours), err_msg=f"{a}, {b}")
+
+
+def test_the_test_vectors_hold_what_the_controller_read_and_applied(tmp_path, capsys):
+    """With encoders, noise and estimated velocities, the vectors' measurements are the sensors'
+    (whole encoder counts), and their commands are the ones the loop applied a delay later."""
+    from hoopjax.export import control_instants
+
+    settings_hardware = Hardware(
+        actuator=TorqueSource(tau_max=40.0),
+        sensors=__import__("hoopjax").sensors.Sensors(
+            noise=__import__("hoopjax").sensors.Noise(theta_a=0.002),
+            encoder_counts=4096.0,
+            velocity="estimated",
+            filter_time=0.01,
+        ),
+        timing=sampled(200.0, 0.005, delay=1),
+    )
+    sc = scenarios.paper_scenario("fixed_point", hardware=settings_hardware, T=3.0, dt=0.005)
+    program = program_of(sc)
+    trajectory = sc.run(dtype="float64", seed=7)
+    t, ys, refs = control_instants(sc.system, trajectory, sc.dt, seed=7)
+    counts = ys[:, 0] / (-0.18) / (2 * np.pi / 4096)  # the hoop angle, in encoder counts
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
+    commands, _ = program.replay(ys[0], ys, refs)
+    applied = np.asarray(trajectory.command)[:: sc.system.timing.period_steps][: len(t)]
+    np.testing.assert_allclose(applied[1:], commands[:-1], rtol=1e-12, atol=1e-12)  # one period late
+    assert applied[0] == 0.0  # nothing has arrived yet
+
+
+def test_a_path_that_would_close_a_c_comment_is_written_safely(tmp_path, capsys):
+    out = tmp_path / "odd*" / "fw"
+    assert main(["export", "--T", "0.5", "--control-rate", "100", "--no-check", "--out", str(out)]) == 0
+    header = (out / "hoop_controller.h").read_text()
+    assert "odd* /fw" in header and "odd*/fw" not in header
+    compile_library(out / "hoop_controller.c", tmp_path / "lib.so")

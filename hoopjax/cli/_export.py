@@ -63,6 +63,33 @@ def _read_report(path: str) -> dict:
         raise UsageError(f"--from {path!r} is not a JSON file: {str(exc).splitlines()[0]}") from None
 
 
+def _warn_if_tuned_on_other_hardware(report: dict, here: dict) -> None:
+    """A tuning result records the hardware it was tuned for; the C's limit and rate should be it."""
+    problem = report.get("problem")
+    tuned = problem.get("hardware") if isinstance(problem, dict) else None
+    if not isinstance(tuned, dict):
+        return
+    pairs = (
+        (
+            "torque limit",
+            (tuned.get("actuator") or {}).get("torque_limit"),
+            here["actuator"]["torque_limit"],
+            "N m",
+        ),
+        ("control rate", tuned.get("control_rate_hz"), here["control_rate_hz"], "Hz"),
+    )
+    for what, then, now, unit in pairs:
+        if then != now:
+            warn(f"the gains were tuned with {what} {_quantity(then, unit)}; this controller has "
+                 f"{_quantity(now, unit)}")  # fmt: skip
+
+
+def _quantity(value, unit: str) -> str:
+    if value is None:
+        return "none"
+    return f"{value:g} {unit}" if isinstance(value, float | int) else repr(value)
+
+
 def _command_line(args) -> str:
     import shlex
 
@@ -79,7 +106,9 @@ def run(args) -> int:
     from hoopjax.utils import ResultFiles
 
     ResultFiles.ensure_free(out, "export")
-    report = _read_report(args.from_file) if args.from_file else None
+    if args.from_file is not None and not args.from_file.strip():
+        raise UsageError("--from needs a gains.json file, got ''")
+    report = _read_report(args.from_file) if args.from_file is not None else None
     if report is not None and args.gains is not None:
         raise UsageError("--gains and --from both give the controller: give one")
     if args.controller is None:
@@ -106,12 +135,14 @@ def run(args) -> int:
             raise UsageError(f"--from {args.from_file!r} {exc}") from None
         system = dataclasses.replace(system, controller=controller)
         scenario = dataclasses.replace(scenario, system=system)
-    from hoopjax import __version__
+    from hoopjax import __version__, robot
     from hoopjax.core import STATUS_NAMES, validate_system
     from hoopjax.export import (
         CLibrary,
         ControllerProgram,
         compile_library,
+        compiler_version,
+        control_instants,
         example_main,
         find_compiler,
         generate,
@@ -122,30 +153,29 @@ def run(args) -> int:
 
     validate_system(system, dt=scenario.dt)
     timing = system.timing
-    period = timing.period_steps * scenario.dt
     program = ControllerProgram(
         controller=system.controller,
         actuator=system.actuator,
         plant=system.plant,
         like=system.plant.initial_state(scenario.x0),
-        period=period,
+        period_steps=timing.period_steps,
+        dt=scenario.dt,
         interface=plant.export.interface(args.controller),
         precision=args.precision,
     )
+    period = program.period
+    if isinstance(report, dict):
+        _warn_if_tuned_on_other_hardware(report, robot.describe(settings, system.hardware, scenario.dt))
     made_by = _command_line(args)
     sources = generate(program, made_by, __version__)
 
-    # The recorded run: hoopjax's closed loop; its states at the control instants are the test inputs.
-    import jax
+    # The recorded run: hoopjax's closed loop; what its controller read at each control instant
+    # (the sensors' measurement) and the reference are the test inputs.
     import numpy as np
 
     loop_tolerance = LOOP_TOLERANCE_M[args.precision]
     trajectory = scenario.run(dtype=args.precision, seed=args.seed)
-    steps = np.arange(0, trajectory.t.shape[0], timing.period_steps)
-    t = np.asarray(trajectory.t)[steps]
-    states = jax.tree_util.tree_leaves(system.plant.initial_state(trajectory.states))
-    ys = np.stack([np.asarray(leaf)[steps] for leaf in states], axis=1)
-    refs = np.stack([np.asarray(r) for r in jax.vmap(system.reference.derivatives)(t)], axis=1)
+    t, ys, refs = control_instants(system, trajectory, scenario.dt, args.seed)
     commands, _ = program.replay(ys[0], ys, refs)
     status = int(trajectory.metrics.status)
     if status:
@@ -179,7 +209,7 @@ def run(args) -> int:
                 agrees_until = float(trajectory.t[apart[0]]) if apart.size else None
             check = {
                 "compiled": True,
-                "compiler": compiler,
+                "compiler": compiler_version(compiler),
                 "flags": "-std=c99 -Wall -Wextra -pedantic -Werror -O2",
                 "updates": len(t),
                 "test_vectors_relative_difference": vectors,
@@ -209,7 +239,7 @@ def run(args) -> int:
         "precision": args.precision,
         "control_rate_hz": 1.0 / period,
         "period_s": period,
-        "parameters": {p.path: p.value for p in program.parameters()},
+        "parameters": {p.path: p.value for p in sources.parameters},
         "delay_periods": timing.delay,
         "scenario": args.scenario,
         "recorded_run": {

@@ -13,11 +13,13 @@ from hoopjax.export._compiled import (
     CLibrary,
     CompiledController,
     compile_library,
+    compiler_version,
     find_compiler,
     relative_difference,
     with_compiled_controller,
 )
 from hoopjax.export._program import PRECISIONS, ControllerProgram, Parameter
+from hoopjax.export._record import control_instants
 from hoopjax.export._source import Sources, example_main, generate, macro, test_vectors_csv
 
 __all__ = [
@@ -31,6 +33,8 @@ __all__ = [
     "UnsupportedOperation",
     "c_type",
     "compile_library",
+    "compiler_version",
+    "control_instants",
     "example_main",
     "find_compiler",
     "generate",

@@ -90,8 +90,21 @@ class UnsupportedOperation(ValueError):
     """The computation uses an operation the C emitter cannot translate."""
 
 
+#: C99 types of the integer widths, each at least as wide on every target (``long`` is 32 bits on
+#: a Cortex-M).
+_INTEGERS = {
+    np.dtype(np.int32): "long", np.dtype(np.uint32): "unsigned long",
+    np.dtype(np.int64): "long long", np.dtype(np.uint64): "unsigned long long",
+}  # fmt: skip
+_SUFFIX = {"long": "L", "unsigned long": "UL", "long long": "LL", "unsigned long long": "ULL"}
+_BOUNDS = {"long": (-(2**31), 2**31), "unsigned long": (0, 2**32),
+           "long long": (-(2**63), 2**63), "unsigned long long": (0, 2**64)}  # fmt: skip
+FLOATS = ("double", "float")
+
+
 def c_type(dtype) -> str:
-    """The C type of a JAX element type (float64 -> double, float32 -> float, ints -> long, bool -> int)."""
+    """The C type of a JAX element type: float64 -> double, float32 -> float, bool -> int, and
+    the 32- and 64-bit integers -> (unsigned) long or long long."""
     dtype = np.dtype(dtype)
     if dtype == np.float64:
         return "double"
@@ -99,8 +112,8 @@ def c_type(dtype) -> str:
         return "float"
     if dtype == np.bool_:
         return "int"
-    if np.issubdtype(dtype, np.integer):
-        return "long"
+    if dtype in _INTEGERS:
+        return _INTEGERS[dtype]
     raise UnsupportedOperation(f"no C type for {dtype.name} values (export computes in float32 or float64)")
 
 
@@ -109,9 +122,11 @@ def literal(value, ctype: str) -> str:
     number), negative ones parenthesized."""
     if ctype == "int":
         return "1" if bool(value) else "0"
-    if ctype == "long":
-        v = int(value)
-        return f"({v}L)" if v < 0 else f"{v}L"
+    if ctype in _SUFFIX:
+        v, suffix = int(value), _SUFFIX[ctype]
+        if v == _BOUNDS[ctype][0] and v < 0:  # the most negative: no literal is that wide
+            return f"(-{-v - 1}{suffix} - 1{suffix})"
+        return f"(-{-v}{suffix})" if v < 0 else f"{v}{suffix}"
     number = np.float32(value) if ctype == "float" else np.float64(value)
     suffix = "f" if ctype == "float" else ""
     if np.isnan(number):
@@ -199,7 +214,7 @@ class Emitter:
         out_types = [c_type(v.aval.dtype) for v in eqn.outvars]
         if name in _CALLS:
             inner = params[_CALLS[name]]
-            if not hasattr(inner, "consts"):  # an open jaxpr
+            if not isinstance(inner, jex_core.ClosedJaxpr):  # an open jaxpr
                 inner = jex_core.ClosedJaxpr(inner, ())
             return self.run(inner, ins)
         if name in _IDENTITY:
@@ -230,6 +245,8 @@ class Emitter:
         arg_type = self.types.get(args[0], ctype)
         if name in _OPERATORS:
             return f"{args[0]} {_OPERATORS[name]} {args[1]}"
+        if name == "rem" and arg_type not in FLOATS:  # C's % truncates, as XLA's integer rem
+            return f"{args[0]} % {args[1]}"
         if name in _MATH:
             return f"{_MATH[name]}{'f' if arg_type == 'float' else ''}({', '.join(args)})"
         return _UNARY[name](self, args[0], arg_type, ctype)
@@ -248,7 +265,7 @@ class Emitter:
         return out
 
     def _minmax_scalar(self, which: str, a: str, b: str, ctype: str) -> str:
-        if ctype in ("double", "float"):
+        if ctype in FLOATS:
             self.helpers.add(f"{which}:{ctype}")
             return f"propagating_{which}_{ctype}({a}, {b})"
         return f"({a} {'>' if which == 'max' else '<'} {b}) ? {a} : {b}"
@@ -304,7 +321,10 @@ class Emitter:
                 out[index] = x[index]
             elif ctype == "int":
                 out[index] = self.value(ctype, f"{x[index]} != 0")
-            else:  # C casts: float -> integer truncates toward zero, as XLA's conversion does
+            elif source in FLOATS and ctype in _SUFFIX:  # XLA saturates, NaN -> 0; a C cast would not
+                self.helpers.add(f"convert:{source}:{ctype}")
+                out[index] = self.value(ctype, f"{_converter(source, ctype)}({x[index]})")
+            else:
                 out[index] = self.value(ctype, f"({ctype})({x[index]})")
         return out
 
@@ -458,17 +478,43 @@ class Emitter:
                 live.update(_NAME.findall(line.expr))
         return [f"{indent}const {line.ctype} {line.name} = {line.expr};" for line in reversed(kept)]
 
-    def helper_definitions(self) -> list[str]:
-        """The static helpers the statements call (NaN-propagating max and min, as XLA's)."""
+    def helper_definitions(self, statements: list[str] | None = None) -> list[str]:
+        """The static helpers that ``statements`` call (default: every helper used): max and min
+        as XLA's (NaN propagates; +0 is above -0), and XLA's saturating float-to-integer
+        conversion."""
+        text = None if statements is None else "\n".join(statements)
         out = []
         for item in sorted(self.helpers):
-            which, ctype = item.split(":")
-            op = ">" if which == "max" else "<"
+            kind, *types = item.split(":")
+            if kind == "convert":
+                source, target = types
+                name = _converter(source, target)
+                if text is not None and name not in text:
+                    continue
+                low, high = _BOUNDS[target]
+                suffix = _SUFFIX[target]
+                float_suffix = "f" if source == "float" else ""
+                out.append(
+                    f"static {target} {name}({source} x) {{ return (x != x) ? 0{suffix} : "
+                    f"(x >= {float(high):.1f}{float_suffix}) ? {literal(high - 1, target)} : "
+                    f"(x < {float(low):.1f}{float_suffix}) ? {literal(low, target)} : ({target})x; }}"
+                )
+                continue
+            (ctype,) = types
+            name = f"propagating_{kind}_{ctype}"
+            if text is not None and name not in text:
+                continue
+            op, zero = (">", "(signbit(a) ? b : a)") if kind == "max" else ("<", "(signbit(a) ? a : b)")
+            reverse = "<" if kind == "max" else ">"
             out.append(
-                f"static {ctype} propagating_{which}_{ctype}({ctype} a, {ctype} b) "
-                f"{{ return (a {op} b || a != a) ? a : b; }}"
+                f"static {ctype} {name}({ctype} a, {ctype} b) "
+                f"{{ return (a != a || a {op} b) ? a : (b != b || a {reverse} b) ? b : {zero}; }}"
             )
         return out
+
+
+def _converter(source: str, target: str) -> str:
+    return f"saturate_{source}_to_{target.replace(' ', '_')}"
 
 
 def _negate(emitter, x, arg_type, ctype):

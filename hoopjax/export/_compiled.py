@@ -35,6 +35,18 @@ def find_compiler(preferred: str | None = None) -> str | None:
     return None
 
 
+def compiler_version(compiler: str) -> str:
+    """The compiler's first ``--version`` line (``cc (Debian 12.2.0-14) 12.2.0``), else its name."""
+    try:
+        result = subprocess.run(
+            [compiler, "--version"], capture_output=True, text=True, check=False, timeout=30
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return compiler
+    lines = result.stdout.strip().splitlines()
+    return lines[0] if result.returncode == 0 and lines else compiler
+
+
 def compile_library(source: Path, output: Path, compiler: str | None = None, flags=("-O2",)) -> Path:
     """``source`` (a generated ``.c``) compiled into the shared library ``output`` with
     :data:`STRICT_FLAGS`; RuntimeError with the compiler's first message line on failure."""

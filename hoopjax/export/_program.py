@@ -45,10 +45,14 @@ def path_name(path) -> str:
     """``gains.kp`` for the key path of a leaf."""
     parts = []
     for key in path:
-        for attribute in ("name", "key", "idx"):
-            if hasattr(key, attribute):
-                parts.append(str(getattr(key, attribute)))
-                break
+        if isinstance(key, jax.tree_util.GetAttrKey):
+            parts.append(key.name)
+        elif isinstance(key, jax.tree_util.DictKey):
+            parts.append(str(key.key))
+        elif isinstance(key, jax.tree_util.SequenceKey):
+            parts.append(str(key.idx))
+        else:
+            parts.append(str(key))
     return ".".join(parts)
 
 
@@ -68,23 +72,34 @@ class ControllerProgram:
 
     ``controller`` and ``actuator``: the loop's (only the actuator's command limit is part
     of the program); ``plant``: for the measured state's structure (``like``, a plant
-    state) and the user's initial state; ``period``: the control period (s); ``precision``:
-    ``"float64"`` or ``"float32"``, the arithmetic of the program and of its C.
+    state) and the user's initial state; ``period_steps`` and ``dt``: the control period in
+    plant steps of ``dt`` seconds; ``precision``: ``"float64"`` or ``"float32"``, the arithmetic
+    of the program and of its C.
+
+    The period is computed as the loop computes it, ``period_steps * dt`` in the precision
+    (float32: 5 * 0.001f = 0.0050000004 s, not 0.005f).
     """
 
     controller: AbstractController
     actuator: AbstractActuator
     plant: AbstractPlant
     like: Any
-    period: float
+    period_steps: int
+    dt: float
     interface: ControllerInterface
     precision: str = "float64"
 
     def __post_init__(self):
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
-        if not (np.isfinite(self.period) and self.period > 0):
-            raise ValueError(f"the control period must be positive and finite, got {self.period!r}")
+        if (
+            isinstance(self.period_steps, bool)
+            or not isinstance(self.period_steps, int)
+            or self.period_steps < 1
+        ):
+            raise ValueError(f"period_steps must be a positive whole number, got {self.period_steps!r}")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt must be positive and finite, got {self.dt!r}")
         n = len(jax.tree_util.tree_leaves(self.like))
         if n != len(self.interface.measurement):
             raise ValueError(
@@ -94,6 +109,12 @@ class ControllerProgram:
     @property
     def dtype(self):
         return jnp.dtype(self.precision)
+
+    @property
+    def period(self) -> float:
+        """The control period (s), as the loop computes it in the program's precision."""
+        real = np.dtype(self.precision).type
+        return float(real(self.period_steps) * real(self.dt))
 
     # Flat views ---------------------------------------------------------------------------------
 
@@ -110,11 +131,12 @@ class ControllerProgram:
         for path, leaf in flat:
             name = path_name(path)
             short = name.removeprefix("controller.")
-            unit, meaning = self.interface.parameters.get(short) or COMMON_PARAMETERS.get(short) or ("", "")
+            known = {**COMMON_PARAMETERS, **self.interface.parameters}
             array = np.asarray(leaf)
             for index in np.ndindex(array.shape):
-                suffix = "".join(f"[{i}]" for i in index)
-                out.append(Parameter(short + suffix, float(array[index]), unit, meaning))
+                element = short + "".join(f"[{i}]" for i in index)
+                unit, meaning = known.get(element) or known.get(short) or ("", "")
+                out.append(Parameter(element, float(array[index]), unit, meaning))
         return out
 
     def state_length(self) -> int:
@@ -194,7 +216,10 @@ class ControllerProgram:
                 def body(state, inputs):
                     y, ref = inputs
                     command, state = self.update(state, y, ref, tree)
-                    flat = jnp.concatenate([jnp.ravel(leaf) for leaf in jax.tree_util.tree_leaves(state)])
+                    flat = jnp.concatenate(
+                        [jnp.zeros((0,), self.dtype)]
+                        + [jnp.ravel(leaf) for leaf in jax.tree_util.tree_leaves(state)]
+                    )
                     return state, (command, flat)
 
                 return jax.lax.scan(body, state, (ys, refs))[1]

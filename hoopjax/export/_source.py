@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 
@@ -26,9 +27,10 @@ from hoopjax.export._program import ControllerProgram
 
 @dataclasses.dataclass(frozen=True)
 class Sources:
-    """The text of the generated files, by file name."""
+    """The text of the generated files, by file name, and the parameters the C computes with."""
 
     files: dict
+    parameters: tuple = ()
 
     def write(self, directory) -> list:
         """Write every file into ``directory`` (which must exist); return the paths."""
@@ -95,8 +97,17 @@ def generate(program: ControllerProgram, made_by: str, version: str) -> Sources:
 
     init_body = init_emitter.statements([str(e) for e in state_out])
     update_body = emitter.statements([*map(str, command), *map(str, next_state)])
-    used = "\n".join(init_body + update_body + [str(e) for e in (*state_out, *command, *next_state)])
-    header = _header(program, made_by, version, parameters, names, used, real, n_state, n_command)
+    # The outputs are read into locals before the state is written: an output may be an input
+    # itself (a state element that only moves, c[1] = c[0]), which a write would overwrite.
+    outputs = [*(f"u{i}" for i in range(n_command)), *(f"s{i}" for i in range(n_state))]
+    update_body += [
+        f"    const {real} {name} = {value};"
+        for name, value in zip(outputs, [*map(str, command), *map(str, next_state)], strict=True)
+    ]
+    init_text = "\n".join(init_body + [str(e) for e in state_out])
+    update_text = "\n".join(update_body)
+    header = _header(program, made_by, version, parameters, names, init_text + update_text, real, n_state,
+                     n_command)  # fmt: skip
     source = [
         _banner(program, made_by, version, f"{prefix}.c"),
         f'#include "{prefix}.h"',
@@ -104,22 +115,26 @@ def generate(program: ControllerProgram, made_by: str, version: str) -> Sources:
         "#include <math.h>",
         "",
     ]
-    helpers = sorted(set(init_emitter.helper_definitions()) | set(emitter.helper_definitions()))
+    helpers = sorted(
+        set(init_emitter.helper_definitions(init_body)) | set(emitter.helper_definitions(update_body))
+    )
     if helpers:
-        source += ["/* max and min that propagate NaN, as XLA's */", *helpers, ""]
+        source += ["/* max, min and float-to-integer conversion with XLA's semantics */", *helpers, ""]
     source += [
-        f"size_t {prefix}_state_size(void) {{ return {n_state} * sizeof({real}); }}",
+        f"size_t {prefix}_state_size(void) {{ return {max(n_state, 1)} * sizeof({real}); }}",
         "",
         f"void {prefix}_init(void *state, const {real} x0[{n_y}])",
         "{",
-        f"    {real} *c = ({real} *)state;",
     ]
-    if "x0[" not in "\n".join(init_body + [str(e) for e in state_out]):
+    if n_state:
+        source.append(f"    {real} *c = ({real} *)state;")
+    else:
+        source.append("    (void)state; /* this controller has no state */")
+    if "x0[" not in init_text:
         source.append("    (void)x0; /* this controller's state does not depend on the start */")
     source += init_body
     source += [f"    c[{i}] = {e};" for i, e in enumerate(state_out)]
     source += ["}", ""]
-    update_state_used = "c[" in "\n".join(update_body + [str(e) for e in (*command, *next_state)]) or n_state
     if command_shape == ():
         source.append(
             f"{real} {prefix}_update(void *state, const {real} y[{n_y}], const {real} ref[{n_ref}])"
@@ -129,28 +144,41 @@ def generate(program: ControllerProgram, made_by: str, version: str) -> Sources:
             f"void {prefix}_update(void *state, const {real} y[{n_y}], const {real} ref[{n_ref}], "
             f"{real} command[{n_command}])"
         )
-    source += ["{", f"    {real} *c = ({real} *)state;"]
-    if not update_state_used:
-        source.append("    (void)c;")
-    source += update_body
-    # Every new state element is computed before the state is written (they read c[]).
-    source += [f"    c[{i}] = {e};" for i, e in enumerate(next_state)]
-    if command_shape == ():
-        source.append(f"    return {command[0]};")
+    source.append("{")
+    if n_state:
+        source.append(f"    {real} *c = ({real} *)state;")
+        if "c[" not in update_text:
+            source.append("    (void)c;")
     else:
-        source += [f"    command[{i}] = {e};" for i, e in enumerate(command)]
+        source.append("    (void)state;")
+    for array in ("y", "ref"):
+        if f"{array}[" not in update_text:
+            source.append(f"    (void){array}; /* this controller does not read it */")
+    source += update_body
+    source += [f"    c[{i}] = s{i};" for i in range(n_state)]
+    if command_shape == ():
+        source.append("    return u0;")
+    else:
+        source += [f"    command[{i}] = u{i};" for i in range(n_command)]
     source += ["}", ""]
-    return Sources({f"{prefix}.h": header, f"{prefix}.c": "\n".join(source)})
+    computed = init_text + update_text
+    used = tuple(p for p, name in zip(parameters, names, strict=True) if re.search(rf"\b{name}\b", computed))
+    return Sources({f"{prefix}.h": header, f"{prefix}.c": "\n".join(source)}, used)
+
+
+def comment(text: str) -> str:
+    """``text`` safe inside a C comment (a ``*/`` in a path would end it)."""
+    return str(text).replace("*/", "* /").replace("/*", "/ *")
 
 
 def _banner(program: ControllerProgram, made_by: str, version: str, file_name: str) -> str:
     interface = program.interface
     return "\n".join(
         [
-            f"/* {file_name}: {interface.title},",
-            f" * sampled every {program.period:g} s ({1.0 / program.period:g} Hz), "
+            f"/* {file_name}: {comment(interface.title)},",
+            f" * sampled every {program.period:.9g} s ({1.0 / program.period:.9g} Hz), "
             f"in {c_type(program.dtype)} arithmetic.",
-            f" * Generated by hoopjax {version}: {made_by}",
+            f" * Generated by hoopjax {comment(version)}: {comment(made_by)}",
             " * Do not edit: regenerate with that command. The computation is hoopjax's own,",
             " * operation for operation (docs/export.md).",
             " */",
@@ -177,10 +205,13 @@ def _header(program, made_by, version, parameters, names, used, real, n_state, n
         "/* The controller's parameters, compiled in (SI units). */",
     ]
     for parameter, name in zip(parameters, names, strict=True):
-        if name not in used:
-            continue
+        if not re.search(rf"\b{name}\b", used):
+            continue  # not part of the computation (a motor's constants, say)
         note = f"{parameter.unit}: {parameter.meaning}" if parameter.unit else parameter.meaning
-        lines.append(f"#define {name} {literal(parameter.value, real)} /* {parameter.path}; {note} */")
+        lines.append(
+            f"#define {name} {literal(parameter.value, real)} "
+            f"/* {comment(parameter.path)}; {comment(note)} */"
+        )
     lines += [
         "",
         f"/* Scalars of the controller's state: allocate {real} state[{prefix.upper()}_STATE_LENGTH]. */",
@@ -217,7 +248,9 @@ def _header(program, made_by, version, parameters, names, used, real, n_state, n
 
 
 def _signal_lines(array: str, signals) -> list[str]:
-    return [f" *   {array}[{i}]: {s.name} ({s.unit}), {s.meaning}" for i, s in enumerate(signals)]
+    return [
+        f" *   {array}[{i}]: {comment(f'{s.name} ({s.unit}), {s.meaning}')}" for i, s in enumerate(signals)
+    ]
 
 
 def test_vectors_csv(program: ControllerProgram, t, ys, refs, commands) -> str:
@@ -251,7 +284,8 @@ def test_vectors_csv(program: ControllerProgram, t, ys, refs, commands) -> str:
 def example_main(program: ControllerProgram, tolerance: float) -> str:
     """A C program that replays test_vectors.csv through the controller, reports the largest
     difference from hoopjax's commands (exit 1 above ``tolerance``, relative to the largest
-    command) and times the update (ns per call on this host)."""
+    command) and times the update: ns per call on this host, less the same loop's time with an
+    empty function called the same way (the loop and the call themselves)."""
     interface = program.interface
     prefix = interface.prefix
     real = c_type(program.dtype)
@@ -259,7 +293,16 @@ def example_main(program: ControllerProgram, tolerance: float) -> str:
     n_command = math.prod(program.command_shape())
     scalar = program.command_shape() == ()
     n_columns = 1 + n_y + n_ref + n_command
-    call = f"u[0] = {prefix}_update(state, y, ref);" if scalar else f"{prefix}_update(state, y, ref, u);"
+    if scalar:
+        typedef = f"typedef {real} (*update_function)(void *, const {real} *, const {real} *);"
+        empty = (f"static {real} empty_update(void *state, const {real} *y, const {real} *ref)\n{{\n"
+                 "    (void)state;\n    (void)ref;\n    return y[0];\n}")  # fmt: skip
+        call = "u[0] = update(state, y, ref);"
+    else:
+        typedef = f"typedef void (*update_function)(void *, const {real} *, const {real} *, {real} *);"
+        empty = (f"static void empty_update(void *state, const {real} *y, const {real} *ref, {real} *u)\n{{\n"
+                 "    (void)state;\n    (void)ref;\n    u[0] = y[0];\n}")  # fmt: skip
+        call = "update(state, y, ref, u);"
     return f"""/* example_main.c: replays test_vectors.csv through {prefix}, compares the commands with
  * hoopjax's and times one update.
  * Build and run:  cc -std=c99 -O2 example_main.c {prefix}.c -lm -o replay && ./replay test_vectors.csv
@@ -272,46 +315,54 @@ def example_main(program: ControllerProgram, tolerance: float) -> str:
 #include "{prefix}.h"
 
 #define COLUMNS {n_columns}
+#define N_Y {n_y}
+#define N_REF {n_ref}
+#define N_COMMAND {n_command}
 
-/* Replays every row from the state after init; returns the largest |command - expected|. */
-static double replay(const double *rows, long n, double *largest, volatile {real} *sink)
+{typedef}
+
+{empty}
+
+/* Runs every instant from the state after init; writes the commands into commands. */
+static void replay(update_function volatile update, const {real} *ys, const {real} *refs, long n,
+                   {real} *commands)
 {{
-    {real} state[{prefix.upper()}_STATE_LENGTH], y[{n_y}], ref[{n_ref}], u[{n_command}];
-    double worst = 0.0;
+    {real} state[{prefix.upper()}_STATE_LENGTH], u[N_COMMAND];
     long k;
     int i;
+    {prefix}_init(state, ys);
     for (k = 0; k < n; ++k) {{
-        const double *row = rows + k * COLUMNS;
-        for (i = 0; i < {n_y}; ++i) {{
-            y[i] = ({real})row[1 + i];
-        }}
-        for (i = 0; i < {n_ref}; ++i) {{
-            ref[i] = ({real})row[1 + {n_y} + i];
-        }}
-        if (k == 0) {{
-            {prefix}_init(state, y);
-        }}
+        const {real} *y = ys + k * N_Y, *ref = refs + k * N_REF;
         {call}
-        for (i = 0; i < {n_command}; ++i) {{
-            double expected = row[1 + {n_y} + {n_ref} + i];
-            double difference = fabs((double)u[i] - expected);
-            worst = difference > worst ? difference : worst;
-            *largest = fabs(expected) > *largest ? fabs(expected) : *largest;
-            *sink = u[i];
+        for (i = 0; i < N_COMMAND; ++i) {{
+            commands[k * N_COMMAND + i] = u[i];
         }}
     }}
-    return worst;
+}}
+
+/* Seconds per instant of replay with update, over repeats filling at least a fifth of a second. */
+static double seconds_per_call(update_function update, const {real} *ys, const {real} *refs, long n,
+                               {real} *commands)
+{{
+    long repeats = 0;
+    double seconds;
+    clock_t start = clock();
+    do {{
+        replay(update, ys, refs, n, commands);
+        ++repeats;
+        seconds = (double)(clock() - start) / CLOCKS_PER_SEC;
+    }} while (seconds < 0.2);
+    return seconds / (double)(repeats * n);
 }}
 
 int main(int argc, char **argv)
 {{
     const char *path = argc > 1 ? argv[1] : "test_vectors.csv";
     FILE *file = fopen(path, "r");
-    double *rows = NULL, worst, largest = 0.0, seconds;
-    volatile {real} sink = 0;
-    long n = 0, capacity = 0, repeats = 0;
+    double *rows = NULL, worst = 0.0, largest = 0.0, with_update, with_empty;
+    {real} *ys, *refs, *commands;
+    long n = 0, capacity = 0, k;
     int c, i;
-    clock_t start;
     if (file == NULL) {{
         fprintf(stderr, "cannot open %s\\n", path);
         return 2;
@@ -351,18 +402,40 @@ int main(int argc, char **argv)
         free(rows);
         return 2;
     }}
-    worst = replay(rows, n, &largest, &sink);
-    start = clock();
-    do {{ /* time the update: replay until a fifth of a second has passed */
-        double unused = 0.0;
-        replay(rows, n, &unused, &sink);
-        ++repeats;
-        seconds = (double)(clock() - start) / CLOCKS_PER_SEC;
-    }} while (seconds < 0.2);
+    ys = ({real} *)malloc((size_t)n * N_Y * sizeof({real}));
+    refs = ({real} *)malloc((size_t)n * N_REF * sizeof({real}));
+    commands = ({real} *)malloc((size_t)n * N_COMMAND * sizeof({real}));
+    if (ys == NULL || refs == NULL || commands == NULL) {{
+        fprintf(stderr, "out of memory\\n");
+        return 2;
+    }}
+    for (k = 0; k < n; ++k) {{
+        for (i = 0; i < N_Y; ++i) {{
+            ys[k * N_Y + i] = ({real})rows[k * COLUMNS + 1 + i];
+        }}
+        for (i = 0; i < N_REF; ++i) {{
+            refs[k * N_REF + i] = ({real})rows[k * COLUMNS + 1 + N_Y + i];
+        }}
+    }}
+    replay({prefix}_update, ys, refs, n, commands);
+    for (k = 0; k < n; ++k) {{
+        for (i = 0; i < N_COMMAND; ++i) {{
+            double expected = rows[k * COLUMNS + 1 + N_Y + N_REF + i];
+            double difference = fabs((double)commands[k * N_COMMAND + i] - expected);
+            worst = difference > worst ? difference : worst;
+            largest = fabs(expected) > largest ? fabs(expected) : largest;
+        }}
+    }}
+    with_update = seconds_per_call({prefix}_update, ys, refs, n, commands);
+    with_empty = seconds_per_call(empty_update, ys, refs, n, commands);
     printf("%ld updates; largest difference %.3g N m (%.3g of the largest command, %.3g N m); "
-           "%.1f ns per update\\n",
-           n, worst, largest > 0.0 ? worst / largest : worst, largest, 1e9 * seconds / (double)(repeats * n));
+           "%.1f ns per update (%.1f ns a call to an empty function, the loop included)\\n",
+           n, worst, largest > 0.0 ? worst / largest : worst, largest, 1e9 * (with_update - with_empty),
+           1e9 * with_empty);
     free(rows);
+    free(ys);
+    free(refs);
+    free(commands);
     return worst <= {tolerance:g} * (largest > 0.0 ? largest : 1.0) ? 0 : 1;
 }}
 """

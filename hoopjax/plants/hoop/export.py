@@ -3,6 +3,8 @@ what its controllers read and of their parameters, and how to read a tuning resu
 
 from __future__ import annotations
 
+import math
+
 from hoopjax.core import ControllerInterface, Signal
 from hoopjax.plants.hoop.defaults import GAIN_UNITS, LQI_GAIN_UNITS, PARAMETER_UNITS
 
@@ -68,8 +70,6 @@ def controller_from_report(report: dict, controller: str, nominal):
     ValueError (one line) for a file of another model or controller, for a nominal model other
     than ``nominal`` (the gains were tuned for another robot), or for missing or bad values.
     """
-    import math
-
     import numpy as np
 
     from hoopjax.plants.hoop._lqi import LQI
@@ -91,25 +91,36 @@ def controller_from_report(report: dict, controller: str, nominal):
     tuned_for = problem.get("nominal")
     if isinstance(tuned_for, dict):
         for name in PARAM_FIELDS:
-            if name in tuned_for and not math.isclose(
-                float(tuned_for[name]), float(getattr(nominal, name)), rel_tol=1e-6
-            ):
+            if name not in tuned_for:
+                continue
+            value = _finite(tuned_for[name], f"problem.nominal.{name}")
+            if not math.isclose(value, float(getattr(nominal, name)), rel_tol=1e-6):
                 raise ValueError(
-                    f"was tuned for a nominal model with {name} = {float(tuned_for[name]):g}, but the "
+                    f"was tuned for a nominal model with {name} = {value:g}, but the "
                     f"controller's model here has {name} = {float(getattr(nominal, name)):g} (give the robot "
                     "file it was tuned with)"
                 )
 
     def number(key):
-        value = report.get(key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ValueError(f"needs a finite number {key!r}, got {value!r}")
-        return float(value)
+        return _finite(report.get(key), key)
 
     if controller == "pid":
         gains = Gains(kp=number("kp"), kd=number("kd"), ki=number("ki"))
         return GeometricPID(gains=gains, nominal=nominal)
-    K = np.asarray(report.get("K"), dtype=float) if isinstance(report.get("K"), list) else None
-    if K is None or K.shape != (5,) or not np.all(np.isfinite(K)):
-        raise ValueError(f"needs 'K', five finite LQI gains, got {report.get('K')!r}")
-    return LQI(K=K, r=number("r"))
+    K = report.get("K")
+    if not isinstance(K, list) or len(K) != 5:
+        raise ValueError(f"needs 'K', five finite LQI gains, got {str(K)[:60]}")
+    return LQI(K=np.array([_finite(k, f"K[{i}]") for i, k in enumerate(K)]), r=number("r"))
+
+
+def _finite(value, key: str) -> float:
+    """A JSON number as a finite float (ValueError naming ``key`` otherwise)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"needs a finite number {key!r}, got {str(value)[:60]!r}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise ValueError(f"needs a finite number {key!r}, got {str(value)[:60]}")
+    return number
