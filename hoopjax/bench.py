@@ -20,14 +20,13 @@ import time
 
 import jax
 import numpy as np
-from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax._pytree import resolve_dtype
 from hoopjax.control import Controller, Gains, fixed_point
 from hoopjax.model import SCALED_FIELDS, pendulum
 from hoopjax.robot import RobotSettings
 from hoopjax.simulation import Hardware
-from hoopjax.sweeps import AXIS, Box, Criteria, chunk_inputs, compile_chunk_runner
+from hoopjax.sweeps import Box, Criteria, ShardRunner, chunk_inputs
 
 STANDARD = dict(n=10_000, steps=4_000, dt=0.01, spread=0.1, beta=0.1)
 BENCH_DT = STANDARD["dt"]
@@ -50,8 +49,11 @@ def check_memory(n: int) -> None:
     """Refuse, before any allocation, a batch that would not fit (ValueError with the estimate)."""
     from hoopjax._validate import require_memory
 
-    require_memory(n * BYTES_PER_ROLLOUT, f"a benchmark of n = {n} rollouts, held at once,",
-                   "benchmark fewer rollouts (the throughput is flat above about 10^4)")  # fmt: skip
+    require_memory(
+        n * BYTES_PER_ROLLOUT,
+        f"a benchmark of n = {n} rollouts, held at once,",
+        "benchmark fewer rollouts (the throughput is flat above about 10^4)",
+    )
 
 
 def standard_distribution(spread: float = 0.1, beta: float = 0.1) -> Box:
@@ -78,7 +80,6 @@ def run_benchmark(
         raise ValueError("n, steps and repeats must be positive")
     dtype = resolve_dtype(dtype)
     devices = jax.devices()
-    mesh = Mesh(np.array(devices), (AXIS,))
     n_pad = len(devices) * -(-n // len(devices))
     nominal = pendulum()
     criteria = Criteria()
@@ -94,24 +95,28 @@ def run_benchmark(
     )
     say = progress or (lambda message: None)
     indices = np.minimum(np.arange(n_pad), n - 1).astype(np.int32)
-    x = jax.device_put(indices, NamedSharding(mesh, PartitionSpec(AXIS)))
     say(f"compiling the benchmark program for {n_pad} rollouts x {steps} steps (5-30 s)")
     t0 = time.perf_counter()
-    compiled = compile_chunk_runner(
-        standard_distribution(), inputs, n_steps=steps, criteria=criteria, devices=devices, chunk=n_pad
+    runner = ShardRunner(
+        standard_distribution(),
+        inputs,
+        n_steps=steps,
+        criteria=criteria,
+        devices=devices,
+        shard=n_pad // len(devices),
     )
     compile_time = time.perf_counter() - t0
     say("warm-up run")
-    jax.block_until_ready(compiled(x, inputs))  # warm-up: first-touch allocations
+    jax.block_until_ready(runner.launch(indices))  # warm-up: first-touch allocations
     times = []
     for i in range(repeats):
         say(f"timed run {i + 1} of {repeats}")
         t0 = time.perf_counter()
-        out = compiled(x, inputs)
+        out = runner.launch(indices)
         jax.block_until_ready(out)
         times.append(time.perf_counter() - t0)
     best = min(times)
-    success = np.asarray(out[1][0])[:n]
+    success = runner.gather(out)[1][0][:n]
     return {
         "rollout_steps_per_s": n * steps / best,
         "rollouts_per_s": n / best,

@@ -251,10 +251,11 @@ REALISM_FLAGS = (
 
 
 def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
-    """Bit for bit, with a torque limit, sampled control, delay, noise and encoders in the loop,
-    where each device's shard has the same size (37 rollouts: one block of 64 per device either
-    way; docs/sweeps.md measures shards of other sizes). The ideal loop on two processes:
-    test_two_processes_with_jax_distributed_equal_one."""
+    """Bit for bit, with every hardware feature in the loop (torque limit, sampled control, delay,
+    noise, encoders, estimated velocities, friction), and shards of other sizes: 130 rollouts run as
+    one shard of 192 on one device and two of 128 on two (the SPMD program XLA compiles for
+    several devices rounds the sensors' arithmetic differently; each device runs the one-device
+    program). The ideal loop on two processes: test_two_processes_with_jax_distributed_equal_one."""
     from hoopjax import robot
 
     settings = robot.RobotSettings(
@@ -263,11 +264,27 @@ def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
         delay=1,
         noise={"o": 0.001, "theta_a": 0.002},
         encoder_counts=4096.0,
+        velocity="estimated",
+        velocity_filter=0.02,
+        friction={"viscous": 0.01, "coulomb": 0.05, "rolling": 0.005},
     )
-    here = sweep(n=37, seed=3, T=1.0, dt=0.01, progress=False, hardware=robot.resolve(settings, 0.01))
-    proc = _run([*SWEEP_ARGS, *REALISM_FLAGS.split(), "--cpu-devices", "2", "--out", str(tmp_path)])
+    # At dt = 5 ms (the one SPMD program for both devices: 1 of the 130 rollouts differed).
+    here = sweep(n=130, seed=3, T=2.0, dt=0.005, progress=False, hardware=robot.resolve(settings, 0.005))
+    assert here.summary["chunk"] == 192
+    flags = [
+        *REALISM_FLAGS.split(),
+        "--velocity",
+        "estimated",
+        "--velocity-filter",
+        "0.02",
+        "--friction",
+        "viscous=0.01,coulomb=0.05,rolling=0.005",
+    ]
+    args = ["sweep", "--n", "130", "--seed", "3", "--T", "2", "--dt", "0.005", "--no-progress"]
+    proc = _run([*args, *flags, "--cpu-devices", "2", "--out", str(tmp_path)])
     assert proc.returncode == 0, proc.stderr
-    assert json.loads((tmp_path / "summary.json").read_text())["devices"] == 2
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["devices"] == 2 and summary["chunk"] == 256
     data = np.load(tmp_path / "results.npz")
     for key, value in {**here.metrics, **here.samples}.items():
         np.testing.assert_array_equal(data[key], value, err_msg=key)

@@ -199,24 +199,29 @@ def chunk_inputs(
     )
 
 
+def rollout_one(distribution, n_steps: int, criteria: Criteria, dtype, index, inputs: ChunkInputs):
+    """Rollout ``index`` of a sweep: its sample, its closed loop, its metrics and outcome."""
+    sample = distribution.draw(inputs.key, index, dtype)
+    system = closed_loop(sample.plant, inputs.controller, inputs.reference, sample.beta, inputs.hardware)
+    _, metrics = rollout(
+        system,
+        sample.x0,
+        inputs.dt,
+        n_steps,
+        record=False,
+        omega_a_limit=inputs.omega_a_limit,
+        error_limit=inputs.error_limit,
+        tail_start=inputs.tail_start,
+        key=jax.random.fold_in(jax.random.fold_in(inputs.key, SENSOR_STREAM), index),
+    )
+    return metrics, outcome(metrics, criteria), sample
+
+
 def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, mesh: Mesh):
     """A jitted ``(indices, ChunkInputs) -> (metrics, outcome, samples)`` sharded over ``mesh``."""
 
     def one(index, inputs: ChunkInputs):
-        sample = distribution.draw(inputs.key, index, dtype)
-        system = closed_loop(sample.plant, inputs.controller, inputs.reference, sample.beta, inputs.hardware)
-        _, metrics = rollout(
-            system,
-            sample.x0,
-            inputs.dt,
-            n_steps,
-            record=False,
-            omega_a_limit=inputs.omega_a_limit,
-            error_limit=inputs.error_limit,
-            tail_start=inputs.tail_start,
-            key=jax.random.fold_in(jax.random.fold_in(inputs.key, SENSOR_STREAM), index),
-        )
-        return metrics, outcome(metrics, criteria), sample
+        return rollout_one(distribution, n_steps, criteria, dtype, index, inputs)
 
     spec = PartitionSpec(AXIS)
     # check_vma=False: constant initial states are not "varying"; rollouts never communicate.
@@ -249,11 +254,76 @@ def _compiled_chunk_runner(distribution, n_steps, criteria, dtype_name, devices,
     """
     mesh = Mesh(np.array(devices), (AXIS,))
     run = make_chunk_runner(
-        distribution, n_steps=n_steps, criteria=criteria, dtype=np.dtype(dtype_name), mesh=mesh
+        distribution,
+        n_steps=n_steps,
+        criteria=criteria,
+        dtype=np.dtype(dtype_name),
+        mesh=mesh,
     )
     indices = jax.ShapeDtypeStruct((chunk,), np.int32, sharding=NamedSharding(mesh, PartitionSpec(AXIS)))
     inputs = jax.tree_util.tree_unflatten(treedef, [jax.ShapeDtypeStruct(shape, dt) for shape, dt in avals])
     return run.lower(indices, inputs).compile(compiler_options=COMPILER_OPTIONS)
+
+
+class ShardRunner:
+    """The sweep's program on every device: one single-device executable of the same program per
+    device, each given its own shard of a chunk (dispatched without waiting).
+
+    Not one SPMD program over a mesh of the devices: XLA compiles that differently from the
+    one-device program and rounds differently where the sampled loop's sensors come in (measured:
+    33 of 256 rollouts differ with sensor noise, docs/sweeps.md), while single-device programs
+    give the same bits on any device and for any shard size. Shards are laid out in the order
+    of ``devices`` (process-major, as ``jax.devices()`` lists them); a process runs its own
+    devices' shards and the processes' results are joined in that order.
+    """
+
+    def __init__(self, distribution, inputs: ChunkInputs, *, n_steps, criteria, devices, shard: int):
+        here = jax.process_index()
+        self.devices = list(devices)
+        if [d.process_index for d in self.devices] != sorted(d.process_index for d in self.devices):
+            raise ValueError("devices must be listed process by process (as jax.devices() lists them)")
+        self.shard = shard
+        self.local = [(j, d) for j, d in enumerate(self.devices) if d.process_index == here]
+        # One compile per device, in parallel: XLA compiles without holding the interpreter.
+        from concurrent.futures import ThreadPoolExecutor
+
+        def compile_for(device):
+            return compile_chunk_runner(
+                distribution, inputs, n_steps=n_steps, criteria=criteria, devices=[device], chunk=shard
+            )
+
+        with ThreadPoolExecutor(max_workers=max(1, len(self.local))) as pool:
+            self.programs = list(pool.map(compile_for, [d for _, d in self.local]))
+        self.inputs = [
+            jax.device_put(inputs, NamedSharding(Mesh(np.array([d]), (AXIS,)), PartitionSpec()))
+            for _, d in self.local
+        ]
+
+    @property
+    def chunk(self) -> int:
+        """Rollouts per dispatch: one shard per device, over every process."""
+        return self.shard * len(self.devices)
+
+    def launch(self, indices: np.ndarray) -> list:
+        """Start the chunk ``indices`` (``chunk`` global rollout indices); returns the pending shards."""
+        out = []
+        for (j, d), program, inputs in zip(self.local, self.programs, self.inputs, strict=True):
+            sharding = NamedSharding(Mesh(np.array([d]), (AXIS,)), PartitionSpec(AXIS))
+            out.append(
+                program(jax.device_put(indices[j * self.shard : (j + 1) * self.shard], sharding), inputs)
+            )
+        return out
+
+    def gather(self, pending: list):
+        """The chunk's results on the host, in global order (joined over processes)."""
+        local = jax.tree_util.tree_map(lambda *xs: np.concatenate([np.asarray(x) for x in xs]), *pending)
+        if jax.process_count() == 1:
+            return local
+        from jax.experimental import multihost_utils
+
+        return jax.tree_util.tree_map(
+            lambda x: np.asarray(multihost_utils.process_allgather(x, tiled=True)), local
+        )
 
 
 def _progress(total: int, enabled: bool, desc: str):
@@ -310,8 +380,11 @@ def sweep(
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     dtype = resolve_dtype(dtype)
     # The per-rollout results (about 40 values each) are held as chunks, joined, then saved.
-    require_memory(3 * 40 * n * np.dtype(dtype).itemsize, f"n = {n} rollouts' results",
-                   "run fewer rollouts per sweep (results of separate seeds can be joined)")  # fmt: skip
+    require_memory(
+        3 * 40 * n * np.dtype(dtype).itemsize,
+        f"n = {n} rollouts' results",
+        "run fewer rollouts per sweep (results of separate seeds can be joined)",
+    )
     n_steps = num_steps(T, dt)
     require_positive("criteria.omega_a_max", criteria.omega_a_max)
     require_positive("criteria.error_limit", criteria.error_limit)
@@ -329,7 +402,6 @@ def sweep(
     devices = list(jax.devices() if devices is None else devices)
     if not devices:
         raise ValueError("devices must name at least one JAX device (default: all of them, jax.devices())")
-    mesh = Mesh(np.array(devices), (AXIS,))
     n_dev = len(devices)
     requested_chunk = chunk
     if chunk is None:
@@ -364,34 +436,34 @@ def sweep(
         dtype=dtype,
         hardware=hardware,
     )
-    sharding = NamedSharding(mesh, PartitionSpec(AXIS))
-    gather = _gatherer()
 
-    def launch(start):
+    def indices(start):
         # Padding repeats the last index; padded results are dropped.
-        indices = np.minimum(np.arange(start, start + chunk), n - 1).astype(np.int32)
-        return jax.make_array_from_callback((chunk,), sharding, lambda where: indices[where])
+        return np.minimum(np.arange(start, start + chunk), n - 1).astype(np.int32)
 
     starts = list(range(0, n, chunk))
     if progress and jax.process_index() == 0:
         from tqdm.auto import tqdm
 
-        tqdm.write(f"sweep: compiling the rollout program for chunks of {chunk} rollouts x {n_steps} steps "
-                   "(5-30 s, once per configuration)", file=sys.stderr)  # fmt: skip
+        tqdm.write(
+            f"sweep: compiling the rollout program for chunks of {chunk} rollouts x {n_steps} steps "
+            "(5-30 s, once per configuration)",
+            file=sys.stderr,
+        )
     t_compile = time.perf_counter()
-    run = compile_chunk_runner(
-        distribution, inputs, n_steps=n_steps, criteria=criteria, devices=devices, chunk=chunk
+    runner = ShardRunner(
+        distribution, inputs, n_steps=n_steps, criteria=criteria, devices=devices, shard=chunk // n_dev
     )
     compile_time = time.perf_counter() - t_compile
     parts = []
     t0 = time.perf_counter()
     with _progress(n, progress and jax.process_index() == 0, "sweep") as bar:
-        pending = (starts[0], run(launch(starts[0]), inputs))
+        pending = (starts[0], runner.launch(indices(starts[0])))
         for i in range(len(starts)):
             start, out = pending
             if i + 1 < len(starts):  # dispatch the next chunk before waiting on this one
-                pending = (starts[i + 1], run(launch(starts[i + 1]), inputs))
-            host = jax.tree_util.tree_map(gather, out)
+                pending = (starts[i + 1], runner.launch(indices(starts[i + 1])))
+            host = runner.gather(out)
             parts.append(jax.tree_util.tree_map(lambda x, m=min(chunk, n - start): x[:m], host))
             bar.update(min(chunk, n - start))
     wall = time.perf_counter() - t0
@@ -402,10 +474,17 @@ def sweep(
     samples = _sample_dict(sample)
     summary = _summarize(per_rollout, n, n_dev, jax.process_count(), wall, n_steps)
     summary.update(
-        compile_time_s=compile_time, seed=seed, T=T, dt=dt, chunk=chunk, dtype=str(np.dtype(dtype)),
-        success_definition=criteria.describe(), units=SUMMARY_UNITS, taken_over=TAKEN_OVER,
+        compile_time_s=compile_time,
+        seed=seed,
+        T=T,
+        dt=dt,
+        chunk=chunk,
+        dtype=str(np.dtype(dtype)),
+        success_definition=criteria.describe(),
+        units=SUMMARY_UNITS,
+        taken_over=TAKEN_OVER,
         status_codes={str(code): message for code, message in STATUS_NAMES.items()},
-    )  # fmt: skip
+    )
     return SweepResult(metrics=per_rollout, samples=samples, summary=summary)
 
 
@@ -414,14 +493,6 @@ def _sample_dict(sample: Sample) -> dict:
     out["beta"] = np.asarray(sample.beta)
     out.update({f"x0_{name}": np.asarray(getattr(sample.x0, name)) for name in STATE_FIELDS})
     return out
-
-
-def _gatherer():
-    if jax.process_count() == 1:
-        return np.asarray
-    from jax.experimental import multihost_utils
-
-    return lambda x: np.asarray(multihost_utils.process_allgather(x, tiled=True))
 
 
 def initialize_distributed(
