@@ -21,7 +21,7 @@ import subprocess
 import tempfile
 
 from hoopjax.cli import main as hoopjax
-from hoopjax.export import STRICT_FLAGS, find_compiler
+from hoopjax.export import compile_c, find_compiler
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ROBOT = ROOT / "hoopjax" / "robots" / "gearmotor_hoop.toml"
@@ -60,19 +60,7 @@ def main() -> int:
                     raise SystemExit(f"export {controller} {precision}: exit {code}")
                 check = json.loads((out / "export.json").read_text())["check"]
                 binary = out / "replay"
-                subprocess.run(
-                    [
-                        compiler,
-                        *STRICT_FLAGS,
-                        "-O2",
-                        str(out / "example_main.c"),
-                        str(out / "hoop_controller.c"),
-                        "-lm",
-                        "-o",
-                        str(binary),
-                    ],
-                    check=True,
-                )
+                compile_c([out / "example_main.c", out / "hoop_controller.c"], binary, compiler)
                 replay = subprocess.run(
                     [str(binary), str(out / "test_vectors.csv")], capture_output=True, text=True, check=True
                 ).stdout

@@ -14,10 +14,10 @@ import pytest
 from hoopjax.cli import main
 from hoopjax.core import Hardware, TorqueSource, sampled
 from hoopjax.export import (
-    STRICT_FLAGS,
     CLibrary,
     ControllerProgram,
     UnsupportedOperation,
+    compile_c,
     compile_library,
     generate,
     relative_difference,
@@ -88,7 +88,7 @@ def test_the_c_equals_the_jax_controller_on_random_sequences(tmp_path, controlle
 def test_the_generated_c_compiles_warning_free_and_its_example_replays_the_vectors(
     tmp_path, compiler, capsys
 ):
-    out = tmp_path / "e"
+    out = tmp_path / "odd*" / "e"  # a path that would end a C comment: written defused
     code = main(
         [
             "export",
@@ -125,19 +125,8 @@ def test_the_generated_c_compiles_warning_free_and_its_example_replays_the_vecto
     assert "#define HOOP_CONTROLLER_GAINS_KP 16.0 /* gains.kp; 1/(m s^2)" in header
     assert "#define HOOP_CONTROLLER_PERIOD 0.01 /* period; s: control period */" in header
     assert "hoopjax export --T 2" in header  # the command that made it
-    replay = tmp_path / "replay"
-    build_command = [
-        compiler,
-        *STRICT_FLAGS,
-        "-O2",
-        str(out / "example_main.c"),
-        str(out / "hoop_controller.c"),
-        "-lm",
-        "-o",
-        str(replay),
-    ]
-    compiled = subprocess.run(build_command, capture_output=True, text=True, check=False)
-    assert compiled.returncode == 0 and compiled.stderr == "", compiled.stderr
+    assert "odd* /e" in header and "odd*/e" not in header
+    replay = compile_c([out / "example_main.c", out / "hoop_controller.c"], tmp_path / "replay", compiler)
     run = subprocess.run(
         [str(replay), str(out / "test_vectors.csv")], capture_output=True, text=True, check=False
     )
@@ -479,11 +468,3 @@ def test_the_test_vectors_hold_what_the_controller_read_and_applied(tmp_path, ca
     applied = np.asarray(trajectory.command)[:: sc.system.timing.period_steps][: len(t)]
     np.testing.assert_allclose(applied[1:], commands[:-1], rtol=1e-12, atol=1e-12)  # one period late
     assert applied[0] == 0.0  # nothing has arrived yet
-
-
-def test_a_path_that_would_close_a_c_comment_is_written_safely(tmp_path, capsys):
-    out = tmp_path / "odd*" / "fw"
-    assert main(["export", "--T", "0.5", "--control-rate", "100", "--no-check", "--out", str(out)]) == 0
-    header = (out / "hoop_controller.h").read_text()
-    assert "odd* /fw" in header and "odd*/fw" not in header
-    compile_library(out / "hoop_controller.c", tmp_path / "lib.so")

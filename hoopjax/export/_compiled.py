@@ -50,15 +50,21 @@ def compiler_version(compiler: str) -> str:
 def compile_library(source: Path, output: Path, compiler: str | None = None, flags=("-O2",)) -> Path:
     """``source`` (a generated ``.c``) compiled into the shared library ``output`` with
     :data:`STRICT_FLAGS`; RuntimeError with the compiler's first message line on failure."""
-    source, output = Path(source), Path(output)
+    return compile_c([source], output, compiler, (*flags, "-shared", "-fPIC"))
+
+
+def compile_c(sources, output: Path, compiler: str | None = None, flags=("-O2",)) -> Path:
+    """``sources`` (C files) compiled and linked into ``output`` with :data:`STRICT_FLAGS` and
+    ``flags``: a warning is an error; RuntimeError with the compiler's first message line."""
+    sources, output = [Path(s) for s in sources], Path(output)
     cc = find_compiler(compiler)
     if cc is None:
         raise RuntimeError("no C compiler found (cc, gcc or clang)")
-    command = [cc, *STRICT_FLAGS, *flags, "-shared", "-fPIC", str(source), "-o", str(output), "-lm"]
+    command = [cc, *STRICT_FLAGS, *flags, *map(str, sources), "-o", str(output), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True, check=False)
     if result.returncode != 0:
         first = (result.stderr.strip().splitlines() or ["(no message)"])[0]
-        raise RuntimeError(f"{cc} failed on {source.name}: {first}")
+        raise RuntimeError(f"{cc} failed on {', '.join(s.name for s in sources)}: {first}")
     return output
 
 
