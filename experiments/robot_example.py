@@ -14,8 +14,8 @@ import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ROBOT = ROOT / "hoopjax" / "robots" / "gearmotor_hoop.toml"
-KEYS = ("success_rate", "diverged_rate", "mean_capped_ise", "median_ise", "max_abs_tau_median",
-        "max_abs_tau_p95", "rollout_steps_per_s", "n", "dt", "seed")  # fmt: skip
+KEYS = ("success_rate", "diverged_rate", "lost_track_rate", "mean_capped_ise", "median_ise",
+        "max_abs_tau_median", "max_abs_tau_p95", "rollout_steps_per_s", "n", "dt", "seed")  # fmt: skip
 
 
 def run(*flags: str) -> dict:
@@ -36,7 +36,7 @@ def main() -> None:
     path = ROOT / "docs" / "results" / "robot_example.json"
     path.write_text(json.dumps(results, indent=1) + "\n")
     for name, r in results.items():
-        print(name, {k: r[k] for k in KEYS[:6]})
+        print(name, {k: r[k] for k in KEYS[:7]})
 
 
 if __name__ == "__main__":

@@ -146,9 +146,8 @@ def test_the_differentiable_riccati_gain_equals_scipy_and_its_derivative_finite_
             K = np.asarray(gain(jnp.asarray(Q), jnp.asarray(R)))
             np.testing.assert_allclose(K, expected, rtol=1e-10)
 
-        @jax.jit  # one compile for the twelve evaluations below
-        def k0(q, r):
-            return lqr_gain(A, B, q, r, K0)[0]
+        def k0(q, r):  # the compiled gain above: no second compile for the evaluations below
+            return gain(q, r)[0]
 
         q, r = jnp.asarray(DEFAULT_Q), jnp.asarray(DEFAULT_R)
         grad_q, grad_r = jax.jacfwd(k0, argnums=(0, 1))(q, r)  # forward mode, as the tuner differentiates
