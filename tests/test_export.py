@@ -155,7 +155,8 @@ def test_in_the_loop_the_c_reproduces_the_sampled_run(tmp_path, controller):
     gap = np.max(np.abs(np.asarray(theirs.states.o) - np.asarray(ours.states.o)))
     assert gap < 1e-9
     assert int(theirs.metrics.status) == int(ours.metrics.status) == 0
-    # The comparison can fail: a controller with another gain leaves the run.
+    # The comparison can fail: hoopjax's run with a gain changed by 1-3 % (the same compiled
+    # program: gains are leaves) is more than 0.1 mm from the C's.
     other = dataclasses.replace(
         sc.system.controller,
         **(
@@ -164,11 +165,10 @@ def test_in_the_loop_the_c_reproduces_the_sampled_run(tmp_path, controller):
             else {"K": sc.system.controller.K * 1.01}
         ),
     )
-    (tmp_path / "other").mkdir()
-    changed = dataclasses.replace(sc, system=dataclasses.replace(sc.system, controller=other))
-    library = build(program_of(changed, controller), tmp_path / "other")
-    moved = dataclasses.replace(sc, system=with_compiled_controller(sc.system, library)).run(dtype="float64")
-    assert np.max(np.abs(np.asarray(moved.states.o) - np.asarray(ours.states.o))) > 1e-4
+    moved = dataclasses.replace(sc, system=dataclasses.replace(sc.system, controller=other)).run(
+        dtype="float64"
+    )
+    assert np.max(np.abs(np.asarray(moved.states.o) - np.asarray(theirs.states.o))) > 1e-4
 
 
 def primitives(x, y):
