@@ -15,6 +15,7 @@ It is generic: the plant tells it the measured state's structure and names
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from typing import Any
 
@@ -231,17 +232,6 @@ class ControllerProgram:
             return np.asarray(commands), np.asarray(states)
 
 
-class _precision:
+def _precision(precision: str):
     """Trace and compute in float64 when asked (x64 switched on for the block)."""
-
-    def __init__(self, precision: str):
-        self.context = jax.enable_x64(True) if precision == "float64" else None
-
-    def __enter__(self):
-        if self.context is not None:
-            self.context.__enter__()
-
-    def __exit__(self, *exc):
-        if self.context is not None:
-            return self.context.__exit__(*exc)
-        return None
+    return jax.enable_x64(True) if precision == "float64" else contextlib.nullcontext()

@@ -254,11 +254,7 @@ def _compiled_chunk_runner(distribution, n_steps, criteria, dtype_name, devices,
     """
     mesh = Mesh(np.array(devices), (AXIS,))
     run = make_chunk_runner(
-        distribution,
-        n_steps=n_steps,
-        criteria=criteria,
-        dtype=np.dtype(dtype_name),
-        mesh=mesh,
+        distribution, n_steps=n_steps, criteria=criteria, dtype=np.dtype(dtype_name), mesh=mesh
     )
     indices = jax.ShapeDtypeStruct((chunk,), np.int32, sharding=NamedSharding(mesh, PartitionSpec(AXIS)))
     inputs = jax.tree_util.tree_unflatten(treedef, [jax.ShapeDtypeStruct(shape, dt) for shape, dt in avals])
