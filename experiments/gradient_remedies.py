@@ -170,12 +170,12 @@ def _norms(objective, est: GradientEstimator, u, batch, key) -> dict:
     """Quantiles of the per-rollout gradient norms of an estimator (before any clipping)."""
     if est.kind == "smoothed":
         n = batch.size
-        eps = jax.random.normal(key, (n, 3), jnp.result_type(batch.samples.beta))
+        eps = jax.random.normal(key, (n, 3), batch.dtype)
         from tuning.objective import rollout_cost
 
         c = jax.jit(jax.vmap(lambda v, s, k: rollout_cost(objective, v, s, key=k)[0]))
-        plus = c(u + est.sigma * eps, batch.samples, batch.keys)
-        minus = c(u - est.sigma * eps, batch.samples, batch.keys)
+        plus = c(u + est.sigma * eps, batch.cases, batch.keys)
+        minus = c(u - est.sigma * eps, batch.cases, batch.keys)
         norms = np.abs(np.asarray((plus - minus) / (2 * est.sigma)))[:, None] * np.linalg.norm(eps, axis=1)
         norms = norms[:, 0]
     else:

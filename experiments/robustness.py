@@ -28,8 +28,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax.model import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
+from hoopjax.plants.hoop.distributions import HoopDistribution, Sample
 from hoopjax.simulation import PAPER_INITIAL_STATE, State
-from hoopjax.sweeps import AbstractDistribution, Sample, sweep
+from hoopjax.sweeps import sweep
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 FIGURES, RESULTS = ROOT / "docs" / "figures", ROOT / "docs" / "results"
@@ -38,13 +39,14 @@ SPREADS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 
 
 @dataclasses.dataclass(frozen=True)
-class StratifiedBox(AbstractDistribution):
+class StratifiedBox(HoopDistribution):
     """``per_cell`` box draws for each (spread, beta) cell; index -> (cell, draw)."""
 
     betas: tuple
     spreads: tuple
     per_cell: int
     nominal: PlantParams = pendulum()
+    x0: State = PAPER_INITIAL_STATE
 
     @property
     def size(self) -> int:
@@ -62,7 +64,7 @@ class StratifiedBox(AbstractDistribution):
             else jnp.asarray(getattr(self.nominal, name), dtype)
             for name in PARAM_FIELDS
         }
-        x0 = State(*(jnp.asarray(v, dtype) for v in PAPER_INITIAL_STATE))
+        x0 = State(*(jnp.asarray(v, dtype) for v in self.x0))
         return Sample(plant=self.nominal.replace(**plant), beta=beta, x0=x0)
 
 

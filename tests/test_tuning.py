@@ -415,11 +415,9 @@ def test_adversarial_tuning_trains_on_the_worst_plants_and_reports_against_the_p
     start = objective.parametrization.inverse(hj.Gains(*config.init))
     box = default_training_distribution(None, 0.2, 30.0)
     random = training_batch(config, 0)
-    pool = [box.at(jnp.asarray(p["z"])) for p in rounds[0]["pool"]]
-    samples = jax.tree_util.tree_map(
-        lambda a, *b: jnp.concatenate([a[:6], jnp.stack(b)]), random.samples, *pool
-    )
-    costs = jax.jit(lambda u, b: per_rollout_cost(objective, u, b)[0])(start, Batch(samples, random.keys))
+    pool = [box.case(box.at(jnp.asarray(p["z"]))) for p in rounds[0]["pool"]]
+    cases = jax.tree_util.tree_map(lambda a, *b: jnp.concatenate([a[:6], jnp.stack(b)]), random.cases, *pool)
+    costs = jax.jit(lambda u, b: per_rollout_cost(objective, u, b)[0])(start, Batch(cases, random.keys))
     assert history[0]["loss"] == pytest.approx(float(jnp.mean(costs)), rel=1e-5)
     assert rounds[0]["pool_mean_cost"] == pytest.approx(float(jnp.mean(costs[6:])), rel=1e-5)
     assert float(jnp.mean(costs[6:])) > float(jnp.mean(costs[:6]))  # the pool holds bad plants

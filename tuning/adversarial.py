@@ -59,10 +59,10 @@ def with_pool(batch: Batch, box, z, noise_key) -> Batch:
     """``batch`` with its last ``len(z)`` plants replaced by those at cube points ``z`` (their
     sensor-noise key: the search's), split over the devices as the batch was."""
     kept = batch.size - int(jnp.shape(z)[0])
-    pool = jax.vmap(lambda point: box.at(point, jnp.result_type(batch.samples.beta)))(z)
-    samples = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[:kept], b]), batch.samples, pool)
+    pool = jax.vmap(lambda point: box.case(box.at(point, batch.dtype)))(z)
+    cases = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[:kept], b]), batch.cases, pool)
     keys = jnp.concatenate([batch.keys[:kept], jnp.stack([noise_key] * int(jnp.shape(z)[0]))])
-    return shard(Batch(samples=samples, keys=keys))
+    return shard(Batch(cases=cases, keys=keys))
 
 
 def tune_adversarial(

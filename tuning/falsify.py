@@ -155,7 +155,7 @@ def _programs(objective, box, step: float):
     optimizer = optax.adam(step)
 
     def cost(gains, key, z):
-        value, diverged, _ = gains_cost(objective, gains, box.at(z), key=key)
+        value, diverged, _ = gains_cost(objective, gains, box.case(box.at(z)), key=key)
         return value, diverged
 
     def ascend(gains, key, z, opt_state):

@@ -77,12 +77,12 @@ def smoothed_gradient(objective: Objective, u, batch, key, sigma: float, weights
     n = batch.size
     # Drawn in the rollouts' precision, whatever the iterate's: the same perturbations for a
     # float32 run whether or not float64 is enabled in the process.
-    eps = jax.random.normal(key, (n, jnp.shape(u)[0]), jnp.result_type(batch.samples.beta))
+    eps = jax.random.normal(key, (n, jnp.shape(u)[0]), batch.dtype)
     eps = eps.astype(jnp.result_type(u))
     points = jnp.stack([jnp.broadcast_to(u, eps.shape), u + sigma * eps, u - sigma * eps])
     # An outer vmap over the three points keeps the batch axis, and its split over the devices.
     per_sample = jax.vmap(lambda v, s, k: rollout_cost(objective, v, s, key=k, weights=weights)[0])
-    centre, plus, minus = jax.vmap(lambda p: per_sample(p, batch.samples, batch.keys))(points)
+    centre, plus, minus = jax.vmap(lambda p: per_sample(p, batch.cases, batch.keys))(points)
     slope = (plus - minus) / (2.0 * sigma)
     finite = jnp.isfinite(slope)
     per_rollout = jnp.where(finite, slope, 0.0)[:, None] * eps

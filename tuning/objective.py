@@ -44,22 +44,30 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax.control import SCENARIO_REFERENCES
-from hoopjax.simulation import STATUS_OK, Hardware, closed_loop, num_steps, rollout
-from hoopjax.sweeps import AXIS, DEFAULT_DT, SENSOR_STREAM, Criteria, Sample, box
+from hoopjax.core import Case, ClosedLoop
+from hoopjax.plants.hoop.defaults import SWEEP_DT
+from hoopjax.simulation import STATUS_OK, Hardware, num_steps, rollout
+from hoopjax.sweeps import AXIS, SENSOR_STREAM, Criteria, box
 from hoopjax.utils import cast_floats, resolve_dtype
 from tuning.config import GRAD_MODES
 from tuning.parametrization import ControllerParametrization
 
 
 class Batch(NamedTuple):
-    """Fixed training samples (common random numbers) and each rollout's sensor-noise key."""
+    """Fixed training cases (common random numbers: the distribution's samples as the true plants and
+    initial states the loop runs) and each rollout's sensor-noise key."""
 
-    samples: Sample
+    cases: Case
     keys: jax.Array
 
     @property
     def size(self) -> int:
-        return int(jnp.shape(self.samples.beta)[0])
+        return int(jnp.shape(self.keys)[0])
+
+    @property
+    def dtype(self):
+        """The rollouts' precision (that of the initial states)."""
+        return jnp.result_type(*jax.tree_util.tree_leaves(self.cases.x0))
 
 
 def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
@@ -72,10 +80,10 @@ def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
     dtype = resolve_dtype(dtype)
     key = jax.random.key(seed)
     indices = jnp.arange(n)
-    samples = jax.vmap(lambda i: distribution.draw(key, i, dtype))(indices)
+    cases = jax.vmap(lambda i: distribution.case(distribution.draw(key, i, dtype)))(indices)
     # The sweep's noise keys, so a training rollout is the held-out score's rollout with its index.
     keys = jax.vmap(lambda i: jax.random.fold_in(jax.random.fold_in(key, SENSOR_STREAM), i))(indices)
-    return shard(Batch(samples=samples, keys=keys))
+    return shard(Batch(cases=cases, keys=keys))
 
 
 def shard(batch: Batch) -> Batch:
@@ -105,7 +113,7 @@ class Objective:
     parametrization: ControllerParametrization  #: what u means: PID gains, LQI weights, ...
     nominal: object
     T: float = 40.0
-    dt: float = DEFAULT_DT
+    dt: float = SWEEP_DT
     energy_weight: float = 0.0
     speed_weight: float = 1.0
     speed_onset: float = 40.0
@@ -133,34 +141,32 @@ class Weights(NamedTuple):
     failure_weight: jnp.ndarray
 
 
-def rollout_cost(objective: Objective, u, sample: Sample, reference=None, key=None, weights=None):
+def rollout_cost(objective: Objective, u, case: Case, reference=None, key=None, weights=None):
     """(cost, diverged) of one training rollout under gains ``parametrization(u)``.
 
     ``key``: the rollout's sensor-noise key (used only when the hardware has noise).
     ``weights``: :class:`Weights` in place of the objective's own (default: those).
     """
-    cost, diverged, _ = gains_cost(objective, objective.parametrization(u), sample, reference, key, weights)
+    cost, diverged, _ = gains_cost(objective, objective.parametrization(u), case, reference, key, weights)
     return cost, diverged
 
 
-def gains_cost(objective: Objective, gains, sample: Sample, reference=None, key=None, weights=None):
+def gains_cost(objective: Objective, gains, case: Case, reference=None, key=None, weights=None):
     """(cost, diverged, metrics) of one rollout under ``gains``: the controller's parameters in
     the objective's parametrization (the PID's :class:`Gains`, the LQI's weights; the cost of
     :func:`rollout_cost`)."""
     tail_weight = objective.tail_weight if weights is None else weights.tail_weight
     failure_weight = objective.failure_weight if weights is None else weights.failure_weight
-    dtype = jnp.result_type(sample.beta)
+    dtype = jnp.result_type(*jax.tree_util.tree_leaves(case.x0))
     gains = cast_floats(gains, dtype)
     controller = objective.parametrization.controller(gains, cast_floats(objective.nominal, dtype))
     reference = cast_floats(reference or SCENARIO_REFERENCES[objective.scenario](), dtype)
     crit = objective.criteria
     tail_start = max(objective.n_steps * objective.dt - crit.tail_window, 0.0)
-    system = closed_loop(
-        sample.plant, controller, reference, sample.beta, cast_floats(objective.hardware, dtype)
-    )
+    system = ClosedLoop(plant=case.plant, controller=controller, reference=reference)
     _, m = rollout(
-        system,
-        sample.x0,
+        system.with_hardware(cast_floats(objective.hardware, dtype)),
+        case.x0,
         jnp.asarray(objective.dt, dtype),
         objective.n_steps,
         record=False,
@@ -217,8 +223,8 @@ def window_steps(objective: Objective) -> int:
 
 def per_rollout_cost(objective: Objective, u, batch: Batch, weights=None):
     """(cost_i, diverged_i) for every training rollout."""
-    return jax.vmap(lambda sample, key: rollout_cost(objective, u, sample, key=key, weights=weights))(
-        batch.samples, batch.keys
+    return jax.vmap(lambda case, key: rollout_cost(objective, u, case, key=key, weights=weights))(
+        batch.cases, batch.keys
     )
 
 
@@ -240,7 +246,7 @@ def per_rollout_jacobian(objective: Objective, u, batch: Batch, mode: str = "for
         return cost, jac
     if mode == "reverse":
         one = jax.value_and_grad(lambda v, s, k: rollout_cost(objective, v, s, key=k, weights=weights)[0])
-        return jax.vmap(one, in_axes=(None, 0, 0))(u, batch.samples, batch.keys)
+        return jax.vmap(one, in_axes=(None, 0, 0))(u, batch.cases, batch.keys)
     raise ValueError(f"grad mode must be one of {', '.join(GRAD_MODES)}, got {mode!r}")
 
 

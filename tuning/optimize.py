@@ -23,8 +23,9 @@ import optax
 
 from hoopjax.control import Gains
 from hoopjax.model import pendulum
+from hoopjax.plants.hoop.defaults import SWEEP_DT
 from hoopjax.simulation import Hardware
-from hoopjax.sweeps import DEFAULT_DT, sweep
+from hoopjax.sweeps import sweep
 from hoopjax.utils import atomic_savez
 from tuning import best as best_iterate
 from tuning.config import TuneConfig
@@ -131,7 +132,7 @@ def held_out(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware 
         reference=SCENARIO_REFERENCES[config.scenario](),
         # The robot's loop is scored at its training step (a sampled controller or an inductive
         # motor needs it); the ideal loop at the sweep's 2.5 ms, as always.
-        dt=DEFAULT_DT if hardware == Hardware() else config.dt_train,
+        dt=SWEEP_DT if hardware == Hardware() else config.dt_train,
         hardware=hardware,
         progress=False,
     )

@@ -3,12 +3,14 @@
 It imports nothing of any robot. A robot is a folder under ``hoopjax/plants/`` whose
 plant implements :class:`AbstractPlant`; its controllers implement :class:`AbstractController`;
 actuators (:class:`AbstractActuator`), sensors (:class:`AbstractSensors`) and monitors
-(:class:`AbstractMonitor`) are components behind their own interfaces.
+(:class:`AbstractMonitor`) are components behind their own interfaces, and a sweep's
+distributions of plants implement :class:`AbstractDistribution`.
 """
 
 from hoopjax.core import trig
 from hoopjax.core._actuator import AbstractActuator, Drive
 from hoopjax.core._controller import AbstractController
+from hoopjax.core._distribution import AbstractDistribution, Case
 from hoopjax.core._integrators import rk4_step
 from hoopjax.core._interface import ControllerInterface, Signal
 from hoopjax.core._loop import (
@@ -78,9 +80,11 @@ __all__ = [
     "STATUS_SPEED",
     "AbstractActuator",
     "AbstractController",
+    "AbstractDistribution",
     "AbstractMonitor",
     "AbstractPlant",
     "AbstractSensors",
+    "Case",
     "ClosedLoop",
     "ControllerInterface",
     "Drive",

@@ -1,10 +1,14 @@
-"""Monte-Carlo robustness sweeps: distributions, sharded batch rollouts, outcomes."""
+"""Monte-Carlo robustness sweeps: sharded batch rollouts of any distribution, and outcomes.
 
-from hoopjax.sweeps._distribution import AbstractDistribution
-from hoopjax.sweeps._distributions import Box, Grid, Sample, box
+A distribution implements :class:`hoopjax.core.AbstractDistribution`; each plant's folder
+defines its own. The hoop's :class:`Box`, :class:`Grid`, :class:`Sample` and :func:`box`
+(:mod:`hoopjax.plants.hoop.distributions`) are also importable from here, as they always were.
+"""
+
+from hoopjax._lazy import lazy_module
+from hoopjax.core import AbstractDistribution, Case
 from hoopjax.sweeps._sweep import (
     AXIS,
-    DEFAULT_DT,
     SENSOR_STREAM,
     ChunkInputs,
     Criteria,
@@ -17,12 +21,14 @@ from hoopjax.sweeps._sweep import (
     sweep,
 )
 
+_HOOP = {"hoopjax.plants.hoop.distributions": ("Box", "Grid", "Sample", "box")}
+
 __all__ = [
     "AXIS",
-    "DEFAULT_DT",
     "SENSOR_STREAM",
     "AbstractDistribution",
     "Box",
+    "Case",
     "ChunkInputs",
     "Criteria",
     "Grid",
@@ -36,3 +42,4 @@ __all__ = [
     "outcome",
     "sweep",
 ]
+__getattr__, __dir__ = lazy_module(__name__, globals(), _HOOP)

@@ -22,26 +22,26 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from hoopjax import plants
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_memory, require_positive
-from hoopjax.control import Controller, Gains, Reference, fixed_point
-from hoopjax.core import DEFAULT_TAIL_WINDOW
-from hoopjax.model import PARAM_FIELDS
-from hoopjax.plants.hoop.defaults import SWEEP_DT, SWEEP_T
-from hoopjax.simulation import (
+from hoopjax.core import (
     DEFAULT_ERROR_LIMIT,
+    DEFAULT_TAIL_WINDOW,
     STATUS_LOST_TRACK,
     STATUS_NAMES,
     STATUS_OK,
+    AbstractController,
+    AbstractDistribution,
+    ClosedLoop,
     Hardware,
     Metrics,
-    closed_loop,
+    Reference,
+    fixed_point,
     num_steps,
     rollout,
     validate_system,
 )
-from hoopjax.sweeps._distribution import AbstractDistribution
-from hoopjax.sweeps._distributions import STATE_FIELDS, Sample, box
 
 DEFAULT_CHUNK_PER_DEVICE = 8192
 LANES = 64
@@ -49,7 +49,6 @@ LANES = 64
 #: reassociates around them, which changes rounding; without the hoisting the per-device
 #: program, and so every result, is the same whatever the device count (tests/test_sweeps.py).
 COMPILER_OPTIONS = {"xla_disable_hlo_passes": "while-loop-invariant-code-motion"}
-DEFAULT_DT = SWEEP_DT
 AXIS = "rollouts"
 #: Sensor noise of rollout i comes from fold_in(fold_in(key(seed), SENSOR_STREAM), i): independent
 #: of the plant draw and of chunking, device and process counts.
@@ -174,7 +173,7 @@ class ChunkInputs(NamedTuple):
     """
 
     key: jax.Array
-    controller: Controller
+    controller: AbstractController
     reference: Reference
     hardware: Hardware
     dt: jax.Array
@@ -202,10 +201,11 @@ def chunk_inputs(
 def rollout_one(distribution, n_steps: int, criteria: Criteria, dtype, index, inputs: ChunkInputs):
     """Rollout ``index`` of a sweep: its sample, its closed loop, its metrics and outcome."""
     sample = distribution.draw(inputs.key, index, dtype)
-    system = closed_loop(sample.plant, inputs.controller, inputs.reference, sample.beta, inputs.hardware)
+    case = distribution.case(sample)
+    system = ClosedLoop(plant=case.plant, controller=inputs.controller, reference=inputs.reference)
     _, metrics = rollout(
-        system,
-        sample.x0,
+        system.with_hardware(inputs.hardware),
+        case.x0,
         inputs.dt,
         n_steps,
         record=False,
@@ -333,11 +333,11 @@ def sweep(
     *,
     n: int | None = None,
     seed: int = 0,
-    gains: Gains | None = None,
-    controller: Controller | None = None,
+    gains=None,
+    controller: AbstractController | None = None,
     reference: Reference | None = None,
-    T: float = SWEEP_T,
-    dt: float = DEFAULT_DT,
+    T: float | None = None,
+    dt: float | None = None,
     chunk: int | None = None,
     criteria: Criteria = Criteria(),
     dtype=None,
@@ -347,25 +347,35 @@ def sweep(
 ) -> SweepResult:
     """Run ``n`` closed-loop rollouts drawn from ``distribution`` and summarize them.
 
-    ``distribution``: a :class:`Box`, a :class:`Grid`, or any frozen (hashable)
-    object with ``draw(key, index, dtype) -> Sample``, ``nominal`` and ``size``
-    (None if unbounded).
+    ``distribution``: any :class:`~hoopjax.core.AbstractDistribution` (frozen, hashable): the
+    hoop's :class:`Box` or :class:`Grid`, another plant's, or your own.
 
-    Defaults: the box (m_h, I_h, m_a, I_a x U[0.5, 1.5], beta ~ U[-20, 20] deg),
-    the paper's initial state and gains (16, 7, 4), fixed-point reference
-    o_ref = 1 m, T = 40 s, dt = 2.5 ms, float32, every visible device.
-    ``controller`` (with its nominal model, or any controller such as
-    :class:`~hoopjax.control.LQI`) overrides ``gains``. ``hardware``: the
+    Defaults: the default plant's box (the hoop's: m_h, I_h, m_a, I_a x U[0.5, 1.5], beta ~
+    U[-20, 20] deg, the paper's initial state), the distribution's nominal controller (the
+    hoop's: the paper's gains (16, 7, 4)), fixed-point reference o_ref = 1 m, the horizon and
+    step of the distribution's plant (the hoop's: T = 40 s, dt = 2.5 ms), float32, every
+    visible device. ``gains`` go to the distribution's nominal controller; ``controller`` (any
+    controller, such as :class:`~hoopjax.control.LQI`) overrides them. ``hardware``: the
     actuator, sensors, friction and timing shared by every rollout (default:
     the paper's ideal loop); the sensor noise of each rollout has its own key.
     A ``Grid`` runs each grid point once (``n`` defaults to the grid size).
     """
-    distribution = box() if distribution is None else distribution
+    if distribution is None:
+        distribution = plants.load(plants.DEFAULT_PLANT).distributions.box()
     if not isinstance(distribution, AbstractDistribution):
         raise ValueError(
-            "distribution must subclass hoopjax.sweeps.AbstractDistribution (a Box, a Grid, or your own "
-            f"with draw(key, index, dtype), nominal and size); got {type(distribution).__name__}"
+            "distribution must subclass hoopjax.sweeps.AbstractDistribution (a Box, a Grid, or your own with "
+            f"draw, case, nominal_case, columns and nominal_controller); got {type(distribution).__name__}"
         )
+    if T is None or dt is None:
+        if distribution.model not in plants.names():
+            raise ValueError(
+                f"T and dt have no default for a distribution of {distribution.model or 'no registered'} "
+                "model: give both"
+            )
+        defaults = plants.load(distribution.model).defaults
+        T = defaults.SWEEP_T if T is None else T
+        dt = defaults.SWEEP_DT if dt is None else dt
     if n is None:
         n = distribution.size or 4096
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n < 2**31:
@@ -388,11 +398,14 @@ def sweep(
     require_positive("criteria.ise_cap", criteria.ise_cap)
     require_positive("criteria.tail_window", criteria.tail_window)
     if controller is None:
-        controller = Controller(gains=gains or Gains(), nominal=distribution.nominal)
+        controller = distribution.nominal_controller(gains)
     reference = reference or fixed_point()
     hardware = hardware or Hardware()
+    centre = distribution.nominal_case()
     validate_system(
-        closed_loop(distribution.nominal, controller, reference, 0.0, hardware), dt=dt, n_steps=n_steps
+        ClosedLoop(plant=centre.plant, controller=controller, reference=reference).with_hardware(hardware),
+        dt=dt,
+        n_steps=n_steps,
     )
 
     devices = list(jax.devices() if devices is None else devices)
@@ -467,7 +480,7 @@ def sweep(
     per_rollout = {name: np.asarray(value) for name, value in metrics.arrays().items()}
     diverged, lost = split_failures(per_rollout["status"])
     per_rollout.update(success=success, diverged=diverged, capped_ise=capped, lost_track=lost)
-    samples = _sample_dict(sample)
+    samples = distribution.columns(sample)
     summary = _summarize(per_rollout, n, n_dev, jax.process_count(), wall, n_steps)
     summary.update(
         compile_time_s=compile_time,
@@ -482,13 +495,6 @@ def sweep(
         status_codes={str(code): message for code, message in STATUS_NAMES.items()},
     )
     return SweepResult(metrics=per_rollout, samples=samples, summary=summary)
-
-
-def _sample_dict(sample: Sample) -> dict:
-    out = {name: np.asarray(getattr(sample.plant, name)) for name in PARAM_FIELDS}
-    out["beta"] = np.asarray(sample.beta)
-    out.update({f"x0_{name}": np.asarray(getattr(sample.x0, name)) for name in STATE_FIELDS})
-    return out
 
 
 def initialize_distributed(

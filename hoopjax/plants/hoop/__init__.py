@@ -3,8 +3,8 @@
 Its parameters and equations of motion (paper, Section III; :mod:`.dynamics`, checked
 against :mod:`.lagrangian`), friction, the plant the core simulates (:class:`Hoop`), its
 controllers (the regularized geometric PID of Section IV and an LQI baseline), the
-paper's gain conditions, scenarios, reproduction and animation; :mod:`.defaults` holds
-every default without JAX.
+paper's gain conditions, the sweeps' distributions, scenarios, reproduction and animation;
+:mod:`.defaults` holds every default without JAX.
 
 The public names load on first use (PEP 562), so that reading :mod:`.defaults` starts no JAX.
 """
@@ -31,10 +31,11 @@ _EXPORTS = {
         "validate_gains",
     ),
     "hoopjax.plants.hoop._plant": ("PAPER_INITIAL_STATE", "Hoop", "PlantState", "State", "as_state"),
+    "hoopjax.plants.hoop.distributions": ("Box", "Grid", "HoopDistribution", "Sample", "box"),
 }  # fmt: skip
 _SUBMODULES = (
-    "animation", "conditions", "defaults", "dynamics", "examples", "export", "lagrangian", "plots",
-    "reproduce", "scenarios",
+    "animation", "conditions", "defaults", "distributions", "dynamics", "examples", "export",
+    "lagrangian", "plots", "reproduce", "scenarios",
 )  # fmt: skip
 #: ``PLANT``: the plant class the registry names ``hoop``.
 _ALIASES = {"PLANT": "Hoop"}

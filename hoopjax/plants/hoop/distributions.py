@@ -1,10 +1,12 @@
-"""Distributions of plants, inclines and initial states for Monte-Carlo sweeps.
+"""The hoop's distributions of plants, inclines and initial states for Monte-Carlo sweeps.
 
 A distribution maps a rollout's global index to its sample, deterministically:
 :class:`Box` folds the index into the seed key (so a rollout's sample does not
 depend on chunking, device count or process count), :class:`Grid` unravels it
 over a Cartesian product. Both are static (hashable) configuration; ``draw``
-is pure and vmaps over indices.
+is pure and vmaps over indices. They implement the core's
+:class:`~hoopjax.core.AbstractDistribution` through :class:`HoopDistribution`, which a
+user's own distribution of hoop samples subclasses too.
 """
 
 from __future__ import annotations
@@ -19,9 +21,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import cast_floats
-from hoopjax.model import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
-from hoopjax.simulation import PAPER_INITIAL_STATE, State
-from hoopjax.sweeps._distribution import AbstractDistribution
+from hoopjax.core import AbstractDistribution, Case
+from hoopjax.plants.hoop._params import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
+from hoopjax.plants.hoop._pid import Controller, Gains
+from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, Hoop, State
+from hoopjax.plants.hoop.defaults import NAME, SWEEP_BETA_DEG, SWEEP_SPREAD
 
 STATE_FIELDS = State._fields
 
@@ -32,6 +36,35 @@ class Sample(NamedTuple):
     plant: PlantParams
     beta: jnp.ndarray
     x0: State
+
+
+class HoopDistribution(AbstractDistribution):
+    """A distribution of hoop :class:`Sample` s: what the sweep and the tuner ask of it.
+
+    Subclasses implement :meth:`draw` and have a ``nominal`` :class:`PlantParams` and an
+    ``x0`` :class:`State`.
+    """
+
+    model = NAME
+
+    def case(self, sample: Sample) -> Case:
+        """The hoop on its incline, and the initial state."""
+        return Case(plant=Hoop(params=sample.plant, beta=sample.beta), x0=sample.x0)
+
+    def nominal_case(self) -> Case:
+        """The nominal hoop on level ground from ``x0``."""
+        return Case(plant=Hoop(params=self.nominal, beta=0.0), x0=self.x0)
+
+    def columns(self, sample: Sample) -> dict:
+        """Every plant parameter, ``beta`` (rad) and ``x0_<component>``."""
+        out = {name: np.asarray(getattr(sample.plant, name)) for name in PARAM_FIELDS}
+        out["beta"] = np.asarray(sample.beta)
+        out.update({f"x0_{name}": np.asarray(getattr(sample.x0, name)) for name in STATE_FIELDS})
+        return out
+
+    def nominal_controller(self, gains: Gains | None = None) -> Controller:
+        """The geometric PID with ``gains`` (default: the paper's) on the nominal model."""
+        return Controller(gains=gains or Gains(), nominal=self.nominal)
 
 
 def _pairs(mapping: Mapping | None, allowed: Sequence[str], what: str) -> tuple:
@@ -52,7 +85,7 @@ def _check_range(name: str, bounds, *, positive: bool = False) -> tuple[float, f
 
 
 @dataclasses.dataclass(frozen=True)
-class Box(AbstractDistribution):
+class Box(HoopDistribution):
     """Independent uniform draws (the project's default "box").
 
     ``factors``: name -> (low, high) multiplying the nominal value of a plant
@@ -62,8 +95,8 @@ class Box(AbstractDistribution):
     """
 
     nominal: PlantParams = pendulum()
-    factors: tuple = tuple((name, (0.5, 1.5)) for name in SCALED_FIELDS)
-    beta: tuple = (-math.radians(20.0), math.radians(20.0))
+    factors: tuple = tuple((name, (1 - SWEEP_SPREAD, 1 + SWEEP_SPREAD)) for name in SCALED_FIELDS)
+    beta: tuple = (-math.radians(SWEEP_BETA_DEG), math.radians(SWEEP_BETA_DEG))
     x0: State = PAPER_INITIAL_STATE
     x0_ranges: tuple = ()
 
@@ -121,8 +154,8 @@ class Box(AbstractDistribution):
 
 
 def box(
-    spread: float = 0.5,
-    beta_deg: float = 20.0,
+    spread: float = SWEEP_SPREAD,
+    beta_deg: float = SWEEP_BETA_DEG,
     *,
     nominal: PlantParams | None = None,
     x0: State = PAPER_INITIAL_STATE,
@@ -155,7 +188,7 @@ def box(
 
 
 @dataclasses.dataclass(frozen=True)
-class Grid(AbstractDistribution):
+class Grid(HoopDistribution):
     """The Cartesian product of fixed values (row-major in the order plant, beta, x0).
 
     ``factors``: name -> values multiplying the nominal parameter; ``beta``:

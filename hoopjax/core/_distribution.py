@@ -1,0 +1,60 @@
+"""What a sweep asks of a distribution: the interface every plant's boxes and grids implement
+(an abstract base, as the core's components have).
+
+A distribution maps a rollout's global index to its sample, deterministically and purely (so a
+rollout's sample does not depend on chunking, device or process count), and turns a sample into
+the :class:`Case` the loop runs: the true plant with its environment, and the initial state. The
+sweep engine (:mod:`hoopjax.sweeps`) and the tuner call only these methods; each plant's folder
+defines its own distributions (the hoop's: :mod:`hoopjax.plants.hoop.distributions`).
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import Any, ClassVar, NamedTuple
+
+
+class Case(NamedTuple):
+    """One rollout's true plant (an :class:`~hoopjax.core.AbstractPlant`, environment included)
+    and the user's initial state (batched under vmap)."""
+
+    plant: Any
+    x0: Any
+
+
+class AbstractDistribution(abc.ABC):
+    """Rollout index -> sample, deterministically (hashable: part of the compiled program).
+
+    Subclasses are frozen dataclasses with a ``nominal`` attribute (the controller's model, the
+    box's centre); ``size`` is the number of distinct samples (a grid's), or None for a
+    distribution that draws without end; ``model`` names the registered plant whose defaults
+    (horizon, step) a sweep of it takes.
+    """
+
+    #: The number of distinct samples, or None (draw as many as asked).
+    size: ClassVar[int | None] = None
+    #: The registered plant (:mod:`hoopjax.plants`) the samples are of ("" for none).
+    model: ClassVar[str] = ""
+    nominal: Any
+
+    @abc.abstractmethod
+    def draw(self, key, index, dtype) -> Any:
+        """The sample of rollout ``index`` (a pytree; pure, vmaps over indices)."""
+
+    @abc.abstractmethod
+    def case(self, sample) -> Case:
+        """The true plant and initial state that ``sample`` stands for."""
+
+    @abc.abstractmethod
+    def nominal_case(self) -> Case:
+        """A concrete case of the nominal model, checked before a sweep compiles."""
+
+    @abc.abstractmethod
+    def columns(self, sample) -> dict:
+        """``name -> values``: the sample as results record it (one array per name, SI units;
+        works on a batch of samples as numpy arrays)."""
+
+    @abc.abstractmethod
+    def nominal_controller(self, gains=None) -> Any:
+        """The controller a sweep runs when given none: ``gains`` (None: the default ones) on the
+        nominal model."""
