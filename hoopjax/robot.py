@@ -41,10 +41,10 @@ import math
 import pathlib
 import warnings
 
+from hoopjax import plants
 from hoopjax.actuators import MOTOR_FIELDS, DCMotor, TorqueSource
-from hoopjax.model import ACTUATORS, PARAM_FIELDS, Friction
+from hoopjax.core import ClosedLoop, Hardware, Timing, fixed_point, sampled, validate_system
 from hoopjax.sensors import CHANNELS, VELOCITY_MODES, Noise, Sensors
-from hoopjax.simulation import Hardware, Timing, sampled
 
 SCALAR_KEYS = {
     "model": str,
@@ -59,12 +59,24 @@ SCALAR_KEYS = {
 }
 #: Hz; a faster controller would need a plant step below 10 microseconds.
 MAX_CONTROL_RATE = 1e5
-TABLES = {
-    "plant": PARAM_FIELDS,
-    "noise": CHANNELS,
-    "friction": ("viscous", "coulomb", "rolling", "smoothing_speed"),
-    "motor": tuple(MOTOR_FIELDS),
-}
+TABLE_NAMES = ("plant", "noise", "friction", "motor")
+
+
+def tables(model: str | None = None) -> dict:
+    """The keys each table of a robot file of ``model`` (default: the default plant) takes:
+    [plant], [noise] and [friction] from the plant's defaults, [motor] the DC motor's."""
+    defaults = plants.load(model or plants.DEFAULT_PLANT).defaults
+    return {
+        "plant": tuple(defaults.PARAMETER_UNITS),
+        "noise": tuple(defaults.NOISE_CHANNELS),
+        "friction": tuple(defaults.FRICTION_FIELDS),
+        "motor": tuple(MOTOR_FIELDS),
+    }
+
+
+def actuators(model: str | None = None) -> tuple:
+    """The actuator presets of ``model`` (default: the default plant)."""
+    return tuple(plants.load(model or plants.DEFAULT_PLANT).defaults.ACTUATORS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,8 +153,9 @@ def _table(where: str, table, known) -> dict:
     return {k: _number(f"{where}.{k}", v) for k, v in table.items()}
 
 
-def check_setting(key: str, value, where: str) -> None:
-    """The one check of each scalar setting, for a robot file and a flag alike (ValueError)."""
+def check_setting(key: str, value, where: str, model: str | None = None) -> None:
+    """The one check of each scalar setting, for a robot file and a flag alike (ValueError);
+    ``model``: the plant the settings are of (default: the default plant)."""
     if value is None:
         return
     if key in ("torque_limit", "control_rate") and not (math.isfinite(value) and value > 0):
@@ -160,19 +173,21 @@ def check_setting(key: str, value, where: str) -> None:
         )
     if key == "velocity_filter" and not (math.isfinite(value) and value >= 0):
         raise ValueError(f"{where} must be non-negative and finite, got {value:g}")
-    if key == "actuator" and value not in ACTUATORS:
-        raise ValueError(f"{where} must be one of {', '.join(ACTUATORS)}, got {value!r}")
+    if key == "actuator" and value not in actuators(model):
+        raise ValueError(f"{where} must be one of {', '.join(actuators(model))}, got {value!r}")
     if key == "velocity" and value not in VELOCITY_MODES:
         raise ValueError(f"{where} must be one of {', '.join(VELOCITY_MODES)}, got {value!r}")
-    if key == "model":
-        from hoopjax.plants import names
-
-        if value not in names():
-            raise ValueError(f"{where} must be one of {', '.join(names())}, got {value!r}")
+    if key == "model" and value not in plants.names():
+        raise ValueError(f"{where} must be one of {', '.join(plants.names())}, got {value!r}")
 
 
-def settings_from_dict(data: dict, source: str) -> RobotSettings:
-    """Settings from a parsed robot file (``source`` names it in errors)."""
+def settings_from_dict(data: dict, source: str, model: str | None = None) -> RobotSettings:
+    """Settings from a parsed robot file (``source`` names it in errors). Its tables take the
+    names of the plant its ``model`` key names, else ``model``, else the default plant's."""
+    if "model" in data:
+        model = _number(f"{source}: model", data["model"], str)
+        check_setting("model", model, f"{source}: model")
+    known_tables = tables(model)
     kwargs = {}
     for key, value in data.items():
         name = key.replace("-", "_") if key.replace("-", "_") in SCALAR_KEYS else key
@@ -183,21 +198,21 @@ def settings_from_dict(data: dict, source: str) -> RobotSettings:
                           UserWarning, 2)  # fmt: skip
         if name in SCALAR_KEYS:
             kwargs[name] = _number(f"{source}: {name}", value, SCALAR_KEYS[name])
-            check_setting(name, kwargs[name], f"{source}: {name}")
-        elif key in TABLES:
-            kwargs[key] = _table(f"{source}: [{key}]", value, TABLES[key])
+            check_setting(name, kwargs[name], f"{source}: {name}", model)
+        elif key in known_tables:
+            kwargs[key] = _table(f"{source}: [{key}]", value, known_tables[key])
         else:
-            known = ", ".join([*SCALAR_KEYS, *(f"[{t}]" for t in TABLES)])
+            known = ", ".join([*SCALAR_KEYS, *(f"[{t}]" for t in TABLE_NAMES)])
             raise ValueError(f"{source}: unknown setting {key!r}; known: {known}")
     return RobotSettings(**kwargs)
 
 
-def load_robot(path) -> RobotSettings:
-    """The settings of a robot TOML file."""
+def load_robot(path, model: str | None = None) -> RobotSettings:
+    """The settings of a robot TOML file (of ``model`` unless the file names its own)."""
     data = _read_toml(path, "robot file")
     if not data:
         warnings.warn(f"robot file {str(path)!r} gives no settings: the ideal loop is used", UserWarning, 2)
-    settings = settings_from_dict(data, f"robot file {str(path)!r}")
+    settings = settings_from_dict(data, f"robot file {str(path)!r}", model)
     return dataclasses.replace(settings, robot_file=str(pathlib.Path(path).resolve()))
 
 
@@ -249,19 +264,17 @@ def resolve(settings: RobotSettings, dt: float) -> Hardware:
             velocity=s.velocity or "measured",
             filter_time=s.velocity_filter or 0.0,
         )
-    friction = Friction(**s.friction) if s.friction else None
+    plant = plants.load(s.model or plants.DEFAULT_PLANT)
+    friction = plant.Friction(**s.friction) if s.friction else None
     hardware = Hardware(actuator=actuator, sensors=sensors, friction=friction, timing=timing)
-    _validate(hardware, dt)
+    # Checked on the plant's nominal case under its nominal controller.
+    distribution = plant.distributions.box()
+    centre = distribution.nominal_case()
+    system = ClosedLoop(
+        plant=centre.plant, controller=distribution.nominal_controller(), reference=fixed_point()
+    )
+    validate_system(system.with_hardware(hardware), dt)
     return hardware
-
-
-def _validate(hardware: Hardware, dt: float) -> None:
-    from hoopjax.control import Controller, fixed_point
-    from hoopjax.model import pendulum
-    from hoopjax.simulation import closed_loop, validate_system
-
-    nominal = pendulum()
-    validate_system(closed_loop(nominal, Controller(nominal=nominal), fixed_point(), 0.0, hardware), dt)
 
 
 def describe(settings: RobotSettings, hardware: Hardware, dt: float) -> dict:

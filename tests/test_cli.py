@@ -1,5 +1,6 @@
 """The command line: outputs, and one-line errors with exit status 2 for every bad input."""
 
+import dataclasses
 import json
 import pathlib
 import subprocess
@@ -327,6 +328,28 @@ def test_the_jax_free_defaults_agree_with_what_they_name():
     from hoopjax.plants.hoop.scenarios import SCENARIOS
 
     assert defaults.SCENARIOS == tuple(SCENARIO_REFERENCES) == SCENARIOS
+    from hoopjax.plants.hoop import ACTUATORS, PARAM_FIELDS, Friction
+    from hoopjax.sensors import Noise
+
+    assert tuple(defaults.PARAMETER_UNITS) == PARAM_FIELDS and defaults.ACTUATORS == ACTUATORS
+    assert defaults.NOISE_CHANNELS == Noise._fields
+    assert defaults.FRICTION_FIELDS == tuple(f.name for f in dataclasses.fields(Friction))
+
+
+def test_a_robot_file_takes_the_tables_of_the_plant_it_names(tmp_path):
+    """[plant] keys are the named plant's parameters; the model key is read before the tables."""
+    from hoopjax import robot
+
+    path = tmp_path / "r.toml"
+    path.write_text("[plant]\nm_a = 2.0\nmodel_mass = 1.0\n")
+    with pytest.raises(ValueError, match=r"\[plant\]: unknown key 'model_mass'; known: m_h, I_h, r, m_a"):
+        robot.load_robot(path)
+    path.write_text('model = "hoop"\n[plant]\nm_a = 2.0\n')
+    settings = robot.load_robot(path)
+    assert settings.model == "hoop" and settings.plant == {"m_a": 2.0}
+    path.write_text('model = "sphere-x"\n[plant]\nm_a = 2.0\n')
+    with pytest.raises(ValueError, match="model must be one of hoop"):
+        robot.load_robot(path)
 
 
 def test_simulate_reports_a_runaway_in_words(tmp_path, capsys):

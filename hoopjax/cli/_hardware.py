@@ -89,7 +89,11 @@ def hardware_settings(args):
     """The merged robot settings of the command line (robot file, then flags)."""
     from hoopjax import robot
 
-    settings = robot.load_robot(args.robot) if args.robot else robot.RobotSettings()
+    model = getattr(args, "model", None)
+    settings = robot.load_robot(args.robot, model) if args.robot else robot.RobotSettings()
+    if model is not None and settings.model not in (None, model):
+        raise UsageError(f"--model {model} contradicts the robot file's model = {settings.model!r}")
+    table = robot.tables(model or settings.model)
     flags = robot.RobotSettings(
         model=getattr(args, "model", None),
         actuator=getattr(args, "actuator", None),
@@ -100,16 +104,13 @@ def hardware_settings(args):
         encoder_counts=args.encoder_counts,
         velocity=args.velocity,
         velocity_filter=args.velocity_filter,
-        noise=parse_pairs(args.noise, "--noise", robot.TABLES["noise"]) or None,
-        friction=parse_pairs(args.friction, "--friction", robot.TABLES["friction"]) or None,
+        noise=parse_pairs(args.noise, "--noise", table["noise"]) or None,
+        friction=parse_pairs(args.friction, "--friction", table["friction"]) or None,
         motor=robot.load_motor(args.motor) if args.motor else None,
         motor_file=str(pathlib.Path(args.motor).resolve()) if args.motor else None,
     )
     for name in ("torque_limit", "control_rate", "delay", "encoder_counts", "velocity_filter"):
         robot.check_setting(name, getattr(args, name), f"--{name.replace('_', '-')}")  # one line, exit 2
-    model = getattr(args, "model", None)
-    if model is not None and settings.model not in (None, model):
-        raise UsageError(f"--model {model} contradicts the robot file's model = {settings.model!r}")
     return settings.merged(flags)
 
 

@@ -122,10 +122,8 @@ def load_any_run(path: str):
 
 
 def nominal_model(settings):
-    """The controller's model: the actuator preset with the robot file's [plant] values."""
-    from hoopjax.model import preset
-
-    return preset(settings.actuator or ACTUATORS[0]).replace(**(settings.plant or {}))
+    """The controller's model: the plant's actuator preset with the robot file's [plant] values."""
+    return plant_package(settings).nominal_model(settings.actuator, settings.plant)
 
 
 def loop_gains(args):

@@ -4,7 +4,14 @@ A robot's folder ``hoopjax/plants/NAME/`` holds everything specific to it and im
 the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclass of
 :class:`hoopjax.core.AbstractPlant`) and these modules:
 
-- ``defaults``: every default, without JAX (the command line's ``--help`` reads it);
+- ``defaults``: every default, without JAX (the command line's ``--help`` reads it), with the
+  names a robot file's tables take: ``PARAMETER_UNITS`` (its [plant]), ``ACTUATORS``,
+  ``NOISE_CHANNELS`` (its [noise]) and ``FRICTION_FIELDS`` (its [friction]);
+- ``nominal_model(actuator, overrides)``: the controller's model a robot file describes, and
+  ``Friction`` (built from a robot file's [friction]);
+- ``distributions``: its sweeps' distributions (:class:`hoopjax.core.AbstractDistribution`),
+  ``box()`` the default one (its ``nominal_case`` and ``nominal_controller`` are what a robot
+  file's hardware is checked with);
 - ``examples``: its components for the conformance suite (``tests/test_conformance.py``);
 - ``scenarios`` (``SCENARIOS``, ``paper_scenario``, ``to_npz_dict``), ``plots``,
   ``animation`` and ``reproduce``: what ``simulate``, ``plot``, ``animate`` and
@@ -12,8 +19,9 @@ the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclas
 - ``export``: ``interface(controller)`` (a :class:`hoopjax.core.ControllerInterface`: the C
   names and units) and ``controller_from_report`` (a tuning result's controller), for ``export``.
 
-The core imports nothing of any folder (tested). (The sweeps' box, the robot file's tables
-and the tuner still speak the hoop's parameters.)
+The core imports nothing of any folder (tested); the sweep engine and the robot file reach a
+plant only through these names. (The tuner's reports and the command line's scenario flags
+still speak the hoop's parameters.)
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ _EXPORTS = {
     ),
     "hoopjax.plants.hoop._params": (
         "ACTUATORS", "PARAM_FIELDS", "SCALED_FIELDS", "PlantParams", "PlantWarning", "cart", "max_incline",
-        "pendulum", "preset", "validate_plant", "warn_if_no_equilibrium",
+        "nominal_model", "pendulum", "preset", "validate_plant", "warn_if_no_equilibrium",
     ),
     "hoopjax.plants.hoop._pid": (
         "Controller", "ControlOutput", "Gains", "GeometricPID", "PIDState", "control", "pid_torque",

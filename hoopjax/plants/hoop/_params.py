@@ -82,6 +82,12 @@ def preset(actuator: str) -> PlantParams:
     return pendulum() if actuator == "pendulum" else cart()
 
 
+def nominal_model(actuator: str | None = None, overrides: dict | None = None) -> PlantParams:
+    """The controller's model a robot file describes: the ``actuator`` preset (default the
+    first) with its ``[plant]`` values."""
+    return preset(actuator or ACTUATORS[0]).replace(**(overrides or {}))
+
+
 def validate_plant(plant: PlantParams, *, name: str = "plant", warn: bool = True) -> None:
     """Raise ValueError for a physically impossible plant; warn outside the paper's assumptions.
 

@@ -45,6 +45,10 @@ PARAMETER_UNITS = {
     "l": "m",
     "g": "m/s^2",
 }
+#: The sensor channels a robot file's [noise] names (hoopjax.sensors.Noise, equal by test).
+NOISE_CHANNELS = ("o", "omega", "theta_a", "omega_a")
+#: The fields of a robot file's [friction] (hoopjax.plants.hoop.Friction, equal by test).
+FRICTION_FIELDS = ("viscous", "coulomb", "rolling", "smoothing_speed")
 #: The PID gains' units: the linearized loop is s^3 + k_d s^2 + r k_p s + r k_I = 0 (docs/model.md).
 GAIN_UNITS = {"kp": "1/(m s^2)", "kd": "1/s", "ki": "1/(m s^3)"}
 #: The units of the LQI's gains K on (o_e, omega_e, theta_a, omega_a, xi).
