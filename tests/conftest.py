@@ -7,9 +7,13 @@ import jax
 import pytest
 
 # The command line keeps compiled programs between runs; tests keep theirs out of the user's cache.
-os.environ.setdefault("HOOPJAX_CACHE_DIR", tempfile.mkdtemp(prefix="hoopjax-test-cache-"))
+# One folder for the session (set before the workers start, so they share it) and for every
+# test, not only the command line's: a program compiled by one test is loaded by the next.
+CACHE_DIR = os.environ.setdefault("HOOPJAX_CACHE_DIR", tempfile.mkdtemp(prefix="hoopjax-test-cache-"))
 
 jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 import hoopjax as hj  # noqa: E402
 

@@ -155,13 +155,16 @@ def test_a_combination_runs_with_finite_values_and_derivatives(name, controller,
     assert np.any(derivatives != 0)  # the derivatives see the parameters
 
 
-def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware():
-    """(The LQI sweep is a golden: tests/test_goldens.py.)"""
-    from hoopjax.sweeps import box, sweep
+@pytest.mark.parametrize("name", plants.names())
+def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware(name):
+    """Through the plant's own default distribution (the hoop's LQI sweep is a golden:
+    tests/test_goldens.py)."""
+    from hoopjax.sweeps import sweep
 
-    system, _ = closed_loop("hoop", "pid", "dc_motor", "sampled_delay_sensors_friction")
+    system, _ = closed_loop(name, "pid", "dc_motor", "sampled_delay_sensors_friction")
+    distribution = plants.load(name).distributions.box()
     result = sweep(
-        box(),
+        distribution,
         n=64,
         T=1.0,
         dt=DT,
@@ -174,16 +177,21 @@ def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware():
     assert set(np.unique(result.metrics["status"])) <= {int(s) for s in hj.Status}
 
 
-def test_the_core_imports_no_plant():
-    """The generic core loads without any robot's folder (a fresh interpreter)."""
+def test_the_core_imports_no_plant_and_the_engines_only_the_registry():
+    """The generic core loads without any robot's folder; the sweep engine and the robot file
+    load only the registry, which names the folders (a fresh interpreter each)."""
     import subprocess
     import sys
 
-    code = "import sys, hoopjax.core; print(sorted(m for m in sys.modules if m.startswith('hoopjax.plants')))"
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
-    )
-    assert out.stdout.strip() == "[]", out.stdout
+    for module, expected in (("hoopjax.core", "[]"), ("hoopjax.sweeps", "['hoopjax.plants']"),
+                             ("hoopjax.robot", "['hoopjax.plants']")):  # fmt: skip
+        code = (
+            f"import sys, {module}; print(sorted(m for m in sys.modules if m.startswith('hoopjax.plants')))"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+        )
+        assert out.stdout.strip() == expected, (module, out.stdout)
 
 
 @pytest.mark.skipif(

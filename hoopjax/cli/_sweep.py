@@ -21,6 +21,7 @@ from hoopjax.cli._problem import (
     dtype_of,
     loop_gains,
     nominal_model,
+    plant_package,
 )
 from hoopjax.plants.hoop.defaults import SWEEP_BETA_DEG, SWEEP_DT, SWEEP_SPREAD, SWEEP_T
 
@@ -64,7 +65,7 @@ def run(args) -> int:
     from hoopjax import __version__, robot
     from hoopjax._io import ResultFiles, rounded
     from hoopjax.core import NONFINITE_START_MESSAGE, nonfinite_from_the_start
-    from hoopjax.sweeps import Criteria, box, sweep
+    from hoopjax.sweeps import Criteria, sweep
 
     out = output_dir(args.out)
     ResultFiles.ensure_free(out, "sweep")
@@ -75,18 +76,16 @@ def run(args) -> int:
     settings, hardware, dt = resolve_hardware(args, SWEEP_DT)
     dtype = dtype_of(args)
     nominal = nominal_model(settings)
-    distribution = box(args.spread, args.beta_deg, nominal=nominal)
+    plant = plant_package(settings)
+    distribution = plant.distributions.box(args.spread, args.beta_deg, nominal=nominal)
     k = loop_gains(args)
-    controller = None
-    if args.controller == "lqi":
-        from hoopjax.control import lqi
-
-        controller = lqi(nominal)
+    controller = plant.controllers.controller(
+        args.controller, nominal, k if args.controller == "pid" else None
+    )
     result = sweep(
         distribution,
         n=args.n,
         seed=args.seed,
-        gains=k,
         controller=controller,
         T=args.T,
         dt=dt,

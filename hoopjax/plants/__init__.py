@@ -9,6 +9,8 @@ the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclas
   ``NOISE_CHANNELS`` (its [noise]) and ``FRICTION_FIELDS`` (its [friction]);
 - ``nominal_model(actuator, overrides)``: the controller's model a robot file describes, and
   ``Friction`` (built from a robot file's [friction]);
+- ``controllers``: ``controller(name, nominal, gains)``, each of ``defaults.CONTROLLERS`` (what
+  ``--controller`` builds);
 - ``distributions``: its sweeps' distributions (:class:`hoopjax.core.AbstractDistribution`),
   ``box()`` the default one (its ``nominal_case`` and ``nominal_controller`` are what a robot
   file's hardware is checked with);

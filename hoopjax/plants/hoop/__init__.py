@@ -34,7 +34,7 @@ _EXPORTS = {
     "hoopjax.plants.hoop.distributions": ("Box", "Grid", "HoopDistribution", "Sample", "box"),
 }  # fmt: skip
 _SUBMODULES = (
-    "animation", "conditions", "defaults", "distributions", "dynamics", "examples", "export",
+    "animation", "conditions", "controllers", "defaults", "distributions", "dynamics", "examples", "export",
     "lagrangian", "plots", "reproduce", "scenarios",
 )  # fmt: skip
 #: ``PLANT``: the plant class the registry names ``hoop``.

@@ -26,11 +26,11 @@ from hoopjax.core import (
     Trajectory,
 )
 from hoopjax.plants.hoop._api import closed_loop, simulate
-from hoopjax.plants.hoop._lqi import lqi
-from hoopjax.plants.hoop._params import PARAM_FIELDS, PlantParams, preset
-from hoopjax.plants.hoop._pid import Controller, Gains, GeometricPID
+from hoopjax.plants.hoop._params import PARAM_FIELDS, PlantParams, nominal_model
+from hoopjax.plants.hoop._pid import Gains, GeometricPID
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, State
-from hoopjax.plants.hoop.defaults import CONTROLLERS, PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_SCALE, PAPER_T
+from hoopjax.plants.hoop.controllers import controller as make_controller
+from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_SCALE, PAPER_T
 
 SCENARIOS = tuple(SCENARIO_REFERENCES)
 
@@ -102,8 +102,6 @@ def paper_scenario(
     ``controller``: ``"pid"`` (the paper's, with ``gains``) or ``"lqi"`` (designed for the same
     nominal model).
     """
-    if controller not in CONTROLLERS:
-        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
     if name not in SCENARIO_REFERENCES:
         raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {name!r}")
     overrides = dict(plant_overrides or {})
@@ -112,9 +110,9 @@ def paper_scenario(
         raise ValueError(f"unknown plant parameter {unknown[0]!r}; known: {', '.join(PARAM_FIELDS)}")
     if not math.isfinite(plant_scale) or plant_scale <= 0:
         raise ValueError(f"plant scale must be positive and finite, got {plant_scale:g}")
-    nominal = preset(actuator).replace(**(nominal_overrides or {}))
+    nominal = nominal_model(actuator, nominal_overrides)
     plant = nominal.scaled(plant_scale).replace(**overrides)  # given values are the true ones
-    law = Controller(gains=gains or Gains(), nominal=nominal) if controller == "pid" else lqi(nominal)
+    law = make_controller(controller, nominal, gains if controller == "pid" else None)
     system = closed_loop(
         plant,
         law,
