@@ -160,7 +160,7 @@ def main(argv=None) -> int:
 def held_out_batch(config, nominal):
     """The held-out score's plants and noise keys as a training batch (the sweep draws them alike)."""
     from tuning.objective import default_training_distribution, draw_batch
-    from tuning.optimize import VALIDATION_SEED_OFFSET
+    from tuning.problem import VALIDATION_SEED_OFFSET
 
     distribution = default_training_distribution(nominal, config.spread, config.beta_deg)
     return draw_batch(distribution, config.n_val, seed=config.seed + VALIDATION_SEED_OFFSET)

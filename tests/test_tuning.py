@@ -246,8 +246,8 @@ def test_a_run_killed_on_two_devices_resumes_to_the_same_iterates(tmp_path):
     done = int(saved["iteration"])
     problem = json.loads(str(saved["problem"]))
     config = TuneConfig(**LONG_RUN)
-    resumed = tune(config, out_dir=killed, resume=True, stop_after=3, problem=problem, progress=False)
-    fresh = tune(config, out_dir=tmp_path / "fresh", stop_after=done + 3, problem=problem, progress=False)
+    resumed = tune(config, out_dir=killed, resume=True, stop_after=3, description=problem, progress=False)
+    fresh = tune(config, out_dir=tmp_path / "fresh", stop_after=done + 3, description=problem, progress=False)
     assert len(resumed.history) == done + 3
     np.testing.assert_allclose(
         [h["loss"] for h in resumed.history], [h["loss"] for h in fresh.history], rtol=1e-5
@@ -469,7 +469,7 @@ def test_tune_controller_lqi_tunes_the_weights_and_scores_them_against_the_defau
     from hoopjax.model import pendulum
     from hoopjax.sweeps import sweep
     from tuning.objective import default_training_distribution
-    from tuning.optimize import VALIDATION_SEED_OFFSET
+    from tuning.problem import VALIDATION_SEED_OFFSET
 
     argv = ["tune", "--controller", "lqi", "--iters", "2", "--n-train", "8", "--n-val", "16",
             "--T-train", "2", "--T-val", "2", "--no-progress", "--cpu-devices", "1"]  # fmt: skip

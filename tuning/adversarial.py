@@ -35,15 +35,9 @@ from hoopjax.simulation import Hardware
 from tuning import best as best_iterate
 from tuning.config import TuneConfig
 from tuning.falsify import REPORTED, point_costs, search
-from tuning.objective import Batch, default_training_distribution, replicate, shard
-from tuning.optimize import (
-    gains_dict,
-    gradient_noise,
-    make_objective,
-    make_optimizer,
-    train_step,
-    training_batch,
-)
+from tuning.objective import Batch, replicate, shard
+from tuning.optimize import gains_dict, gradient_noise, make_optimizer, train_step
+from tuning.problem import TuningProblem, as_problem
 
 SEARCH_SEED_OFFSET = 3_000_017  #: the rounds' searches draw their starts apart from every batch
 
@@ -66,7 +60,7 @@ def with_pool(batch: Batch, box, z, noise_key) -> Batch:
 
 
 def tune_adversarial(
-    config: TuneConfig = TuneConfig(),
+    config: TuneConfig | TuningProblem = TuneConfig(),
     *,
     rounds: int = 4,
     starts: int = 16,
@@ -77,7 +71,8 @@ def tune_adversarial(
     hardware: Hardware | None = None,
     progress: bool = True,
 ) -> AdversarialResult:
-    """Alternate worst-case search and tuning (see the module) for ``config``'s problem.
+    """Alternate worst-case search and tuning (see the module) for ``config``'s problem (a
+    :class:`~tuning.problem.TuningProblem`, or its settings with ``nominal`` and ``hardware``).
 
     ``iters_per_round``: tuning iterations after each search (default ``config.iters //
     rounds``; all of them together at most ``config.iters``, the length of the optimizer's
@@ -88,6 +83,8 @@ def tune_adversarial(
     """
     from tqdm.auto import tqdm
 
+    problem = as_problem(config, nominal, hardware)
+    config = problem.config
     config.validate()
     if config.resample_every:
         raise ValueError("min-max tuning keeps one training batch: resample_every must be 0")
@@ -106,15 +103,13 @@ def tune_adversarial(
     if starts >= config.n_train:
         raise ValueError(f"starts ({starts}) must be below n_train ({config.n_train}): the pool replaces "
                          "that many of the training batch's plants")  # fmt: skip
-    objective = make_objective(config, nominal, hardware)
-    param = objective.parametrization
-    box = default_training_distribution(objective.nominal, config.spread, config.beta_deg)
+    objective, param, box = problem.objective, problem.parametrization, problem.distribution
     optimizer = make_optimizer(config)
     u = param.inverse(Gains(*config.init))
     opt_state = optimizer.init(u)
     train = train_step(objective, config)
     u, opt_state = replicate((u, opt_state))
-    base = training_batch(config, 0, objective.nominal)
+    base = problem.training_batch(0)
     noise_seed = config.seed + SEARCH_SEED_OFFSET
 
     def costs_at(gains, points):

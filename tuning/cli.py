@@ -229,11 +229,24 @@ def _config(args, **fields):
     return config
 
 
+def build_problem(args, helpers, dt_default: float, make_config):
+    """(the run's :class:`~tuning.problem.TuningProblem`, the merged robot settings, the plant step):
+    built once here, at the command's entry, and handed to every engine the command runs.
+    ``make_config(dt)``: the run's settings for the resolved step."""
+    from hoopjax import robot
+    from tuning.problem import TuningProblem
+
+    settings, hardware, dt = helpers.resolve_hardware(args, dt_default)
+    nominal = helpers.nominal(settings)
+    description = {"nominal": nominal.as_dict(), "actuator_preset": nominal.actuator,
+                   "hardware": robot.describe(settings, hardware, dt)}  # fmt: skip
+    return TuningProblem(make_config(dt), nominal, hardware, description), settings, dt
+
+
 def cmd_tune(args, helpers) -> int:
     helpers.configure_devices(args)
     from tuning.config import TuneConfig
-    from tuning.optimize import held_out, paired_difference, score, tune
-    from tuning.parametrization import for_controller
+    from tuning.optimize import paired_difference, score, tune
     from tuning.plots import plot_history
 
     _resolve_mode_flags(args, helpers)
@@ -287,28 +300,17 @@ def cmd_tune(args, helpers) -> int:
         raise helpers.UsageError(
             f"--out {args.out!r} holds a tuning run ({', '.join(existing)}): --resume it or --force a new one"
         )
-    from hoopjax import __version__, robot
+    from hoopjax import __version__
 
     args.dt = args.dt_train
-    settings, hardware, _ = helpers.resolve_hardware(args, args.dt_train)
-    nominal = helpers.nominal(settings)
-    problem = {"nominal": nominal.as_dict(), "actuator_preset": nominal.actuator,
-               "hardware": robot.describe(settings, hardware, args.dt_train)}  # fmt: skip
+    problem, settings, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
     version = {"hoopjax_version": __version__}
-    result = tune(
-        config,
-        out_dir=out,
-        resume=args.resume,
-        progress=not args.no_progress,
-        nominal=nominal,
-        hardware=hardware,
-        problem=problem,
-    )
+    result = tune(problem, out_dir=out, resume=args.resume, progress=not args.no_progress)
     import jax
 
-    parametrization = for_controller(config.controller, nominal)
+    parametrization = problem.parametrization
     baseline, label = parametrization.baseline()
-    paper_run = held_out(baseline, config, nominal, hardware)
+    paper_run = problem.held_out(baseline)
     if jax.process_index() != 0:  # process 0 writes the result
         return 0
     paper = score(paper_run)
@@ -411,9 +413,10 @@ def cmd_falsify(args, helpers) -> int:
     for name in ("starts", "iters"):
         if not 1 <= getattr(args, name) <= 100_000:
             raise helpers.UsageError(f"--{name} must be between 1 and 100000, got {getattr(args, name)}")
-    settings, hardware, dt = helpers.resolve_hardware(args, args.dt)
-    config = _config(args, T_train=args.T, dt_train=dt)
-    nominal = helpers.nominal(settings)
+    problem, settings, dt = build_problem(
+        args, helpers, args.dt, lambda dt: _config(args, T_train=args.T, dt_train=dt)
+    )
+    config, nominal, hardware = problem.config, problem.nominal, problem.hardware
     import numpy as np
 
     from hoopjax import __version__, robot
@@ -422,8 +425,8 @@ def cmd_falsify(args, helpers) -> int:
     from tuning.falsify import falsify, simulate_command
     from tuning.plots import plot_falsification
 
-    result = falsify(gains, config, nominal, hardware, starts=args.starts, iters=args.iters, step=args.step,
-                     seed=args.seed, progress=not args.no_progress)  # fmt: skip
+    result = falsify(gains, problem, starts=args.starts, iters=args.iters, step=args.step, seed=args.seed,
+                     progress=not args.no_progress)  # fmt: skip
     # Every flag that shapes the system, so the printed simulate command reruns the same one.
     extra = ["--seed", str(args.seed)] + (["--smooth-limit"] if args.smooth_limit else [])
     for dest in ("actuator", "robot", "motor", "torque_limit", "control_rate", "delay", "noise",
@@ -478,20 +481,19 @@ def _cmd_front(args, helpers, config, out) -> int:
     from hoopjax.control import Gains
     from hoopjax.utils import ResultFiles
     from tuning.front import derivative_free_points, dominates, tune_front
-    from tuning.optimize import gains_dict, held_out, score
+    from tuning.optimize import gains_dict, score
     from tuning.plots import plot_front
 
     args.dt = args.dt_train
-    settings, hardware, _ = helpers.resolve_hardware(args, args.dt_train)
-    nominal = helpers.nominal(settings)
+    problem, settings, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
+    nominal, hardware = problem.nominal, problem.hardware
     start = time.perf_counter()
-    result = tune_front(config, args.front, nominal=nominal, hardware=hardware, progress=not args.no_progress)
-    paper = {**gains_dict(Gains()), **score(held_out(Gains(), config, nominal, hardware))}
+    result = tune_front(problem, args.front, progress=not args.no_progress)
+    paper = {**gains_dict(Gains()), **score(problem.held_out(Gains()))}
     wall = time.perf_counter() - start
     baselines = {}
     if args.baselines:
-        baselines = derivative_free_points(config, args.baselines, nominal=nominal, hardware=hardware,
-                                           seed=config.seed)  # fmt: skip
+        baselines = derivative_free_points(problem, args.baselines, seed=config.seed)
     import jax
 
     if jax.process_index() != 0:  # process 0 writes the result
@@ -551,24 +553,24 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
         raise helpers.UsageError(f"--out {args.out!r} holds a tuning result (gains.json): --force a new one")
     import time
 
-    from hoopjax import __version__, robot
+    from hoopjax import __version__
     from hoopjax.control import Gains
     from hoopjax.utils import ResultFiles
     from tuning.adversarial import tune_adversarial
     from tuning.falsify import falsify
-    from tuning.optimize import VALIDATION_SEED_OFFSET, gains_dict, held_out, paired_difference, score, tune
+    from tuning.optimize import gains_dict, paired_difference, score, tune
     from tuning.plots import plot_adversarial
+    from tuning.problem import VALIDATION_SEED_OFFSET
 
     args.dt = args.dt_train
-    settings, hardware, _ = helpers.resolve_hardware(args, args.dt_train)
-    nominal = helpers.nominal(settings)
+    problem, _, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
     progress = not args.no_progress
     start = time.perf_counter()
-    result = tune_adversarial(config, rounds=args.adversarial, starts=args.adversarial_starts,
-                              search_iters=args.adversarial_iters, nominal=nominal, hardware=hardware,
+    result = tune_adversarial(problem, rounds=args.adversarial, starts=args.adversarial_starts,
+                              search_iters=args.adversarial_iters,
                               iters_per_round=args.adversarial_tune_iters, progress=progress)  # fmt: skip
     wall_adversarial = time.perf_counter() - start
-    plain = tune(config, progress=progress, nominal=nominal, hardware=hardware)
+    plain = tune(problem, progress=progress)
     wall_plain = time.perf_counter() - start - wall_adversarial
     runs, held = {}, {}
     for name, gains in (
@@ -576,9 +578,9 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
         ("plain_tuner", plain.gains),
         ("paper_gains", Gains()),
     ):
-        runs[name] = held_out(gains, config, nominal, hardware)
+        runs[name] = problem.held_out(gains)
         # The held-out worst case: a fresh search (other starts, other noise), twice as long.
-        worst = falsify(gains, config, nominal, hardware, starts=args.adversarial_starts,
+        worst = falsify(gains, problem, starts=args.adversarial_starts,
                         iters=2 * args.adversarial_iters, seed=config.seed + VALIDATION_SEED_OFFSET,
                         compare_random=False).worst[0]  # fmt: skip
         held[name] = {**gains_dict(gains), **score(runs[name]), "worst_case_cost": worst["cost"],
@@ -600,8 +602,7 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
                    "tune_iters_per_round": len(result.history) // args.adversarial,
                    "iters": args.adversarial_iters, "held_out_iters": 2 * args.adversarial_iters},
         "config": dataclasses.asdict(config),
-        "problem": {"nominal": nominal.as_dict(), "actuator_preset": nominal.actuator,
-                    "hardware": robot.describe(settings, hardware, args.dt_train)},
+        "problem": problem.description,
         "hoopjax_version": __version__,
     }  # fmt: skip
     report = rounded_report(report)

@@ -35,8 +35,8 @@ from hoopjax.plants.hoop.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
 from tuning import best as best_iterate
 from tuning.config import WORST_UNITS, TuneConfig
-from tuning.objective import default_training_distribution, gains_cost
-from tuning.optimize import make_objective
+from tuning.objective import gains_cost
+from tuning.problem import TuningProblem, as_problem
 
 #: The plant parameters a worst case reports (g is never uncertain).
 REPORTED = ("m_h", "I_h", "r", "m_a", "I_a", "l")
@@ -52,7 +52,7 @@ class FalsifyResult(NamedTuple):
 
 def falsify(
     gains: Gains,
-    config: TuneConfig = TuneConfig(),
+    config: TuneConfig | TuningProblem = TuneConfig(),
     nominal=None,
     hardware: Hardware | None = None,
     *,
@@ -64,12 +64,15 @@ def falsify(
     compare_random: bool = True,
 ) -> FalsifyResult:
     """Search the box of ``config`` (``spread``, ``beta_deg``, ``scenario``, horizon ``T_train``,
-    step ``dt_train``, the objective's weights) for the plants on which ``gains`` cost most.
+    step ``dt_train``, the objective's weights; or a whole :class:`~tuning.problem.TuningProblem`)
+    for the plants on which ``gains`` cost most.
 
     ``seed`` draws the starts and the random samples and is the sensor-noise seed of every
     rollout (``hoopjax simulate --seed``). ``compare_random=False`` skips the random sampling
     (``random`` is then None).
     """
+    problem = as_problem(config, nominal, hardware)
+    config = problem.config
     config.validate()
     for name, value in (("starts", starts), ("iters", iters)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -78,15 +81,14 @@ def falsify(
         raise ValueError(f"step must be positive and finite, got {step!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
-    objective = make_objective(config, nominal, hardware)
-    box = default_training_distribution(objective.nominal, config.spread, config.beta_deg)
+    objective, box = problem.objective, problem.distribution
     d = box.dimension
     gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
     best_z, best_cost, history = search(
         gains, objective, box, starts=starts, iters=iters, step=step, seed=seed, progress=progress
     )
     budget = starts * iters * (d + 1)
-    scorer = _Scorer(gains, config, objective, hardware or Hardware(), seed)
+    scorer = _Scorer(gains, problem, seed)
     worst = sorted((scorer(box, best_z[i], best_cost[i]) for i in range(starts)), key=lambda e: -e["cost"])
     if not compare_random:
         return FalsifyResult(
@@ -174,16 +176,17 @@ class _Scorer:
     """A cube point as a JSON entry: its cost from the search, its ISE and status from
     :func:`hoopjax.simulate` of the entry's own (printed) values."""
 
-    def __init__(self, gains, config, objective, hardware, seed):
+    def __init__(self, gains, problem: TuningProblem, seed):
         self.gains = Gains(*(float(getattr(gains, k)) for k in ("kp", "kd", "ki")))
-        self.config, self.objective, self.hardware, self.seed = config, objective, hardware, seed
+        self.problem, self.seed = problem, seed
 
     def __call__(self, box, z, cost) -> dict:
         sample = box.at(jnp.asarray(z))
         plant = {name: float(getattr(sample.plant, name)) for name in REPORTED}
         beta_deg = math.degrees(float(sample.beta))
         entry = {"plant": plant, "beta_deg": beta_deg}
-        scenario = worst_scenario(entry, self.gains, self.config, self.objective.nominal, self.hardware)
+        p = self.problem
+        scenario = worst_scenario(entry, self.gains, p.config, p.nominal, p.hardware)
         m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
         return {
             "plant": plant,

@@ -28,16 +28,8 @@ from tuning import best as best_iterate
 from tuning.config import TuneConfig
 from tuning.gradients import estimator_for
 from tuning.objective import Weights, loss, replicate
-from tuning.optimize import (
-    gains_dict,
-    gradient_noise,
-    held_out,
-    make_objective,
-    make_optimizer,
-    noise_key,
-    score,
-    training_batch,
-)
+from tuning.optimize import gains_dict, gradient_noise, make_optimizer, noise_key, score
+from tuning.problem import TuningProblem, as_problem
 
 
 class FrontResult(NamedTuple):
@@ -67,7 +59,7 @@ def _front_step(objective, estimator, optimizer_settings: tuple):
 
 
 def tune_front(
-    config: TuneConfig = TuneConfig(),
+    config: TuneConfig | TuningProblem = TuneConfig(),
     k: int = 8,
     *,
     nominal=None,
@@ -76,14 +68,17 @@ def tune_front(
     low: float = 0.1,
     high: float = 10.0,
 ) -> FrontResult:
-    """Run the K weightings of ``config``'s problem as one batched optimization (see the module)."""
+    """Run the K weightings of ``config``'s problem (a :class:`~tuning.problem.TuningProblem`, or
+    its settings with ``nominal`` and ``hardware``) as one batched optimization (see the module)."""
     from tqdm.auto import tqdm
 
+    problem = as_problem(config, nominal, hardware)
+    config = problem.config
     config.validate()
     config.require_memory(copies=k)
     factors = front_factors(k, low, high)
-    objective = make_objective(config, nominal, hardware)
-    parametrization = objective.parametrization
+    objective = problem.objective
+    parametrization = problem.parametrization
     from hoopjax.control import Gains
 
     u0 = parametrization.inverse(Gains(*config.init))
@@ -108,7 +103,7 @@ def tune_front(
         for it in range(config.iters):
             draw = it // config.resample_every if config.resample_every else 0
             if draw != batch_draw:
-                batch, batch_draw = training_batch(config, draw, objective.nominal), draw
+                batch, batch_draw = problem.training_batch(draw), draw
             U_before = U
             noise = gradient_noise(config, it)  # every weighting sees the same perturbations
             U, states, losses = step(U, states, batch, weights, replicate(jnp.asarray(frozen)), noise)
@@ -123,7 +118,7 @@ def tune_front(
     points = []
     for i in range(k):
         gains = parametrization(best.u[i])
-        scores = score(held_out(gains, config, objective.nominal, hardware))
+        scores = score(problem.held_out(gains))
         point_weights = {name: float(value[i]) for name, value in weights._asdict().items()}
         points.append({
             **gains_dict(gains),
@@ -140,7 +135,12 @@ def _loss_program(objective):
 
 
 def derivative_free_points(
-    config: TuneConfig, evaluations: int, *, nominal=None, hardware: Hardware | None = None, seed: int = 0
+    config: TuneConfig | TuningProblem,
+    evaluations: int,
+    *,
+    nominal=None,
+    hardware: Hardware | None = None,
+    seed: int = 0,
 ) -> dict:
     """Random search and CMA-ES (:mod:`tuning.search`) on the front's unit-factor objective and
     training batch, from ``config.init``, ``evaluations`` loss evaluations each; name -> held-out
@@ -153,11 +153,11 @@ def derivative_free_points(
     from hoopjax.control import Gains
     from tuning.search import cma_es, random_search
 
-    objective = make_objective(config, nominal, hardware)
-    parametrization = objective.parametrization
-    batch = training_batch(config, 0, objective.nominal)
-    program = _loss_program(objective)
-    u0 = parametrization.inverse(Gains(*config.init))
+    problem = as_problem(config, nominal, hardware)
+    parametrization = problem.parametrization
+    batch = problem.training_batch(0)
+    program = _loss_program(problem.objective)
+    u0 = parametrization.inverse(Gains(*problem.config.init))
     f = lambda u: float(program(jnp.asarray(u, u0.dtype), batch))  # noqa: E731
     searches = {"random_search": random_search, "cma_es": cma_es}
     if importlib.util.find_spec("cma") is None:
@@ -169,7 +169,7 @@ def derivative_free_points(
         gains = parametrization(jnp.asarray(u, u0.dtype))
         points[name] = {
             **gains_dict(gains), "evaluations": int(done),
-            "training_loss": float(best), **score(held_out(gains, config, objective.nominal, hardware)),
+            "training_loss": float(best), **score(problem.held_out(gains)),
         }  # fmt: skip
     return points
 

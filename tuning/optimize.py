@@ -22,19 +22,15 @@ import numpy as np
 import optax
 
 from hoopjax.control import Gains
-from hoopjax.model import pendulum
-from hoopjax.plants.hoop.defaults import SWEEP_DT
 from hoopjax.simulation import Hardware
-from hoopjax.sweeps import sweep
 from hoopjax.utils import atomic_savez
 from tuning import best as best_iterate
 from tuning.config import TuneConfig
 from tuning.gradients import GradientEstimator, estimator_for
-from tuning.objective import Objective, default_training_distribution, draw_batch, replicate
-from tuning.parametrization import for_controller
+from tuning.objective import Objective, replicate
+from tuning.problem import TuningProblem, as_problem
 
 CHECKPOINT = "checkpoint.npz"
-VALIDATION_SEED_OFFSET = 1_000_003  #: held-out rollouts come from another seed than any training batch
 GRADIENT_SEED_OFFSET = 2_000_003  #: a smoothed gradient's perturbations, apart from every batch
 #: The estimator settings of a checkpoint written before they existed (resumable with these).
 PRE_ESTIMATOR_SETTINGS = {"gradient": "clipped", "window": 5.0, "sigma": 0.2, "controller": "pid"}
@@ -48,31 +44,16 @@ class TuneResult(NamedTuple):
 
 
 def training_batch(config: TuneConfig, draw: int = 0, nominal=None):
-    """The ``draw``-th fixed training batch of a run (redrawn every ``resample_every`` iterations)."""
-    distribution = default_training_distribution(nominal, config.spread, config.beta_deg)
-    return draw_batch(distribution, config.n_train, seed=config.seed * 7919 + draw)
+    """The ``draw``-th fixed training batch of a run (:meth:`TuningProblem.training_batch`)."""
+    return TuningProblem(config, nominal).training_batch(draw)
 
 
 def make_objective(config: TuneConfig, nominal=None, hardware: Hardware | None = None) -> Objective:
-    """The training objective a run with ``config`` minimizes (also used by the experiments).
+    """The training objective a run with ``config`` minimizes (:attr:`TuningProblem.objective`).
 
     ``hardware``: the robot's actuator, sensors, friction and timing (default: the ideal loop).
     """
-    nominal = nominal or pendulum()
-    return Objective(
-        hardware=hardware or Hardware(),
-        parametrization=for_controller(config.controller, nominal),
-        nominal=nominal,
-        T=config.T_train,
-        dt=config.dt_train,
-        energy_weight=config.energy_weight,
-        speed_weight=config.speed_weight,
-        tail_weight=config.tail_weight,
-        failure_weight=config.failure_weight,
-        effort_weight=config.effort_weight,
-        torque_weight=config.torque_weight,
-        scenario=config.scenario,
-    )
+    return TuningProblem(config, nominal, hardware or Hardware()).objective
 
 
 def make_optimizer(config: TuneConfig) -> optax.GradientTransformation:
@@ -114,28 +95,8 @@ def noise_key(noise):
 
 
 def held_out(gains: Gains, config: TuneConfig, nominal=None, hardware: Hardware | None = None):
-    """The sweep (a :class:`hoopjax.sweeps.SweepResult`) of ``gains`` (the parameters of
-    ``config.controller``: the PID's gains, the LQI's weights) on the held-out batch:
-    horizon ``T_val`` (40 s by default), dt 2.5 ms (or the training step for a robot's loop)."""
-    from hoopjax.control import SCENARIO_REFERENCES
-
-    hardware = hardware or Hardware()
-    distribution = default_training_distribution(nominal, config.spread, config.beta_deg)
-    parametrization = for_controller(config.controller, distribution.nominal)
-    controller = parametrization.controller(gains, distribution.nominal)
-    return sweep(
-        distribution,
-        n=config.n_val,
-        seed=config.seed + VALIDATION_SEED_OFFSET,
-        controller=controller,
-        T=config.T_val,
-        reference=SCENARIO_REFERENCES[config.scenario](),
-        # The robot's loop is scored at its training step (a sampled controller or an inductive
-        # motor needs it); the ideal loop at the sweep's 2.5 ms, as always.
-        dt=SWEEP_DT if hardware == Hardware() else config.dt_train,
-        hardware=hardware,
-        progress=False,
-    )
+    """The held-out sweep of ``gains`` (:meth:`TuningProblem.held_out`)."""
+    return TuningProblem(config, nominal, hardware or Hardware()).held_out(gains)
 
 
 def score(result) -> dict:
@@ -288,7 +249,7 @@ EXTENSIBLE = ("iters", "patience")
 
 
 def tune(
-    config: TuneConfig = TuneConfig(),
+    config: TuneConfig | TuningProblem = TuneConfig(),
     *,
     out_dir=None,
     resume: bool = False,
@@ -296,22 +257,23 @@ def tune(
     stop_after: int | None = None,
     nominal=None,
     hardware: Hardware | None = None,
-    problem: dict | None = None,
+    description: dict | None = None,
 ) -> TuneResult:
     """Run (or resume) a tuning run; writes checkpoints into ``out_dir`` if given.
 
-    ``stop_after`` ends the run after that many iterations of this call (as an
-    interruption would), leaving a checkpoint to resume from. ``hardware``: tune for a robot's
-    actuator, sensors, friction and timing; ``problem``: a JSON-ready description of it,
-    stored in the checkpoint (resume refuses another) and the report.
+    ``config``: the run's settings, or a whole :class:`~tuning.problem.TuningProblem` (then
+    without the three below). ``stop_after`` ends the run after that many iterations of this
+    call (as an interruption would), leaving a checkpoint to resume from. ``hardware``: tune for
+    a robot's actuator, sensors, friction and timing; ``description``: a JSON-ready description
+    of the problem, stored in the checkpoint (resume refuses another) and the report.
     """
     from tqdm.auto import tqdm
 
+    problem = as_problem(config, nominal, hardware, description)
+    config = problem.config
     config.validate()
-    nominal = nominal or pendulum()
-    objective = make_objective(config, nominal, hardware)
-    problem = problem or {}
-    parametrization = objective.parametrization
+    objective = problem.objective
+    parametrization = problem.parametrization
     optimizer = make_optimizer(config)
     u = parametrization.start(config)
     opt_state = optimizer.init(u)
@@ -321,7 +283,9 @@ def tune(
     if resume:
         if checkpoint is None or not checkpoint.exists():
             raise ValueError(f"nothing to resume: no {CHECKPOINT} in {out_dir}")
-        u, opt_state, start, history, best = _load_checkpoint(checkpoint, config, u, opt_state, problem)
+        u, opt_state, start, history, best = _load_checkpoint(
+            checkpoint, config, u, opt_state, problem.description
+        )
     if checkpoint is not None:
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
 
@@ -342,11 +306,11 @@ def tune(
                 # The loss has not improved for `patience` iterations: past the cliff
                 # the survivors' gradient keeps climbing (docs/tuning.md); stop here.
                 if checkpoint is not None:
-                    _save_checkpoint(checkpoint, config, u, opt_state, it, history, best, problem)
+                    _save_checkpoint(checkpoint, config, u, opt_state, it, history, best, problem.description)
                 break
             draw = it // config.resample_every if config.resample_every else 0
             if draw != batch_draw:
-                batch, batch_draw = training_batch(config, draw, nominal), draw
+                batch, batch_draw = problem.training_batch(draw), draw
             gains = parametrization(u)
             u_before = u
             u, opt_state, g = step(u, opt_state, batch, gradient_noise(config, it))
@@ -362,18 +326,18 @@ def tune(
                 "wall_time_s": time.perf_counter() - t0,
             }
             if (it + 1) % config.validate_every == 0 or it + 1 == config.iters:
-                row.update(held_out_score(parametrization(u), config, nominal, hardware))
+                row.update(score(problem.held_out(parametrization(u))))
                 row["val_gains"] = parametrization.describe(parametrization(u))
             history.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}")
             bar.update(1)
             if checkpoint is not None and ((it + 1) % config.checkpoint_every == 0 or it + 1 == end):
-                _save_checkpoint(checkpoint, config, u, opt_state, it + 1, history, best, problem)
+                _save_checkpoint(checkpoint, config, u, opt_state, it + 1, history, best, problem.description)
     # The training loss is not monotone: where more rollouts cross into divergence the
     # survivors' gradient cannot see it coming. Report the best iterate, not the last.
     final = parametrization(best.u)
-    scored = held_out(final, config, nominal, hardware)
-    report = _report(final, parametrization, config, history, score(scored), problem)
+    scored = problem.held_out(final)
+    report = _report(final, parametrization, config, history, score(scored), problem.description)
     return TuneResult(gains=final, history=history, report=report, held_out=scored)
 
 
