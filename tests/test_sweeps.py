@@ -79,6 +79,32 @@ def test_outcomes_follow_their_definitions():
     assert tight.summary["status_codes"]["3"].startswith("lost track")
 
 
+def test_the_failure_margin_is_positive_exactly_where_a_rollout_fails():
+    """On a batch with every outcome: sign(margin) is the status (not ok: diverged or lost track);
+    with the final window counted, it is the sweep's success; a frozen rollout's margin is
+    1 - t_f / (T + dt), in (0, 1]."""
+    from hoopjax.core import Metrics
+    from hoopjax.sweeps import failure_margin
+
+    T, dt = 8.0, 0.01
+    result = sweep(box(), n=256, seed=1, T=T, dt=dt, progress=False)
+    m = result.metrics
+    failed = m["status"] != 0
+    assert 10 < failed.sum() < 246 and (~m["success"] & ~failed).any()  # every kind of outcome
+    np.testing.assert_array_equal(m["margin"] > 0, failed)
+    assert np.all(m["margin"][failed] <= 1.0)
+    np.testing.assert_allclose(m["margin"][failed], 1 - m["failure_time"][failed] / (T + dt), rtol=1e-6)
+    metrics = Metrics(**{name: m[name] for name in Metrics._fields if name in m})
+    settled = np.asarray(failure_margin(metrics, Criteria(), T, dt, settling=True))
+    np.testing.assert_array_equal(settled > 0, ~m["success"])
+    # The margin of a run that ends exactly at the speed bound is 0 (not failed); just past it
+    # and frozen at the end, dt / (T + dt).
+    edge = metrics._replace(status=np.array([0, 2]), max_abs_omega_a=np.array([100.0, 100.0]),
+                            failure_time=np.array([np.inf, T]), tail_max_abs_error=np.zeros(2),
+                            ise=np.ones(2))  # fmt: skip
+    np.testing.assert_allclose(failure_margin(edge, Criteria(), T, dt), [0.0, dt / (T + dt)], rtol=1e-6)
+
+
 def test_grid_covers_the_product():
     grid = Grid(
         factors={"m_a": (0.8, 1.2), "I_h": (0.5, 1.0, 1.5)}, beta=(-0.1, 0.1), x0_values={"o": (-1.0, 0.0)}

@@ -119,6 +119,42 @@ def outcome(metrics: Metrics, criteria: Criteria):
     return success, failed, capped
 
 
+def failure_margin(metrics: Metrics, criteria: Criteria, horizon, dt, settling: bool = False):
+    r"""How far a rollout is from failing: continuous, and positive exactly where the rollout
+    failed (its status is not ok: it diverged or lost track); jittable, and differentiable where
+    the metrics are.
+
+    .. math::
+
+        \mu = \begin{cases}
+        \max_t|\omega_a| / \omega_{\max} - 1 & \text{ran to the end (status ok)} \\
+        1 - t_f / (T + \Delta t) & \text{frozen at } t_f \text{ (diverged or lost track)}
+        \end{cases}
+
+    and :math:`+\infty` for a non-finite run. A rollout frozen at its failure time ``t_f <= T``
+    has a margin in ``(0, 1]``, larger the earlier it failed. Across the speed bound the margin
+    is continuous to within ``dt / (T + dt)``: a rollout that nearly reaches the bound has
+    ``max|omega_a|`` near it, and one that just crosses it does so near the end (``t_f`` is
+    interpolated inside the step, so it is differentiable). (Across the lost-track bound it
+    jumps: the metrics keep no peak tracking error.) ``settling=True`` also counts the final
+    window's ``max|o_e| / criteria.tolerance - 1`` for a rollout that ran to the end, so that the
+    margin is positive exactly where the rollout is not a success of :func:`outcome`.
+    ``horizon``: T (s), ``dt``: the step (s).
+    """
+    failed = metrics.status != STATUS_OK
+    speed = metrics.max_abs_omega_a / criteria.omega_a_max - 1.0
+    tail = metrics.tail_max_abs_error / criteria.tolerance
+    if settling:
+        ratio = jnp.maximum(speed, tail - 1.0)
+    else:
+        # A loop near the edge of stability settles ever more slowly: its final-window error grows
+        # without bound, and -1 / (1 + tail) rises to 0 (measured: failures sit among slow settlers).
+        ratio = jnp.maximum(speed, -1.0 / (1.0 + tail))
+    frozen = 1.0 - jnp.minimum(metrics.failure_time, horizon) / (horizon + dt)
+    margin = jnp.where(failed, frozen, ratio)
+    return jnp.where((jnp.isfinite(metrics.ise) & jnp.isfinite(margin)) | failed, margin, jnp.inf)
+
+
 def split_failures(status: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(diverged, lost track) per rollout from its status codes, on the host.
 
@@ -480,6 +516,8 @@ def sweep(
     per_rollout = {name: np.asarray(value) for name, value in metrics.arrays().items()}
     diverged, lost = split_failures(per_rollout["status"])
     per_rollout.update(success=success, diverged=diverged, capped_ise=capped, lost_track=lost)
+    # On the host, after the run: the compiled program is that of a sweep without it.
+    per_rollout["margin"] = np.asarray(failure_margin(metrics, criteria, n_steps * dt, dt))
     samples = distribution.columns(sample)
     summary = _summarize(per_rollout, n, n_dev, jax.process_count(), wall, n_steps)
     summary.update(
