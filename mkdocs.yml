@@ -12,6 +12,7 @@ nav:
   - Monte-Carlo sweeps: sweeps.md
   - Gain tuning: tuning.md
   - The controller as C: export.md
+  - A robot's logs: identification.md
   - Performance: performance.md
   - API reference:
       - The core: api/core.md

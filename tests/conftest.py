@@ -1,15 +1,21 @@
 """Tests run with x64 available; accuracy and gradient tests ask for float64 explicitly."""
 
+import atexit
 import os
+import shutil
 import tempfile
 
 import jax
 import pytest
 
-# The command line keeps compiled programs between runs; tests keep theirs out of the user's cache.
-# One folder for the session (set before the workers start, so they share it) and for every
-# test, not only the command line's: a program compiled by one test is loaded by the next.
-CACHE_DIR = os.environ.setdefault("HOOPJAX_CACHE_DIR", tempfile.mkdtemp(prefix="hoopjax-test-cache-"))
+# The command line keeps compiled programs between runs; tests keep theirs out of the user's cache
+# (unless HOOPJAX_CACHE_DIR names one). One folder for the session (made before the workers start,
+# so they share it, and removed by the process that made it) and for every test, not only the
+# command line's: a program compiled by one test is loaded by the next.
+if "HOOPJAX_CACHE_DIR" not in os.environ:
+    os.environ["HOOPJAX_CACHE_DIR"] = tempfile.mkdtemp(prefix="hoopjax-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["HOOPJAX_CACHE_DIR"], ignore_errors=True)
+CACHE_DIR = os.environ["HOOPJAX_CACHE_DIR"]
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", CACHE_DIR)

@@ -413,13 +413,13 @@ def cmd_falsify(args, helpers) -> int:
     for name in ("starts", "iters"):
         if not 1 <= getattr(args, name) <= 100_000:
             raise helpers.UsageError(f"--{name} must be between 1 and 100000, got {getattr(args, name)}")
-    problem, settings, dt = build_problem(
+    problem, _, _ = build_problem(
         args, helpers, args.dt, lambda dt: _config(args, T_train=args.T, dt_train=dt)
     )
     config, nominal, hardware = problem.config, problem.nominal, problem.hardware
     import numpy as np
 
-    from hoopjax import __version__, robot
+    from hoopjax import __version__
     from hoopjax.utils import ResultFiles
     from tuning.config import WORST_UNITS
     from tuning.falsify import falsify, simulate_command
@@ -444,7 +444,7 @@ def cmd_falsify(args, helpers) -> int:
         "random_sampling": result.random,
         # The highest cost among the starts' iterates at each step (the search's progress).
         "search_worst_by_iteration": [float(np.nanmax(row)) for row in result.history],
-        "problem": {"nominal": nominal.as_dict(), "hardware": robot.describe(settings, hardware, dt),
+        "problem": {**problem.description,
                     "spread": config.spread, "beta_deg": config.beta_deg, "scenario": config.scenario,
                     "T": config.T_train, "dt": config.dt_train, "seed": args.seed},
         "units": {**WORST_UNITS, "worst.json": "the entries of worst.json carry these units and z_names"},
@@ -477,7 +477,7 @@ def _cmd_front(args, helpers, config, out) -> int:
         raise helpers.UsageError(f"--out {args.out!r} holds a front (front.json): --force a new one")
     import time
 
-    from hoopjax import __version__, robot
+    from hoopjax import __version__
     from hoopjax.control import Gains
     from hoopjax.utils import ResultFiles
     from tuning.front import derivative_free_points, dominates, tune_front
@@ -485,8 +485,7 @@ def _cmd_front(args, helpers, config, out) -> int:
     from tuning.plots import plot_front
 
     args.dt = args.dt_train
-    problem, settings, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
-    nominal, hardware = problem.nominal, problem.hardware
+    problem, _, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
     start = time.perf_counter()
     result = tune_front(problem, args.front, progress=not args.no_progress)
     paper = {**gains_dict(Gains()), **score(problem.held_out(Gains()))}
@@ -507,10 +506,7 @@ def _cmd_front(args, helpers, config, out) -> int:
         "wall_time_s": wall,
         "iterations": int(result.history.shape[0]),
         "config": dataclasses.asdict(config),
-        "problem": {
-            "nominal": nominal.as_dict(),
-            "hardware": robot.describe(settings, hardware, args.dt_train),
-        },
+        "problem": problem.description,
         "hoopjax_version": __version__,
     }
     with ResultFiles(out, "front") as files:

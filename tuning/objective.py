@@ -45,12 +45,17 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from hoopjax.control import SCENARIO_REFERENCES
 from hoopjax.core import Case, ClosedLoop
-from hoopjax.plants.hoop.defaults import SWEEP_DT
+from hoopjax.plants.hoop.defaults import SWEEP_BETA_DEG, SWEEP_DT, SWEEP_SPREAD
 from hoopjax.simulation import STATUS_OK, Hardware, num_steps, rollout
 from hoopjax.sweeps import AXIS, SENSOR_STREAM, Criteria, box
 from hoopjax.utils import cast_floats, resolve_dtype
 from tuning.config import GRAD_MODES
 from tuning.parametrization import ControllerParametrization
+
+
+def case_dtype(case: Case):
+    """The precision a case (or a batch of them) runs in: that of its initial state."""
+    return jnp.result_type(*jax.tree_util.tree_leaves(case.x0))
 
 
 class Batch(NamedTuple):
@@ -67,7 +72,7 @@ class Batch(NamedTuple):
     @property
     def dtype(self):
         """The rollouts' precision (that of the initial states)."""
-        return jnp.result_type(*jax.tree_util.tree_leaves(self.cases.x0))
+        return case_dtype(self.cases)
 
 
 def draw_batch(distribution, n: int, seed: int, dtype=None) -> Batch:
@@ -157,7 +162,7 @@ def gains_cost(objective: Objective, gains, case: Case, reference=None, key=None
     :func:`rollout_cost`)."""
     tail_weight = objective.tail_weight if weights is None else weights.tail_weight
     failure_weight = objective.failure_weight if weights is None else weights.failure_weight
-    dtype = jnp.result_type(*jax.tree_util.tree_leaves(case.x0))
+    dtype = case_dtype(case)
     gains = cast_floats(gains, dtype)
     controller = objective.parametrization.controller(gains, cast_floats(objective.nominal, dtype))
     reference = cast_floats(reference or SCENARIO_REFERENCES[objective.scenario](), dtype)
@@ -297,6 +302,8 @@ def robust_gradient(
     )
 
 
-def default_training_distribution(nominal=None, spread: float = 0.5, beta_deg: float = 20.0):
+def default_training_distribution(
+    nominal=None, spread: float = SWEEP_SPREAD, beta_deg: float = SWEEP_BETA_DEG
+):
     """The sweep's box: m_h, I_h, m_a, I_a x U[1 - spread, 1 + spread], beta ~ U[-beta_deg, beta_deg]."""
     return box(spread, beta_deg, nominal=nominal)

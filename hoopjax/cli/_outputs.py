@@ -9,7 +9,12 @@ import pathlib
 from hoopjax.cli._errors import UsageError
 
 #: (flag, attribute) of every file a command reads, and of every file or folder it writes.
-INPUT_FLAGS = (("--robot", "robot"), ("--motor", "motor"), ("RUN.npz", "run_file"))
+INPUT_FLAGS = (
+    ("--robot", "robot"),
+    ("--motor", "motor"),
+    ("RUN.npz", "run_file"),
+    ("--commands", "commands"),
+)
 OUTPUT_FLAGS = (("--out", "out"), ("--json", "json"))
 
 

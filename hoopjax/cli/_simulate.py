@@ -34,8 +34,51 @@ def register(sub, helpers) -> None:
         "--no-figure", action="store_true",
         help="write only the .npz (default: also its figure, the same name with .png)",
     )  # fmt: skip
+    p.add_argument(
+        "--x0", default=None, metavar="NAME=VALUE,...",
+        help="initial state components, SI units (default: the paper's; from rest with --commands)",
+    )  # fmt: skip
+    p.add_argument(
+        "--commands", default=None, metavar="LOG.csv",
+        help="replay the log's command column open loop, each command held to the next row, over "
+        "the log's span (docs/identification.md); no controller, sensors or delay",
+    )  # fmt: skip
     p.add_argument("--out", required=True, help="output .npz file (and its figure, .png beside it)")
     p.set_defaults(run=run)
+
+
+def initial_state(text, like, default):
+    """The initial state ``default`` with the ``--x0`` components set (names from ``like``)."""
+    from hoopjax.cli._parse import parse_pairs
+
+    return default._replace(**parse_pairs(text, "--x0", like._fields))
+
+
+def replay_scenario(scenario, log_path: str, x0_text, settings):
+    """``scenario`` with its controller replaced by the log's commands, held each step, from rest
+    (or ``--x0``) over the log's span; the robot's sampling, delay and sensors left out."""
+    import dataclasses
+
+    import numpy as np
+
+    from hoopjax import logs, robot
+    from hoopjax.core import CommandReplay, sampled
+
+    log = logs.read_log(log_path)
+    column = logs.check_columns(log, robot.tables(settings.model)["noise"])
+    hardware = scenario.hardware
+    if hardware.timing.sampled or hardware.sensors is not None:
+        warn("--commands replays the log open loop: the control rate, delay and sensors are left out")
+    dt = scenario.dt
+    t = log.t - log.t[0]
+    controller = CommandReplay(times=t, commands=log.columns[column], half_step=0.5 * dt)
+    system = dataclasses.replace(scenario.system, controller=controller).with_hardware(
+        dataclasses.replace(hardware, timing=sampled(1.0 / dt, dt), sensors=None)
+    )
+    rest = type(scenario.x0)(*np.zeros(len(scenario.x0)))
+    return dataclasses.replace(
+        scenario, system=system, x0=initial_state(x0_text, scenario.x0, rest), T=float(t[-1])
+    )
 
 
 def run(args) -> int:
@@ -53,13 +96,24 @@ def run(args) -> int:
     kwargs, settings = scenario_kwargs(args)
     plant = plant_package(settings)
     scenario = plant.scenarios.paper_scenario(args.scenario, **kwargs)
+    if args.commands is not None:
+        if args.gains is not None or args.controller != "pid":
+            raise UsageError("--commands replays the log open loop: it takes no --gains or --controller")
+        scenario = replay_scenario(scenario, args.commands, args.x0, settings)
+    elif args.x0 is not None:
+        import dataclasses
+
+        scenario = dataclasses.replace(scenario, x0=initial_state(args.x0, scenario.x0, scenario.x0))
     if math.isnan(args.omega_a_limit) or args.omega_a_limit <= 0:
         raise UsageError(f"--omega-a-limit must be positive, got {args.omega_a_limit:g}")
     trajectory = scenario.run(dtype=dtype, seed=args.seed, omega_a_limit=args.omega_a_limit)
     m = trajectory.metrics
     if nonfinite_from_the_start(m.status, m.failure_time, scenario.dt):
         raise UsageError(NONFINITE_START_MESSAGE)
-    config = {"command": "simulate", "model": plant.NAME, "scenario": args.scenario, **scenario.describe(),
+    described = scenario.describe()
+    if args.commands is not None:
+        described.update(controller="replay", gains=None, commands=str(args.commands))
+    config = {"command": "simulate", "model": plant.NAME, "scenario": args.scenario, **described,
               "seed": args.seed,
               "omega_a_limit": args.omega_a_limit,
               "hardware": robot.describe(settings, scenario.hardware, scenario.dt),

@@ -41,6 +41,7 @@ from hoopjax.core._references import (
     linear_velocity,
     sinusoidal,
 )
+from hoopjax.core._replay import CommandReplay
 from hoopjax.core._rollout import (
     DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
@@ -86,6 +87,7 @@ __all__ = [
     "AbstractSensors",
     "Case",
     "ClosedLoop",
+    "CommandReplay",
     "ControllerInterface",
     "Drive",
     "Effort",

@@ -127,16 +127,19 @@ def failure_margin(metrics: Metrics, criteria: Criteria, horizon, dt, settling: 
     .. math::
 
         \mu = \begin{cases}
-        \max_t|\omega_a| / \omega_{\max} - 1 & \text{ran to the end (status ok)} \\
+        \max\big(\max_t|\omega_a| / \omega_{\max} - 1,\ -1 / (1 + r)\big)
+            & \text{ran to the end (status ok)} \\
         1 - t_f / (T + \Delta t) & \text{frozen at } t_f \text{ (diverged or lost track)}
         \end{cases}
 
-    and :math:`+\infty` for a non-finite run. A rollout frozen at its failure time ``t_f <= T``
-    has a margin in ``(0, 1]``, larger the earlier it failed. Across the speed bound the margin
-    is continuous to within ``dt / (T + dt)``: a rollout that nearly reaches the bound has
-    ``max|omega_a|`` near it, and one that just crosses it does so near the end (``t_f`` is
-    interpolated inside the step, so it is differentiable). (Across the lost-track bound it
-    jumps: the metrics keep no peak tracking error.) ``settling=True`` also counts the final
+    with ``r`` the final window's max |o_e| over ``criteria.tolerance`` (a loop near the edge of
+    stability settles ever more slowly, and ``-1 / (1 + r)`` rises to 0), and :math:`+\infty`
+    for a non-finite run. A rollout frozen at its failure time ``t_f <= T`` has a margin in
+    ``(0, 1]``, larger the earlier it failed. Where the speed bound is first reached near the
+    end of the run the margin is continuous across it to within ``dt / (T + dt)`` (``t_f`` is
+    interpolated inside the step, so it is differentiable); a peak that crosses the bound
+    earlier makes it jump to ``1 - t_f / (T + dt)``, and so does the lost-track bound (the
+    metrics keep no peak tracking error). ``settling=True`` also counts the final
     window's ``max|o_e| / criteria.tolerance - 1`` for a rollout that ran to the end, so that the
     margin is positive exactly where the rollout is not a success of :func:`outcome`.
     ``horizon``: T (s), ``dt``: the step (s).

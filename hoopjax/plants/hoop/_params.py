@@ -85,7 +85,7 @@ def preset(actuator: str) -> PlantParams:
 def nominal_model(actuator: str | None = None, overrides: dict | None = None) -> PlantParams:
     """The controller's model a robot file describes: the ``actuator`` preset (default the
     first) with its ``[plant]`` values."""
-    return preset(actuator or ACTUATORS[0]).replace(**(overrides or {}))
+    return preset(ACTUATORS[0] if actuator is None else actuator).replace(**(overrides or {}))
 
 
 def validate_plant(plant: PlantParams, *, name: str = "plant", warn: bool = True) -> None:

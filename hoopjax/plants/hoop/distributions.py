@@ -25,6 +25,7 @@ from hoopjax.core import AbstractDistribution, Case
 from hoopjax.plants.hoop._params import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
 from hoopjax.plants.hoop._pid import Controller, Gains
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, Hoop, State
+from hoopjax.plants.hoop.controllers import controller
 from hoopjax.plants.hoop.defaults import NAME, SWEEP_BETA_DEG, SWEEP_SPREAD
 
 STATE_FIELDS = State._fields
@@ -64,7 +65,7 @@ class HoopDistribution(AbstractDistribution):
 
     def nominal_controller(self, gains: Gains | None = None) -> Controller:
         """The geometric PID with ``gains`` (default: the paper's) on the nominal model."""
-        return Controller(gains=gains or Gains(), nominal=self.nominal)
+        return controller("pid", self.nominal, gains)
 
 
 def _pairs(mapping: Mapping | None, allowed: Sequence[str], what: str) -> tuple:

@@ -11,14 +11,16 @@ The title names the plant, controller, gains and hardware.
 from __future__ import annotations
 
 import math
+import pathlib
 
 import numpy as np
 
 from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG
 
 
-def hardware_caption(hardware: dict | None) -> str:
-    """One line on the hardware a run was made with (from its recorded configuration)."""
+def hardware_caption(hardware: dict | None, replay: bool = False) -> str:
+    """One line on the hardware a run was made with (from its recorded configuration); a
+    ``replay`` holds logged commands, so it has no control rate of its own."""
     if not hardware:
         return "ideal loop"
     a = hardware.get("actuator") or {}
@@ -26,7 +28,10 @@ def hardware_caption(hardware: dict | None) -> str:
     if a.get("torque_limit") is not None:
         parts.append(f"{'smooth ' if a.get('smooth_limit') else ''}limit {a['torque_limit']:g} N m")
     rate = hardware.get("control_rate_hz")
-    parts.append("continuous control" if rate is None else f"{rate:g} Hz control")
+    if replay:
+        parts.append("each logged command held to the next row")
+    else:
+        parts.append("continuous control" if rate is None else f"{rate:g} Hz control")
     if hardware.get("delay_periods"):
         parts.append(f"delay {hardware['delay_periods']} period(s)")
     sensors = hardware.get("sensors")
@@ -47,15 +52,18 @@ def title(config: dict) -> str:
     scale = plant.get("m_h", 1.0) / nominal["m_h"] if nominal.get("m_h") else None
     gains = config.get("gains") or {}
     controller = config.get("controller", "pid")
+    replay = controller == "replay"
     if controller == "pid" and gains:
         law = f"geometric PID (k_p, k_d, k_I) = ({gains['kp']:g}, {gains['kd']:g}, {gains['ki']:g})"
+    elif replay:
+        law = f"open-loop replay of {pathlib.Path(str(config.get('commands', 'a log'))).name}"
     else:
         law = str(controller).upper()
-    scenario = str(config.get("scenario", "run")).replace("_", " ")
+    scenario = "commands" if replay else str(config.get("scenario", "run")).replace("_", " ")
     plant_text = f"plant {scale:.3g}x nominal masses" if scale is not None else "plant"
     return (
         f"{scenario}: {law}; {plant_text}, beta = {config.get('beta_deg', PAPER_BETA_DEG):g} deg\n"
-        f"{hardware_caption(config.get('hardware'))}"
+        f"{hardware_caption(config.get('hardware'), replay)}"
     )
 
 

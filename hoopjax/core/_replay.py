@@ -1,0 +1,56 @@
+r"""Open-loop replay of logged commands: a controller that holds each command until the next.
+
+With log rows ``(t_i, u_i)``, ``t_0 < t_1 < ...``, the zero-order hold is
+
+.. math:: u(t) = u_i \quad (t_i \le t < t_{i+1}), \qquad u(t) = 0 \ (t < t_0), \qquad
+          u(t) = u_{n-1} \ (t \ge t_{n-1}).
+
+The controller's own state is the elapsed time (``d/dt = 1``); what it measures is ignored. Run
+it as a sampled controller evaluated at every plant step (``sampled(1 / dt, dt)``, what
+``hoopjax simulate --commands`` does): each step then holds the command in effect at its start,
+and a row that falls within ``half_step`` after a step's start counts from that step, so that
+rows on the step grid switch exactly there despite the rounding of the accumulated time.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax._pytree import is_concrete, pytree_dataclass
+from hoopjax.core._controller import AbstractController
+
+
+@pytree_dataclass
+class CommandReplay(AbstractController):
+    """``times`` (s, strictly increasing, shape ``(n,)``) and ``commands`` (the plant's command
+    shape after the leading ``n``: N m for a torque command); ``half_step`` (s): the tolerance
+    above (half the plant step)."""
+
+    times: Any
+    commands: Any
+    half_step: Any = 0.0
+
+    def init(self, x0):
+        return jnp.zeros((), jnp.result_type(self.times))
+
+    def evaluate(self, state, y, ref):
+        del y, ref
+        i = jnp.searchsorted(self.times, state + self.half_step, side="right") - 1
+        command = jnp.asarray(self.commands)[jnp.clip(i, 0, None)]
+        return jnp.where(i >= 0, command, jnp.zeros_like(command)), jnp.ones_like(state)
+
+    def validate(self, name: str = "controller") -> None:
+        if not is_concrete(self):
+            return
+        t, u = np.asarray(self.times), np.asarray(self.commands)
+        if t.ndim != 1 or t.shape[0] < 1 or u.shape[:1] != t.shape:
+            raise ValueError(
+                f"{name}: times must be 1-D and commands one row per time, got {t.shape} and {u.shape}"
+            )
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(u))):
+            raise ValueError(f"{name}: times and commands must be finite")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError(f"{name}: times must be strictly increasing")
