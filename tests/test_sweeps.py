@@ -1,5 +1,6 @@
 """Monte-Carlo sweeps: sampling, outcomes, and invariance to chunking, devices and processes."""
 
+import dataclasses
 import json
 import os
 import socket
@@ -12,6 +13,7 @@ import pytest
 
 import hoopjax as hj
 from hoopjax.cli import main
+from hoopjax.plants.hoop import HoopDistribution
 from hoopjax.sweeps import Box, Criteria, Grid, box, sweep
 
 SMALL = dict(T=1.0, dt=0.01, progress=False)
@@ -129,10 +131,23 @@ class _DuckBox:
         return box().draw(key, index, dtype)
 
 
+@dataclasses.dataclass(frozen=True)
+class _UnregisteredBox(HoopDistribution):
+    """A distribution of no registered model: its sweep has no default horizon or step."""
+
+    model = ""
+    nominal: object = hj.pendulum()
+    x0: object = hj.PAPER_INITIAL_STATE
+
+    def draw(self, key, index, dtype):
+        return box().draw(key, index, dtype)
+
+
 @pytest.mark.parametrize(
     "call,message",
     [
         (lambda: sweep(n=0, **SMALL), "n must be a positive integer"),
+        (lambda: sweep(_UnregisteredBox(), n=4, progress=False), "T and dt have no default .* give both"),
         # a duck-typed object with draw, nominal and size: the interface is a base class
         (lambda: sweep(_DuckBox(), n=4, **SMALL), "must subclass hoopjax.sweeps.AbstractDistribution"),
         (lambda: sweep(n=4, chunk=0, **SMALL), "chunk must be a positive integer"),

@@ -539,3 +539,16 @@ def test_every_controller_the_commands_offer_has_a_parametrization_to_tune():
         parametrization = for_controller(name, hj.pendulum())
         assert isinstance(parametrization, ControllerParametrization)
         assert parametrization.controller_name == name
+
+
+def test_a_tuning_problem_is_given_whole_or_as_its_parts():
+    from tuning.problem import TuningProblem, as_problem
+
+    problem = as_problem(TuneConfig(n_train=4))
+    assert isinstance(problem, TuningProblem) and problem.nominal == hj.pendulum()
+    assert as_problem(problem) is problem
+    assert problem.objective.parametrization is problem.parametrization  # each made once
+    with pytest.raises(ValueError, match="nominal model, hardware and description inside the TuningProblem"):
+        as_problem(problem, nominal=hj.pendulum())
+    with pytest.raises(ValueError, match="takes a TuneConfig or a TuningProblem, got dict"):
+        as_problem({"iters": 3})

@@ -41,7 +41,8 @@ def register(sub, helpers) -> None:
     p.add_argument(
         "--commands", default=None, metavar="LOG.csv",
         help="replay the log's command column open loop, each command held to the next row, over "
-        "the log's span (docs/identification.md); no controller, sensors or delay",
+        "the log's span (docs/identification.md); no controller, sensors or delay (default: "
+        "the closed loop)",
     )  # fmt: skip
     p.add_argument("--out", required=True, help="output .npz file (and its figure, .png beside it)")
     p.set_defaults(run=run)
