@@ -30,6 +30,9 @@ def test_replaying_the_commands_of_a_sampled_run_reproduces_it(tmp_path, capsys)
     again = np.load(replay)
     n = again["t"].shape[0]
     assert n == rows[-1] + 1  # the log's span: its last row ends the run
+    shorter = tmp_path / "shorter.npz"
+    assert main(["simulate", "--commands", str(log), "--T", "1", *common, "--out", str(shorter)]) == 0
+    assert np.load(shorter)["t"][-1] == 1.0  # --T takes the first seconds of the log
     for name in ("o", "omega", "theta_a", "omega_a", "command", "tau"):
         np.testing.assert_allclose(again[name], run[name][:n], rtol=0, atol=1e-12, err_msg=name)
     config = json.loads(str(again["config"]))
@@ -99,6 +102,7 @@ def test_replay_flags_that_cannot_apply_are_refused(tmp_path, capsys):
         (["--controller", "lqi"], "takes no --gains or --controller"),
         (["--x0", "speed=1"], "--x0: unknown parameter 'speed'"),
         (["--out", str(log)], "is also the input --commands"),
+        (["--T", "1.5"], "--T 1.5 s is longer than the log, which covers 1 s"),
     ):
         out = ["--out", str(tmp_path / "r.npz")] if "--out" not in argv else []
         assert main(["simulate", "--commands", str(log), *argv, *out]) == 2

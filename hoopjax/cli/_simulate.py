@@ -13,7 +13,7 @@ from hoopjax.cli._problem import (
     plant_package,
     scenario_kwargs,
 )
-from hoopjax.plants.hoop.defaults import SCENARIOS
+from hoopjax.plants.hoop.defaults import PAPER_T, SCENARIOS
 
 
 def register(sub, helpers) -> None:
@@ -25,6 +25,8 @@ def register(sub, helpers) -> None:
         help=f"the reference: a set point, a ramp or a sinusoid (default {SCENARIOS[0]})",
     )
     add_scenario_options(p)
+    # None: not given (the paper's horizon, or a replayed log's span); resolved in run().
+    p.set_defaults(T=None)
     add_seed_option(p, "seed of the sensor noise")
     p.add_argument(
         "--omega-a-limit", type=float, default=100.0, metavar="RAD/S",
@@ -41,8 +43,8 @@ def register(sub, helpers) -> None:
     p.add_argument(
         "--commands", default=None, metavar="LOG.csv",
         help="replay the log's command column open loop, each command held to the next row, over "
-        "the log's span (docs/identification.md); no controller, sensors or delay (default: "
-        "the closed loop)",
+        "the log's span or the first --T s of it (docs/identification.md); no controller, sensors or "
+        "delay (default: the closed loop)",
     )  # fmt: skip
     p.add_argument("--out", required=True, help="output .npz file (and its figure, .png beside it)")
     p.set_defaults(run=run)
@@ -55,9 +57,10 @@ def initial_state(text, like, default):
     return default._replace(**parse_pairs(text, "--x0", like._fields))
 
 
-def replay_scenario(scenario, log_path: str, x0_text, settings):
+def replay_scenario(scenario, log_path: str, x0_text, settings, T=None):
     """``scenario`` with its controller replaced by the log's commands, held each step, from rest
-    (or ``--x0``) over the log's span; the robot's sampling, delay and sensors left out."""
+    (or ``--x0``) over the log's span (or the first ``T`` s of it); the robot's sampling, delay
+    and sensors left out."""
     import dataclasses
 
     import numpy as np
@@ -76,9 +79,12 @@ def replay_scenario(scenario, log_path: str, x0_text, settings):
     system = dataclasses.replace(scenario.system, controller=controller).with_hardware(
         dataclasses.replace(hardware, timing=sampled(1.0 / dt, dt), sensors=None)
     )
+    span = float(t[-1])
+    if T is not None and T > span:
+        raise UsageError(f"--T {T:g} s is longer than the log, which covers {span:g} s")
     rest = type(scenario.x0)(*np.zeros(len(scenario.x0)))
     return dataclasses.replace(
-        scenario, system=system, x0=initial_state(x0_text, scenario.x0, rest), T=float(t[-1])
+        scenario, system=system, x0=initial_state(x0_text, scenario.x0, rest), T=span if T is None else T
     )
 
 
@@ -94,13 +100,16 @@ def run(args) -> int:
 
     out = output_file(args.out, "--out", suffix=".npz")
     dtype = dtype_of(args)
+    given_T = args.T
+    if args.T is None:
+        args.T = PAPER_T
     kwargs, settings = scenario_kwargs(args)
     plant = plant_package(settings)
     scenario = plant.scenarios.paper_scenario(args.scenario, **kwargs)
     if args.commands is not None:
         if args.gains is not None or args.controller != "pid":
             raise UsageError("--commands replays the log open loop: it takes no --gains or --controller")
-        scenario = replay_scenario(scenario, args.commands, args.x0, settings)
+        scenario = replay_scenario(scenario, args.commands, args.x0, settings, given_T)
     elif args.x0 is not None:
         import dataclasses
 
