@@ -10,6 +10,7 @@ equally spaced. An .npz holds the same columns as 1-D arrays of one length. JAX-
 from __future__ import annotations
 
 import csv
+import io
 import math
 import pathlib
 from typing import NamedTuple
@@ -116,13 +117,16 @@ def check_columns(log: Log, channels) -> str:
 
 
 def write_log(path, t, columns: dict, comment: str | None = None) -> None:
-    """A log as CSV (``#`` comment line first, if given), every value at full precision."""
-    path = pathlib.Path(path)
+    """A log as CSV (``#`` comment line first, if given), every value at full precision, written
+    atomically (a reader sees the old file or the new one)."""
+    from hoopjax._io import atomic_write_bytes
+
     names = [TIME, *columns]
     table = np.column_stack([np.asarray(t, float), *(np.asarray(v, float) for v in columns.values())])
-    with path.open("w", newline="", encoding="utf-8") as f:
-        if comment:
-            f.write(f"# {comment}\n")
-        writer = csv.writer(f)
-        writer.writerow(names)
-        writer.writerows([[repr(float(v)) if math.isfinite(v) else "nan" for v in row] for row in table])
+    text = io.StringIO(newline="")
+    if comment:
+        text.write(f"# {comment}\n")
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(names)
+    writer.writerows([[repr(float(v)) if math.isfinite(v) else "nan" for v in row] for row in table])
+    atomic_write_bytes(pathlib.Path(path), text.getvalue().encode("utf-8"))

@@ -122,7 +122,7 @@ def run(args) -> int:
         raise UsageError(NONFINITE_START_MESSAGE)
     described = scenario.describe()
     if args.commands is not None:
-        described.update(controller="replay", gains=None, commands=str(args.commands))
+        described["commands"] = str(args.commands)
     config = {"command": "simulate", "model": plant.NAME, "scenario": args.scenario, **described,
               "seed": args.seed,
               "omega_a_limit": args.omega_a_limit,

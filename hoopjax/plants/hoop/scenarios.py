@@ -22,10 +22,12 @@ from hoopjax.core import (
     SETTLE_FRACTION,
     STATUS_NAMES,
     ClosedLoop,
+    CommandReplay,
     Hardware,
     Trajectory,
 )
 from hoopjax.plants.hoop._api import closed_loop, simulate
+from hoopjax.plants.hoop._lqi import LQI
 from hoopjax.plants.hoop._params import PARAM_FIELDS, PlantParams, nominal_model
 from hoopjax.plants.hoop._pid import Gains, GeometricPID
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, State
@@ -65,11 +67,15 @@ class Scenario:
         s = self.system
         pid = isinstance(s.controller, GeometricPID)
         k = s.controller.gains if pid else None
+        names = ((GeometricPID, "pid"), (LQI, "lqi"), (CommandReplay, "replay"))
+        law = next(
+            (name for kind, name in names if isinstance(s.controller, kind)), type(s.controller).__name__
+        )
         return {
             "plant": {name: float(getattr(s.plant.params, name)) for name in PARAM_FIELDS},
             "nominal": {name: float(getattr(self.model, name)) for name in PARAM_FIELDS},
             "actuator_preset": s.plant.params.actuator,
-            "controller": "pid" if pid else "lqi",
+            "controller": law,
             "gains": {"kp": float(k.kp), "kd": float(k.kd), "ki": float(k.ki)} if pid else None,
             "beta_deg": math.degrees(float(s.plant.beta)),
             "x0": [float(v) for v in self.x0],
