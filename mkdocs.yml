@@ -12,12 +12,12 @@ nav:
   - Monte-Carlo sweeps: sweeps.md
   - Gain tuning: tuning.md
   - The controller as C: export.md
-  - A robot's logs: identification.md
+  - A robot's logs and identification: identification.md
   - Performance: performance.md
   - API reference:
       - The core: api/core.md
       - The hoop: api/hoop.md
-      - Hardware, sweeps, robot files: api/hardware.md
+      - Hardware, sweeps, robot files, identification: api/hardware.md
       - Tuning: api/tuning.md
       - C export: api/export.md
 plugins:

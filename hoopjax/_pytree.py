@@ -112,6 +112,18 @@ def batch(tree, values: dict):
     return repeated
 
 
+def get_at(tree, path: str):
+    """The node at the dotted attribute ``path`` of ``tree`` (``"plant.params.m_h"``); ValueError
+    naming the fields there otherwise."""
+    return _get(tree, path)
+
+
+def set_at(tree, path: str, value):
+    """``tree`` with the node at the dotted ``path`` replaced by ``value`` (checked to exist)."""
+    _get(tree, path)
+    return _set(tree, path.split("."), value)
+
+
 def _get(tree, path: str):
     node = tree
     for i, name in enumerate(path.split(".")):

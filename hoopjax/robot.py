@@ -216,6 +216,41 @@ def load_robot(path, model: str | None = None) -> RobotSettings:
     return dataclasses.replace(settings, robot_file=str(pathlib.Path(path).resolve()))
 
 
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, int):
+        return str(value)
+    return repr(float(value))  # round-trips exactly
+
+
+def to_toml(settings: RobotSettings, comments: dict | None = None, header: str = "") -> str:
+    """The robot file of ``settings`` (what :func:`load_robot` reads back to the same settings);
+    ``comments``: key or ``"table.key"`` -> a comment at the end of its line; ``header``: lines
+    of comment at the top."""
+    comments = comments or {}
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    if lines:
+        lines.append("")
+
+    def line(key, value, where):
+        note = comments.get(where)
+        return f"{key} = {_toml_value(value)}" + (f"  # {note}" if note else "")
+
+    for key in SCALAR_KEYS:
+        value = getattr(settings, key)
+        if value is not None:
+            lines.append(line(key, value, key))
+    for table in TABLE_NAMES:
+        values = getattr(settings, table)
+        if values:
+            lines += ["", f"[{table}]"]
+            lines += [line(key, value, f"{table}.{key}") for key, value in values.items()]
+    return "\n".join(lines) + "\n"
+
+
 def load_motor(path) -> dict:
     """The ``[motor]`` parameters of a motor TOML file (its top level, or its [motor] table)."""
     data = _read_toml(path, "motor file")

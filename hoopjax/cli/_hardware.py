@@ -10,10 +10,16 @@ import pathlib
 from hoopjax.cli._errors import UsageError
 from hoopjax.cli._parse import parse_pairs
 
+#: The flags of the controller's timing and estimator, which a command without a controller omits.
+TIMING_FLAGS = ("--control-rate", "--delay", "--velocity", "--velocity-filter")
 
-def add_hardware_options(p: argparse.ArgumentParser) -> None:
-    """The robot's hardware (each off by default: the paper's ideal loop)."""
+
+def add_hardware_options(p: argparse.ArgumentParser, timing: bool = True) -> None:
+    """The robot's hardware (each off by default: the paper's ideal loop); without ``timing``,
+    the flags of :data:`TIMING_FLAGS` are left out (a command that runs no controller)."""
     g = p.add_argument_group("hardware (default: unlimited ideal actuator, exact state, continuous control)")
+    if not timing:  # argparse has no way to drop an argument, so these go through a filter
+        g = _Without(g, TIMING_FLAGS)
     g.add_argument(
         "--robot",
         metavar="FILE.toml",
@@ -85,6 +91,17 @@ def add_hardware_options(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
+class _Without:
+    """An argument group that ignores the flags it was told to leave out."""
+
+    def __init__(self, group, flags):
+        self._group, self._flags = group, flags
+
+    def add_argument(self, flag, *args, **kwargs):
+        if flag not in self._flags:
+            self._group.add_argument(flag, *args, **kwargs)
+
+
 def hardware_settings(args):
     """The merged robot settings of the command line (robot file, then flags)."""
     from hoopjax import robot
@@ -99,18 +116,20 @@ def hardware_settings(args):
         actuator=getattr(args, "actuator", None),
         torque_limit=args.torque_limit,
         smooth_limit=args.smooth_limit,
-        control_rate=args.control_rate,
-        delay=args.delay,
+        control_rate=getattr(args, "control_rate", None),
+        delay=getattr(args, "delay", None) if isinstance(getattr(args, "delay", None), int) else None,
         encoder_counts=args.encoder_counts,
-        velocity=args.velocity,
-        velocity_filter=args.velocity_filter,
+        velocity=getattr(args, "velocity", None),
+        velocity_filter=getattr(args, "velocity_filter", None),
         noise=parse_pairs(args.noise, "--noise", table["noise"]) or None,
         friction=parse_pairs(args.friction, "--friction", table["friction"]) or None,
         motor=robot.load_motor(args.motor) if args.motor else None,
         motor_file=str(pathlib.Path(args.motor).resolve()) if args.motor else None,
     )
     for name in ("torque_limit", "control_rate", "delay", "encoder_counts", "velocity_filter"):
-        robot.check_setting(name, getattr(args, name), f"--{name.replace('_', '-')}")  # one line, exit 2
+        value = getattr(args, name, None)
+        if name != "delay" or isinstance(value, int):
+            robot.check_setting(name, value, f"--{name.replace('_', '-')}")  # one line, exit 2
     return settings.merged(flags)
 
 

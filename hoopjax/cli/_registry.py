@@ -22,6 +22,7 @@ COMMANDS = {
     "bench": "hoopjax.cli._bench",
     "conditions": "hoopjax.cli._conditions",
     "export": "hoopjax.cli._export",
+    "identify": "hoopjax.cli._identify",
 }
 #: The entry-point group of commands from other packages.
 PLUGIN_GROUP = "hoopjax.commands"

@@ -41,7 +41,7 @@ from hoopjax.core._references import (
     linear_velocity,
     sinusoidal,
 )
-from hoopjax.core._replay import CommandReplay
+from hoopjax.core._replay import CommandReplay, held_response
 from hoopjax.core._rollout import (
     DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
@@ -108,6 +108,7 @@ __all__ = [
     "controller_step",
     "custom",
     "fixed_point",
+    "held_response",
     "init_loop_state",
     "linear_velocity",
     "loop_step",

@@ -54,3 +54,40 @@ class CommandReplay(AbstractController):
             raise ValueError(f"{name}: times and commands must be finite")
         if np.any(np.diff(t) <= 0):
             raise ValueError(f"{name}: times must be strictly increasing")
+
+
+def held_response(system, x, commands, durations, substeps: int):
+    r"""The plant's states at the ends of consecutive intervals, each under its own held command.
+
+    From the plant state ``x`` (the plant's own pytree; the actuator starts from its
+    ``init``: no motor current), interval ``i`` of length ``durations[i]`` (s) is integrated by
+    ``substeps`` RK4 steps of ``durations[i] / substeps`` under ``commands[i]`` (the plant's
+    command shape after the leading axis), through the system's actuator and friction
+    (:func:`hoopjax.core._loop.held_field`, the same right-hand side as a sampled loop between
+    its instants). Returns the stacked plant states, one per interval. It is what a rollout
+    of :class:`CommandReplay` computes when the log's rows lie on the step grid (tested), without
+    the controller, monitors and freezing: the identification's prediction of a log segment.
+    """
+    import jax
+
+    from hoopjax.core._integrators import rk4_step
+    from hoopjax.core._loop import _has_supply, held_field, state_dtype
+
+    dtype = state_dtype(x)
+    actuator = system.actuator.init(dtype)
+    energy = jnp.zeros((), dtype) if _has_supply(system, dtype) else ()
+
+    def interval(y, inputs):
+        command, duration = inputs
+        h = duration / substeps
+
+        def step(state, _):
+            y_, t = state
+            y_, _ = rk4_step(lambda yy, tt: held_field(system, yy, tt, command), y_, t, h)
+            return (y_, t + h), None
+
+        (y, _), _ = jax.lax.scan(step, (y, jnp.zeros((), dtype)), None, length=substeps)
+        return y, y[0]
+
+    _, states = jax.lax.scan(interval, (x, actuator, energy), (jnp.asarray(commands, dtype), durations))
+    return states

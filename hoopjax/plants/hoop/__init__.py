@@ -35,6 +35,7 @@ _EXPORTS = {
 }  # fmt: skip
 _SUBMODULES = (
     "animation", "conditions", "controllers", "defaults", "distributions", "dynamics", "examples", "export",
+    "identification",
     "lagrangian", "plots", "reproduce", "scenarios",
 )  # fmt: skip
 #: ``PLANT``: the plant class the registry names ``hoop``.

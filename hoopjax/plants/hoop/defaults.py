@@ -45,8 +45,10 @@ PARAMETER_UNITS = {
     "l": "m",
     "g": "m/s^2",
 }
+#: The measured channels (a log's columns, a robot file's [noise]), with their SI units.
+CHANNEL_UNITS = {"o": "m", "omega": "rad/s", "theta_a": "rad", "omega_a": "rad/s"}
 #: The sensor channels a robot file's [noise] names (hoopjax.sensors.Noise, equal by test).
-NOISE_CHANNELS = ("o", "omega", "theta_a", "omega_a")
+NOISE_CHANNELS = tuple(CHANNEL_UNITS)
 #: The fields of a robot file's [friction] (hoopjax.plants.hoop.Friction, equal by test).
 FRICTION_FIELDS = ("viscous", "coulomb", "rolling", "smoothing_speed")
 #: The PID gains' units: the linearized loop is s^3 + k_d s^2 + r k_p s + r k_I = 0 (docs/model.md).

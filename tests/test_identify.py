@@ -1,0 +1,234 @@
+"""Identification from logs: the prediction, its Jacobian, recovery of known parameters, the
+confounded sets, the delay scan, the command and its bad input."""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+import tomllib
+
+from hoopjax import plants
+from hoopjax.cli import main
+from hoopjax.logs import Log, read_log, write_log
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+EXAMPLE_ROBOT = ROOT / "hoopjax" / "robots" / "gearmotor_hoop.toml"
+HOOP = plants.load("hoop")
+NOISE = {"o": 1e-3, "omega": 0.02, "theta_a": 2e-3, "omega_a": 0.02}
+RATE, DT, T = 100.0, 1e-3, 3.0
+
+
+@pytest.fixture(scope="module")
+def closed_loop_log():
+    """(system, log, trajectory, rows): 3 s of the paper's closed loop at 100 Hz on the nominal
+    robot on a 20 deg incline, each row the command applied from it and the states with noise."""
+    from hoopjax.core import Hardware, TorqueSource, sampled
+    from hoopjax.plants.hoop.scenarios import paper_scenario
+
+    hardware = Hardware(actuator=TorqueSource(), sensors=None, friction=None, timing=sampled(RATE, DT))
+    scenario = paper_scenario("fixed_point", plant_scale=1.0, hardware=hardware, T=T, dt=DT)
+    trajectory = scenario.run(dtype="float64")
+    rows = np.arange(0, trajectory.t.shape[0] - 1, round(1 / (RATE * DT)))
+    rng = np.random.default_rng(7)
+    columns = {"tau": np.asarray(trajectory.command)[rows]}
+    for name, sigma in NOISE.items():
+        columns[name] = np.asarray(getattr(trajectory.states, name))[rows] + sigma * rng.normal(
+            size=rows.size
+        )
+    return scenario.system, Log(np.asarray(trajectory.t)[rows], columns, "synthetic"), trajectory, rows
+
+
+def test_the_prediction_is_the_rollout_of_the_replayed_commands(closed_loop_log):
+    """held_response from a row's true state, under the logged commands, equals the closed
+    loop's own states at the following rows (the same RK4 steps, float64)."""
+    import jax.numpy as jnp
+
+    from hoopjax.core import held_response
+
+    system, log, trajectory, rows = closed_loop_log
+    states = trajectory.states
+    x0 = system.plant.initial_state(type(states)(*(getattr(states, f)[0] for f in states._fields)))
+    predicted = held_response(system, x0, jnp.asarray(log.columns["tau"][:-1]), jnp.diff(log.t), 10)
+    for name in ("o", "omega", "theta_a", "omega_a"):
+        np.testing.assert_allclose(
+            np.asarray(getattr(predicted, name)),
+            np.asarray(getattr(states, name))[rows[1:]],
+            rtol=0,
+            atol=1e-11,
+            err_msg=name,
+        )
+
+
+def _problem(system, log, names):
+    from hoopjax.identify import ShootingProblem, cut, resolve_parameters
+    from hoopjax.identify._identify import _guess_states
+
+    parameters, system = resolve_parameters(HOOP, names, system)
+    channels = tuple(NOISE)
+    segments = cut([log], channels, "tau", 50)
+    template, X0 = _guess_states(HOOP, system.plant, [log], channels, segments)
+    return ShootingProblem(system, parameters, channels, segments, 10, template), X0
+
+
+def test_the_jacobian_equals_central_differences(closed_loop_log):
+    from hoopjax.identify._parameters import Parameter
+
+    system, log, _, _ = closed_loop_log
+    short = Log(log.t[:101], {k: v[:101] for k, v in log.columns.items()}, "short")
+    problem, X0 = _problem(system, short, ["I_h", "m_a", "beta_deg", "viscous"])
+    assert isinstance(problem.parameters[0], Parameter)
+    sigma = np.array(list(NOISE.values()))
+    scale = np.array([1e-3, 0.02, 2e-3, 0.02])
+    c0 = np.array([p.coordinate(p.value_in(problem.system)) for p in problem.parameters])
+    z = np.concatenate([c0 + 0.05, X0.ravel()])
+    _, A, g, _ = problem.normal_equations(z, sigma, scale)
+
+    def flat(z):
+        r, d = problem.residuals(z, sigma, scale)
+        return np.concatenate([r.ravel(), d.ravel()])
+
+    h = 1e-6
+    J = np.stack([(flat(z + h * e) - flat(z - h * e)) / (2 * h) for e in np.eye(z.size)], axis=1)
+    np.testing.assert_allclose(A, J.T @ J, rtol=1e-5, atol=1e-6 * np.abs(A).max())
+    np.testing.assert_allclose(g, J.T @ flat(z), rtol=1e-5, atol=1e-6 * np.abs(g).max())
+
+
+def test_known_parameters_are_recovered_within_three_standard_errors(closed_loop_log):
+    from hoopjax.identify import identify
+
+    system, log, _, _ = closed_loop_log
+    truth = {"I_h": 0.021, "I_a": 0.035, "beta_deg": 20.0}
+    import dataclasses
+
+    start = dataclasses.replace(
+        system,
+        plant=dataclasses.replace(
+            system.plant, params=system.plant.params.replace(I_h=0.03, I_a=0.025), beta=0.0
+        ),
+    )
+    result = identify(start, HOOP, [log], list(truth), segment=0.5, starts=1)
+    for e in result.estimates:
+        assert e.identifiable and abs(e.value - truth[e.name]) < 3 * e.std_error, e
+        lo, hi = e.ci95
+        assert lo < e.value < hi and e.std_error > 0
+    for name, sigma in NOISE.items():  # the noise, estimated from the residuals
+        assert 0.8 < result.noise[name] / sigma < 1.2, name
+    assert 0.9 < result.scale < 1.1 and result.confounded == ()
+
+
+def test_a_confounded_set_is_named_with_the_combinations_the_log_determines(closed_loop_log):
+    from hoopjax.identify import identify
+
+    system, log, _, _ = closed_loop_log
+    result = identify(system, HOOP, [log], ["m_h", "m_a", "I_a", "l"], segment=0.5, starts=1)
+    assert [e.identifiable for e in result.estimates] == [False] * 4
+    assert all(e.value is None and e.std_error is None for e in result.estimates)
+    assert sum(e.held for e in result.estimates) == 1
+    (group,) = result.confounded
+    assert group["parameters"] == ["m_h", "m_a", "I_a", "l"]
+    combos = {c["combination"]: c for c in result.combinations}
+    truth = {"m_h + m_a": 4.28, "m_a l": 3.28 * 0.14, "I_a + m_a l^2": 0.035 + 3.28 * 0.14**2}
+    assert set(combos) == set(truth)
+    for text, value in truth.items():
+        assert abs(combos[text]["value"] - value) < 4 * combos[text]["std_error"], text
+
+
+def test_a_late_command_is_found_by_the_delay_scan(closed_loop_log):
+    """A log whose commands are written two rows early (each command's row is two before the one
+    it was applied from) is fitted best with a delay of two rows."""
+    from hoopjax.identify import identify
+
+    system, log, _, _ = closed_loop_log
+    early = dict(log.columns, tau=np.concatenate([log.columns["tau"][2:], np.zeros(2)]))
+    result = identify(
+        system, HOOP, [Log(log.t, early, "early")], ["I_a"], segment=0.5, starts=1, delay="auto", max_delay=3
+    )
+    assert result.delay == 2 and min(result.delay_costs, key=result.delay_costs.get) == 2
+    assert result.delay_costs[2] < 0.1 * min(result.delay_costs[d] for d in (0, 1, 3))
+
+
+@pytest.fixture(scope="module")
+def example_log(tmp_path_factory):
+    """The first 2 s of the shipped example log."""
+    log = read_log(ROOT / "hoopjax" / "robots" / "gearmotor_hoop_log.csv")
+    path = tmp_path_factory.mktemp("logs") / "first.csv"
+    write_log(path, log.t[:401], {k: v[:401] for k, v in log.columns.items()}, comment="first 2 s")
+    return path
+
+
+def test_identify_writes_its_result_and_a_robot_file_every_command_reads(example_log, tmp_path, capsys):
+    out = tmp_path / "id"
+    args = [
+        "identify",
+        str(example_log),
+        "--robot",
+        str(EXAMPLE_ROBOT),
+        "--params",
+        "I_a,beta_deg,m_h,m_a,l",
+        "--channels",
+        "o,theta_a",
+        "--starts",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+        "--validate",
+        str(example_log),
+    ]
+    assert main(args) == 0
+    printed = capsys.readouterr()
+    assert "cannot separate I_a, m_h, m_a, l" in printed.err and "beta_deg = 20" in printed.out
+    record = json.loads((out / "identify.json").read_text())
+    beta = record["parameters"]["beta_deg"]
+    assert beta["identifiable"] and beta["ci95"][0] < 20.0 < beta["ci95"][1] and beta["unit"] == "deg"
+    assert record["parameters"]["m_h"]["value"] is None and not record["parameters"]["m_h"]["identifiable"]
+    combinations = {c["combination"] for c in record["determined_combinations"]}
+    assert combinations == {"m_h + m_a", "m_a l", "I_a + m_a l^2"}
+    assert set(record["channels"]) == {"o", "theta_a"} and record["config"]["delay"] == 0
+    v = record["validation"]
+    assert v["prediction_rms_identified"]["theta_a"] < v["prediction_rms_start"]["theta_a"]
+    assert {p.name for p in out.iterdir()} >= {"identify.json", "robot.toml", "fit.png", "intervals.png"}
+    robot_file = tomllib.loads((out / "robot.toml").read_text())
+    assert robot_file["control_rate"] == 200.0 and robot_file["motor"]["gear_ratio"] == 43.0
+    assert abs(robot_file["plant"]["m_h"] + robot_file["plant"]["m_a"] - 4.28) < 0.01
+    # The identified robot file is a robot file: simulate reads it.
+    run = tmp_path / "run.npz"
+    assert (
+        main(["simulate", "--robot", str(out / "robot.toml"), "--T", "0.5", "--no-figure", "--out", str(run)])
+        == 0
+    )
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--params", ","], "--params needs at least one parameter name"),
+        (["--params", "I_a,mass"], "unknown parameter 'mass'"),
+        (["--params", "I_a,I_a"], "I_a is named twice"),
+        (["--params", "resistance"], "the robot has no DC motor"),
+        (["--delay", "-1"], "--delay must not be negative"),
+        (["--delay", "soon"], "--delay takes a whole number of rows or 'auto'"),
+        (["--channels", "o,speed"], "unknown channel 'speed'"),
+        (["--segment", "0"], "--segment must be a positive number"),
+        (["--segment", "3"], "shorter than one segment"),
+        (["--beta-deg", "95"], "--beta-deg must lie within"),
+        (["--noise", "o=-1"], "the noise of o must be positive"),
+        (["--starts", "0"], "--starts"),
+    ],
+)
+def test_bad_input_is_one_line_and_writes_nothing(example_log, tmp_path, capsys, extra, message):
+    out = tmp_path / "id"
+    assert main(["identify", str(example_log), "--no-progress", "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_bad_log_is_one_line_and_writes_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,tau,o\n0,0,0\n0,1,0\n")
+    out = tmp_path / "id"
+    assert main(["identify", str(bad), "--out", str(out)]) == 2
+    assert "strictly increasing" in capsys.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
