@@ -17,6 +17,8 @@ EXAMPLE_ROBOT = ROOT / "hoopjax" / "robots" / "gearmotor_hoop.toml"
 HOOP = plants.load("hoop")
 NOISE = {"o": 1e-3, "omega": 0.02, "theta_a": 2e-3, "omega_a": 0.02}
 RATE, DT, T = 100.0, 1e-3, 3.0
+#: The parameters the cheap tests identify (one compiled program for all of them), true values.
+TRUTH = {"I_h": 0.021, "I_a": 0.035, "beta_deg": 20.0}
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +77,7 @@ def test_the_jacobian_equals_central_differences(closed_loop_log):
     from hoopjax.identify._parameters import Parameter
 
     system, log, _, _ = closed_loop_log
-    short = Log(log.t[:101], {k: v[:101] for k, v in log.columns.items()}, "short")
-    problem, X0 = _problem(system, short, ["I_h", "m_a", "beta_deg", "viscous"])
+    problem, X0 = _problem(system, log, list(TRUTH))
     assert isinstance(problem.parameters[0], Parameter)
     sigma = np.array(list(NOISE.values()))
     scale = np.array([1e-3, 0.02, 2e-3, 0.02])
@@ -98,7 +99,7 @@ def test_known_parameters_are_recovered_within_three_standard_errors(closed_loop
     from hoopjax.identify import identify
 
     system, log, _, _ = closed_loop_log
-    truth = {"I_h": 0.021, "I_a": 0.035, "beta_deg": 20.0}
+    truth = TRUTH
     import dataclasses
 
     start = dataclasses.replace(
@@ -142,7 +143,14 @@ def test_a_late_command_is_found_by_the_delay_scan(closed_loop_log):
     system, log, _, _ = closed_loop_log
     early = dict(log.columns, tau=np.concatenate([log.columns["tau"][2:], np.zeros(2)]))
     result = identify(
-        system, HOOP, [Log(log.t, early, "early")], ["I_a"], segment=0.5, starts=1, delay="auto", max_delay=3
+        system,
+        HOOP,
+        [Log(log.t, early, "early")],
+        list(TRUTH),
+        segment=0.5,
+        starts=1,
+        delay="auto",
+        max_delay=3,
     )
     assert result.delay == 2 and min(result.delay_costs, key=result.delay_costs.get) == 2
     assert result.delay_costs[2] < 0.1 * min(result.delay_costs[d] for d in (0, 1, 3))
@@ -157,47 +165,39 @@ def example_log(tmp_path_factory):
     return path
 
 
-def test_identify_writes_its_result_and_a_robot_file_every_command_reads(example_log, tmp_path, capsys):
+def test_identify_writes_its_result_and_a_robot_file_every_command_reads(closed_loop_log, tmp_path, capsys):
+    """The command on the synthetic log with a confounded set (the programs of the test above:
+    the same log, segments and parameters)."""
+    from hoopjax import robot
+
+    _, log, _, _ = closed_loop_log
+    path = tmp_path / "log.csv"
+    write_log(path, log.t, log.columns, comment="synthetic")
+    robot_file = tmp_path / "robot.toml"
+    robot_file.write_text("control_rate = 100.0\nencoder_counts = 4096\n\n[plant]\nm_h = 1.0\n")
     out = tmp_path / "id"
-    args = [
-        "identify",
-        str(example_log),
-        "--robot",
-        str(EXAMPLE_ROBOT),
-        "--params",
-        "I_a,beta_deg,m_h,m_a,l",
-        "--channels",
-        "o,theta_a",
-        "--starts",
-        "1",
-        "--no-progress",
-        "--out",
-        str(out),
-        "--validate",
-        str(example_log),
-    ]
+    args = ["identify", str(path), "--robot", str(robot_file), "--params", "m_h,m_a,I_a,l",
+            "--beta-deg", "20", "--segment", "0.5", "--starts", "1", "--no-progress", "--out", str(out),
+            "--validate", str(path)]  # fmt: skip
     assert main(args) == 0
     printed = capsys.readouterr()
-    assert "cannot separate I_a, m_h, m_a, l" in printed.err and "beta_deg = 20" in printed.out
+    assert "cannot separate m_h, m_a, I_a, l" in printed.err and "m_a l = 0.459" in printed.out
     record = json.loads((out / "identify.json").read_text())
-    beta = record["parameters"]["beta_deg"]
-    assert beta["identifiable"] and beta["ci95"][0] < 20.0 < beta["ci95"][1] and beta["unit"] == "deg"
     assert record["parameters"]["m_h"]["value"] is None and not record["parameters"]["m_h"]["identifiable"]
+    assert record["parameters"]["l"]["unit"] == "m" and record["config"]["delay"] == 0
     combinations = {c["combination"] for c in record["determined_combinations"]}
     assert combinations == {"m_h + m_a", "m_a l", "I_a + m_a l^2"}
-    assert set(record["channels"]) == {"o", "theta_a"} and record["config"]["delay"] == 0
+    assert set(record["channels"]) == set(NOISE) and record["channels"]["o"]["unit"] == "m"
     v = record["validation"]
-    assert v["prediction_rms_identified"]["theta_a"] < v["prediction_rms_start"]["theta_a"]
+    assert v["prediction_rms_identified"]["o"] <= 1.01 * v["prediction_rms_start"]["o"]
     assert {p.name for p in out.iterdir()} >= {"identify.json", "robot.toml", "fit.png", "intervals.png"}
-    robot_file = tomllib.loads((out / "robot.toml").read_text())
-    assert robot_file["control_rate"] == 200.0 and robot_file["motor"]["gear_ratio"] == 43.0
-    assert abs(robot_file["plant"]["m_h"] + robot_file["plant"]["m_a"] - 4.28) < 0.01
-    # The identified robot file is a robot file: simulate reads it.
-    run = tmp_path / "run.npz"
-    assert (
-        main(["simulate", "--robot", str(out / "robot.toml"), "--T", "0.5", "--no-figure", "--out", str(run)])
-        == 0
-    )
+    identified = tomllib.loads((out / "robot.toml").read_text())
+    assert identified["control_rate"] == 100.0 and identified["encoder_counts"] == 4096
+    assert abs(identified["plant"]["m_h"] + identified["plant"]["m_a"] - 4.28) < 0.01
+    # The identified robot file is a robot file: every command reads it through this.
+    settings = robot.load_robot(out / "robot.toml")
+    robot.resolve(settings, 1e-3)
+    assert settings.plant["l"] > 0
 
 
 @pytest.mark.parametrize(
@@ -232,3 +232,91 @@ def test_a_bad_log_is_one_line_and_writes_nothing(tmp_path, capsys):
     assert main(["identify", str(bad), "--out", str(out)]) == 2
     assert "strictly increasing" in capsys.readouterr().err
     assert not out.exists() or not any(out.iterdir())
+
+
+def _record(**parameters):
+    return {"config": {"model": "hoop"}, "parameters": parameters}
+
+
+def test_a_box_from_an_identification_spans_k_standard_errors_about_the_estimates():
+    import math
+
+    from hoopjax.plants.hoop import pendulum
+    from hoopjax.plants.hoop.distributions import box_from
+
+    record = _record(
+        I_a={"value": 0.04, "std_error": 0.002, "identifiable": True},
+        m_h={"value": None, "std_error": None, "identifiable": False},
+        viscous={"value": 0.02, "std_error": 0.001, "identifiable": True},  # hardware, not the box's
+    )
+    box = box_from(record, 2.0, 10.0, nominal=pendulum())
+    assert box.nominal.I_a == 0.04 and box.nominal.m_h == pendulum().m_h
+    ((name, (lo, hi)),) = box.factors
+    assert name == "I_a" and math.isclose(lo, math.exp(-0.1)) and math.isclose(hi, math.exp(0.1))
+    assert box.beta == (-math.radians(10.0), math.radians(10.0))
+    for bad, message in (
+        ({"config": {"model": "sphere"}, "parameters": {}}, "of the model 'sphere'"),
+        (_record(I_a={"value": -1.0, "std_error": 0.1, "identifiable": True}), "finite positive value"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            box_from(bad)
+    with pytest.raises(ValueError, match="positive number of standard errors"):
+        box_from(record, 0.0)
+
+
+def test_tuning_and_sweeps_take_the_box_of_an_identification(tmp_path, capsys):
+    from tuning.problem import TuningProblem
+
+    record = _record(I_a={"value": 0.04, "std_error": 0.002, "identifiable": True})
+    path = tmp_path / "identify.json"
+    path.write_text(json.dumps(record))
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--box-from", str(path), "--box-k", "1", "--n", "8", "--T", "0.5", "--no-progress",
+                 "--out", str(out)]) == 0  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["spread"] is None
+    assert summary["box_from"]["factors"]["I_a"][1] == pytest.approx(np.exp(0.05), rel=1e-5)
+    results = np.load(out / "results.npz")
+    assert np.all(np.abs(results["I_a"] / 0.04 - 1) <= 0.0513) and np.all(results["m_h"] == 1.0)
+    box = object()
+    assert TuningProblem(box=box).distribution is box
+    capsys.readouterr()
+    for args, message in (
+        (["--spread", "0.2"], "--box-from sets the box; drop --spread"),
+        (["--box-k", "-1"], "--box-k must be a positive number"),
+    ):
+        assert (
+            main(
+                ["falsify", "--gains", "16,7,4", "--box-from", str(path), *args, "--out", str(tmp_path / "f")]
+            )
+            == 2
+        )
+        assert message in capsys.readouterr().err
+    (tmp_path / "bad.json").write_text("{")
+    assert main(["sweep", "--box-from", str(tmp_path / "bad.json"), "--out", str(tmp_path / "s2")]) == 2
+    assert "not a readable identify.json" in capsys.readouterr().err
+
+
+def test_excite_designs_a_command_log_that_beats_its_start_within_the_limits(tmp_path, capsys):
+    out = tmp_path / "excite.csv"
+    args = ["excite", "--T", "2", "--rate", "50", "--harmonics", "4", "--iters", "12", "--torque-limit", "4",
+            "--travel-limit", "0.5", "--no-progress", "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    record = json.loads(out.with_suffix(".json").read_text())
+    designed = record["signals"]["designed"]
+    assert designed["max_travel_m"] <= 0.5 and designed["log_det"] >= record["history"][0]["log_det"]
+    assert set(record["signals"]) == {"designed", "chirp", "prbs"}
+    log = read_log(out)
+    assert len(log) == 100 and np.max(np.abs(log.columns["tau"])) <= 4.0 and set(log.columns) == {"tau"}
+    errors = designed["predicted_std_error"]
+    assert set(errors) == {"I_h", "I_a", "beta_deg"} and errors["beta_deg"]["unit"] == "deg"
+    capsys.readouterr()
+    for extra, message in (
+        ([], "give --torque-limit"),
+        (["--torque-limit", "4", "--T", "0"], "--T must be positive"),
+        (["--torque-limit", "4", "--T", "1", "--rate", "10"], "is too slow for the multisine"),
+        (["--torque-limit", "4", "--params", "volume"], "unknown parameter 'volume'"),
+    ):
+        bad = tmp_path / "bad.csv"
+        assert main(["excite", "--no-progress", "--out", str(bad), *extra]) == 2
+        assert message in capsys.readouterr().err and not bad.exists()

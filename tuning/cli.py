@@ -154,6 +154,7 @@ def _add_problem_options(p, d, helpers) -> None:
         default=d.beta_deg,
         help=f"incline beta ~ U[-B, B], degrees (default {d.beta_deg:g})",
     )
+    helpers.add_box_from_options(g)
     g.add_argument(
         "--scenario", choices=SCENARIOS, default=d.scenario, help=f"reference (default {d.scenario})"
     )
@@ -238,9 +239,13 @@ def build_problem(args, helpers, dt_default: float, make_config):
 
     settings, hardware, dt = helpers.resolve_hardware(args, dt_default)
     nominal = helpers.nominal(settings)
+    config = make_config(dt)
+    box = helpers.box_from(args, settings, nominal, config.beta_deg)
     description = {"nominal": nominal.as_dict(), "actuator_preset": nominal.actuator,
                    "hardware": robot.describe(settings, hardware, dt)}  # fmt: skip
-    return TuningProblem(make_config(dt), nominal, hardware, description), settings, dt
+    if box is not None:
+        description["box_from"] = {"file": args.box_from, "standard_errors": args.box_k}
+    return TuningProblem(config, nominal, hardware, description, box), settings, dt
 
 
 def cmd_tune(args, helpers) -> int:

@@ -28,13 +28,16 @@ VALIDATION_SEED_OFFSET = 1_000_003  #: held-out rollouts come from another seed 
 @dataclasses.dataclass(frozen=True)
 class TuningProblem:
     """The settings, the controller's model (default: the paper's pendulum hoop) and the robot's
-    hardware (default: the ideal loop) of a tuning run; ``description``: what checkpoints and
-    reports record of them (not part of its identity)."""
+    hardware (default: the ideal loop) of a tuning run; ``box``: the distribution of the training
+    and held-out rollouts (default: the sweep's box about ``nominal`` of ``config.spread`` and
+    ``config.beta_deg``; e.g. ``box_from`` an identification); ``description``: what checkpoints
+    and reports record of them (not part of its identity)."""
 
     config: TuneConfig = TuneConfig()
     nominal: object = None
     hardware: Hardware = Hardware()
     description: dict = dataclasses.field(default_factory=dict, compare=False, hash=False)
+    box: object = None
 
     def __post_init__(self):
         if self.nominal is None:
@@ -68,7 +71,10 @@ class TuningProblem:
 
     @functools.cached_property
     def distribution(self):
-        """The box the training and held-out rollouts come from (the sweep's, about ``nominal``)."""
+        """The box the training and held-out rollouts come from (``box``, else the sweep's about
+        ``nominal``)."""
+        if self.box is not None:
+            return self.box
         return default_training_distribution(self.nominal, self.config.spread, self.config.beta_deg)
 
     def training_batch(self, draw: int = 0) -> Batch:

@@ -10,9 +10,6 @@ from hoopjax.cli._outputs import output_dir
 from hoopjax.cli._parse import count_value, parse_pairs, parse_plant, seed_value
 from hoopjax.cli._problem import add_actuator_option, add_model_option, add_progress_option, plant_package
 
-#: What ``--params`` takes when not given: the parameters a builder cannot weigh or measure.
-DEFAULT_PARAMS = "I_h,I_a,beta_deg"
-
 
 def _delay_value(text: str):
     if text == "auto":
@@ -27,7 +24,7 @@ def _delay_value(text: str):
 
 
 def register(sub, helpers) -> None:
-    from hoopjax.identify.defaults import DEFAULT_MAX_DELAY, DEFAULT_SEGMENT, DEFAULT_STARTS
+    from hoopjax.identify.defaults import DEFAULT_MAX_DELAY, DEFAULT_PARAMS, DEFAULT_SEGMENT, DEFAULT_STARTS
 
     p = sub.add_parser(
         "identify",

@@ -5,6 +5,7 @@ resolution (one place for each default, read from the plant's JAX-free defaults)
 from __future__ import annotations
 
 import argparse
+import math
 
 from hoopjax.cli._errors import UsageError
 from hoopjax.cli._hardware import add_hardware_options, resolve_hardware
@@ -12,6 +13,7 @@ from hoopjax.cli._parse import GAINS_TEXT, parse_gains, parse_plant, seed_value
 from hoopjax.plants import DEFAULT_PLANT, names
 from hoopjax.plants.hoop.defaults import (
     ACTUATORS,
+    BOX_STANDARD_ERRORS,
     CONTROLLERS,
     PAPER_BETA_DEG,
     PAPER_DT,
@@ -91,6 +93,39 @@ def add_scenario_options(p: argparse.ArgumentParser, precision: bool = True) -> 
     if precision:
         add_x64_option(p)
     add_hardware_options(p)
+
+
+def add_box_from_options(p: argparse.ArgumentParser) -> None:
+    """``--box-from``: the box of an identification instead of +-spread of nominal."""
+    p.add_argument(
+        "--box-from", default=None, metavar="DIR/identify.json",
+        help="the box of what an identification left uncertain: each identified plant parameter "
+        "within --box-k standard errors, the others at the robot's values (default: +-spread)",
+    )  # fmt: skip
+    p.add_argument(
+        "--box-k", type=float, default=BOX_STANDARD_ERRORS, metavar="K",
+        help=f"standard errors on either side of an identified value (default {BOX_STANDARD_ERRORS:g})",
+    )  # fmt: skip
+
+
+def box_from(args, settings, nominal, beta_deg: float):
+    """The distribution ``--box-from`` names (None without it): refused with ``--spread`` given."""
+    import json
+
+    if getattr(args, "box_from", None) is None:
+        return None
+    if any(token == "--spread" or token.startswith("--spread=") for token in getattr(args, "argv", ())):
+        raise UsageError("--box-from sets the box; drop --spread")
+    if not (math.isfinite(args.box_k) and args.box_k > 0):
+        raise UsageError(f"--box-k must be a positive number of standard errors, got {args.box_k:g}")
+    try:
+        with open(args.box_from, encoding="utf-8") as f:
+            record = json.load(f)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"--box-from {args.box_from!r}: not a readable identify.json ({exc})") from None
+    if not isinstance(record, dict):
+        raise UsageError(f"--box-from {args.box_from!r}: not an identify.json (no parameters)")
+    return plant_package(settings).distributions.box_from(record, args.box_k, beta_deg, nominal=nominal)
 
 
 def plant_package(settings):

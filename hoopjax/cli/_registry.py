@@ -23,6 +23,7 @@ COMMANDS = {
     "conditions": "hoopjax.cli._conditions",
     "export": "hoopjax.cli._export",
     "identify": "hoopjax.cli._identify",
+    "excite": "hoopjax.cli._excite",
 }
 #: The entry-point group of commands from other packages.
 PLUGIN_GROUP = "hoopjax.commands"
@@ -42,6 +43,8 @@ class Helpers:
     add_controller_option = staticmethod(_problem.add_controller_option)
     add_gains_option = staticmethod(_problem.add_gains_option)
     add_actuator_option = staticmethod(_problem.add_actuator_option)
+    add_box_from_options = staticmethod(_problem.add_box_from_options)
+    box_from = staticmethod(_problem.box_from)
     add_seed_option = staticmethod(_problem.add_seed_option)
     add_progress_option = staticmethod(_problem.add_progress_option)
     add_hardware_options = staticmethod(_hardware.add_hardware_options)

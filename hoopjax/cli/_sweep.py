@@ -11,6 +11,7 @@ from hoopjax.cli._outputs import output_dir
 from hoopjax.cli._parse import count_value
 from hoopjax.cli._problem import (
     add_actuator_option,
+    add_box_from_options,
     add_controller_option,
     add_gains_option,
     add_model_option,
@@ -18,6 +19,7 @@ from hoopjax.cli._problem import (
     add_seed_option,
     add_step_option,
     add_x64_option,
+    box_from,
     dtype_of,
     loop_gains,
     nominal_model,
@@ -40,6 +42,7 @@ def register(sub, helpers) -> None:
     )
     p.add_argument("--beta-deg", type=float, default=SWEEP_BETA_DEG,
                    help=f"beta ~ U[-B, B] degrees (default {SWEEP_BETA_DEG:g})")  # fmt: skip
+    add_box_from_options(p)
     add_actuator_option(p)
     add_controller_option(p)
     p.add_argument("--T", type=float, default=SWEEP_T, help=f"horizon in seconds (default {SWEEP_T:g})")
@@ -77,7 +80,9 @@ def run(args) -> int:
     dtype = dtype_of(args)
     nominal = nominal_model(settings)
     plant = plant_package(settings)
-    distribution = plant.distributions.box(args.spread, args.beta_deg, nominal=nominal)
+    distribution = box_from(args, settings, nominal, args.beta_deg) or plant.distributions.box(
+        args.spread, args.beta_deg, nominal=nominal
+    )
     k = loop_gains(args)
     controller = plant.controllers.controller(
         args.controller, nominal, k if args.controller == "pid" else None
@@ -102,7 +107,10 @@ def run(args) -> int:
     summary.update(
         controller=args.controller,
         gains={"kp": k.kp, "kd": k.kd, "ki": k.ki} if args.controller == "pid" else None,
-        spread=args.spread,
+        spread=None if args.box_from else args.spread,
+        box_from=None
+        if not args.box_from
+        else {"file": args.box_from, "standard_errors": args.box_k, "factors": dict(distribution.factors)},
         beta_deg=args.beta_deg,
         nominal=nominal.as_dict(),
         actuator_preset=nominal.actuator,

@@ -16,7 +16,8 @@ state. The continuity defects ``d_s`` tie each segment's end to the next one's s
 (a penalty with ``w`` = :data:`CONTINUITY_WEIGHT`: a defect of ``sigma_x / w`` costs as much as
 one residual of one noise standard deviation). The Jacobian of each segment's residuals and end
 state with respect to ``(c, x_s)`` is one forward-mode pass with ``len(c) + len(x_s)`` tangents
-(``jax.linearize``), batched over the segments of every log with ``vmap``; the normal equations
+(``vmap`` of ``jax.jvp`` over the tangents alone, so that the primal runs once), batched over the
+segments of every log with ``vmap``; the normal equations
 are assembled block by block on the host and solved in float64.
 
 Levenberg–Marquardt: ``(A + mu diag A) delta = -g`` with ``A = J^T J``, ``g = J^T r``;
@@ -45,7 +46,7 @@ CONTINUITY_WEIGHT = 30.0
 #: a further decrease of 1e-6 would move the estimates by about 1e-3 of their standard errors.
 COST_TOLERANCE = 1e-6
 #: Iterations at most per fit.
-MAX_ITERATIONS = 60
+MAX_ITERATIONS = 200
 
 
 def _segment(system, template, parameters, channels, substeps, coordinates, x_flat, commands, durations):
@@ -80,8 +81,10 @@ def _evaluate(
             return model(v[:n_p], v[n_p:], u, h)
 
         v = jnp.concatenate([coordinates, x_flat])
-        primal, jvp = jax.linearize(f, v)
-        return primal, jax.vmap(jvp)(jnp.eye(v.shape[0], dtype=v.dtype))
+        # vmap over the tangents alone: the primal, which does not depend on them, runs once.
+        return jax.vmap(lambda t: jax.jvp(f, (v,), (t,)), out_axes=(None, 0))(
+            jnp.eye(v.shape[0], dtype=v.dtype)
+        )
 
     return jax.vmap(one)(X, commands, durations)
 

@@ -8,11 +8,14 @@ The procedure (docs/identification.md):
 2. Channel noise ``sigma_j``: as given (``noise``), with an encoder's quantization
    ``q^2 / 12`` added; else first from second differences,
    ``sigma^2 = mean((Delta^2 y)^2) / 6``, which white noise dominates at a log's rates.
-3. Levenberg–Marquardt (:mod:`._fit`) from the robot's values and ``starts - 1`` perturbed
+3. The segment states alone are fitted (:data:`STATE_ITERATIONS` iterations, the parameters held:
+   guesses from noisy differences are far from any flow, and would pull the parameters away
+   first); then Levenberg–Marquardt (:mod:`._fit`) from the robot's values and ``starts - 1`` perturbed
    starts (positive parameters ``x exp(N(0, 0.3^2))``, the others ``+ N(0, (0.3 |v| + 3 deg)^2)``
    for an angle); the best is kept.
 4. Each estimated ``sigma_j`` is replaced by the fit's residual RMS of its channel (corrected
-   for the degrees of freedom, floored at ``q / sqrt(12)``), and the fit rerun.
+   for the degrees of freedom, floored at ``q / sqrt(12)``), and the fit rerun, until no channel's
+   noise changes by more than :data:`NOISE_TOLERANCE` (at most :data:`NOISE_PASSES` refits).
 5. Identifiability: the parameters' information, with the segment states marginalized
    (a Schur complement) and scaled to unit diagonal, is eigendecomposed; an eigenvalue below
    :data:`IDENTIFIABILITY_TOLERANCE` of the largest is a direction the data do not see. The
@@ -36,6 +39,7 @@ import jax
 import numpy as np
 
 from hoopjax._pytree import cast_floats
+from hoopjax.core import Timing
 from hoopjax.identify._fit import LMResult, ShootingProblem, levenberg_marquardt
 from hoopjax.identify._parameters import Parameter, resolve_parameters, with_coordinates
 from hoopjax.identify._segments import Segments, cut
@@ -48,6 +52,12 @@ IDENTIFIABILITY_TOLERANCE = 1e-8
 UNDETERMINED_HALF_WIDTH = math.log(10.0)
 #: Component on an unseen direction above which a parameter is named as not identifiable.
 CONFOUNDED_COMPONENT = 0.1
+#: Refits at most with the noise re-estimated from the residuals, and the relative change of
+#: every channel's noise below which they stop.
+NOISE_PASSES = 4
+NOISE_TOLERANCE = 0.02
+#: Iterations of the fit of the segment states alone, before the parameters are freed.
+STATE_ITERATIONS = 10
 #: The 97.5 % normal quantile: 95 % intervals.
 Z95 = 1.959963984540054
 
@@ -262,7 +272,9 @@ def identify(
         raise ValueError("identification needs at least one log")
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
         raise ValueError(f"starts must be a positive whole number, got {starts!r}")
-    system = cast_floats(system, "float64")
+    # Only the plant, actuator and friction act on a replayed log: one compiled program serves
+    # every caller's loop whatever its timing and sensors.
+    system = cast_floats(dataclasses.replace(system, timing=Timing(), sensors=None), "float64")
     parameters, system = resolve_parameters(plant_package, names, system)
     channels = log_channels(plant_package, logs, channels)
     noise = dict(noise or {})
@@ -303,8 +315,14 @@ def identify(
     def fit(problem, X0, sigma, z0=None, held=(), all_starts=True):
         state_scale = _state_scale(problem.template, channels, sigma, X0)
         results = []
-        for c in _starts(parameters, c0, starts, seed) if all_starts and z0 is None else [None]:
+        if z0 is not None:
+            candidates = [None]
+        else:
+            candidates = _starts(parameters, c0, starts, seed) if all_starts else [c0]
+        for c in candidates:
             z = z0 if c is None else np.concatenate([c, X0.ravel()])
+            if c is not None:  # the segment states first, from their guesses, with the parameters held
+                z = levenberg_marquardt(problem, z, sigma, state_scale, range(n_p), STATE_ITERATIONS).z
             results.append(
                 levenberg_marquardt(problem, z, sigma, state_scale, held, on_iteration=on_progress)
             )
@@ -316,9 +334,7 @@ def identify(
             raise ValueError(f"max_delay must be a non-negative whole number, got {max_delay!r}")
         for d in range(max_delay + 1):
             problem, X0 = problem_for(d)
-            results, _ = fit(
-                problem, X0, initial_sigma(problem), all_starts=False, z0=np.concatenate([c0, X0.ravel()])
-            )
+            results, _ = fit(problem, X0, initial_sigma(problem), all_starts=False)
             delay_costs[d] = results[0].cost
         delay = min(delay_costs, key=delay_costs.get)
     elif isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
@@ -337,12 +353,18 @@ def identify(
             f"{n_data} measurements cannot determine {problem.size} unknowns "
             "(parameters and segment states): give longer logs or longer segments"
         )
-    r, _ = problem.residuals(best.z, sigma, state_scale)
     dof_fraction = 1.0 - problem.size / n_data
-    rms_weighted = np.sqrt(np.sum(r**2, axis=(0, 1)) / np.maximum(counted * dof_fraction, 1.0))
-    sigma = np.where(estimated, np.maximum(sigma * rms_weighted, np.maximum(floor, 1e-12)), sigma)
-    (best,), state_scale = fit(problem, X0, sigma, z0=best.z)
-    iterations = sum(s["iterations"] for s in start_log) + best.iterations
+    iterations = sum(s["iterations"] for s in start_log)
+    for _ in range(NOISE_PASSES):  # until the weights agree with the residuals they produce
+        r, _ = problem.residuals(best.z, sigma, state_scale)
+        rms_weighted = np.sqrt(np.sum(r**2, axis=(0, 1)) / np.maximum(counted * dof_fraction, 1.0))
+        new = np.where(estimated, np.maximum(sigma * rms_weighted, np.maximum(floor, 1e-12)), sigma)
+        settled = np.all(np.abs(new / sigma - 1.0) < NOISE_TOLERANCE)
+        sigma = new
+        (best,), state_scale = fit(problem, X0, sigma, z0=best.z)
+        iterations += best.iterations
+        if settled:
+            break
 
     # Identifiability, and the fit with one parameter held per unseen direction.
     _, A, _, _ = problem.normal_equations(best.z, sigma, state_scale)

@@ -34,6 +34,8 @@ SWEEP_DT = 0.0025
 #: The sweep's box: m_h, I_h, m_a, I_a x U[1 - s, 1 + s], beta ~ U[-B, B] deg.
 SWEEP_SPREAD = 0.5
 SWEEP_BETA_DEG = 20.0
+#: Standard errors on either side of an identified value that a box from an identification spans.
+BOX_STANDARD_ERRORS = 3.0
 
 #: SI units of the plant parameters (robot files, summaries, exported C).
 PARAMETER_UNITS = {

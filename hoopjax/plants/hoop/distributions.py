@@ -26,7 +26,7 @@ from hoopjax.plants.hoop._params import PARAM_FIELDS, SCALED_FIELDS, PlantParams
 from hoopjax.plants.hoop._pid import Controller, Gains
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, Hoop, State
 from hoopjax.plants.hoop.controllers import controller
-from hoopjax.plants.hoop.defaults import NAME, SWEEP_BETA_DEG, SWEEP_SPREAD
+from hoopjax.plants.hoop.defaults import BOX_STANDARD_ERRORS, NAME, SWEEP_BETA_DEG, SWEEP_SPREAD
 
 STATE_FIELDS = State._fields
 
@@ -239,3 +239,42 @@ class Grid(HoopDistribution):
         }
         x0 = State(*(picked.get(name, jnp.asarray(getattr(self.x0, name), dtype)) for name in STATE_FIELDS))
         return Sample(plant=self.nominal.replace(**plant), beta=picked["beta"], x0=x0)
+
+
+def box_from(
+    identification: Mapping,
+    standard_errors: float = BOX_STANDARD_ERRORS,
+    beta_deg: float = SWEEP_BETA_DEG,
+    *,
+    nominal: PlantParams | None = None,
+    x0: State = PAPER_INITIAL_STATE,
+) -> Box:
+    """The box of what an identification (``identify.json``, parsed) leaves uncertain: each
+    identified plant parameter ``v`` within ``standard_errors`` of its standard error, in the
+    coordinate it was fitted in (``v x exp(+-k s/v)``); every other parameter at ``nominal``'s
+    value (pass the identified robot file's model); the incline ~ U[-beta_deg, beta_deg] deg (the
+    incline of the log's floor is not the robot's). A parameter the log could not determine
+    stays at ``nominal``'s value."""
+    if not math.isfinite(standard_errors) or standard_errors <= 0:
+        raise ValueError(f"the box spans a positive number of standard errors, got {standard_errors:g}")
+    if not math.isfinite(beta_deg) or not 0 <= beta_deg < 90:
+        raise ValueError(f"beta range must be in [0, 90) degrees, got {beta_deg:g}")
+    model = identification.get("config", {}).get("model")
+    if model != NAME:
+        raise ValueError(f"the identification is of the model {model!r}, not of the {NAME}")
+    parameters = identification.get("parameters")
+    if not isinstance(parameters, Mapping):
+        raise ValueError("the identification has no parameters block")
+    nominal = nominal or pendulum()
+    centre, factors = {}, {}
+    for name, entry in parameters.items():
+        if name not in PARAM_FIELDS or not entry.get("identifiable"):
+            continue
+        value, error = entry.get("value"), entry.get("std_error")
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (value, error)) or value <= 0:
+            raise ValueError(f"the identification's {name} has no finite positive value and standard error")
+        half = standard_errors * error / value
+        centre[name] = float(value)
+        factors[name] = (math.exp(-half), math.exp(half))
+    b = math.radians(beta_deg)
+    return Box(nominal=nominal.replace(**centre), factors=tuple(factors.items()), beta=(-b, b), x0=x0)

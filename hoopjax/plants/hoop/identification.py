@@ -37,6 +37,10 @@ PARAMETERS = {
     "rolling": ("friction.rolling", "1", 1.0, False),
 }
 
+#: The noise an excitation design weights the channels by when the robot gives none (SI units:
+#: a 4096-count encoder's order for o and theta_a, a MEMS gyro's for the rates).
+DEFAULT_NOISE = {"o": 5e-4, "omega": 0.01, "theta_a": 1e-3, "omega_a": 0.02}
+
 #: The combinations the equations contain: text -> (function of the SI values by name, unit).
 COMBINATIONS = {
     "m_h + m_a": (lambda v: v["m_h"] + v["m_a"], "kg"),
