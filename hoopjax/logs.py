@@ -116,6 +116,22 @@ def check_columns(log: Log, channels) -> str:
     return commands[0]
 
 
+def check_ranges(log: Log, limits: dict) -> None:
+    """ValueError naming the column and row of the first value whose magnitude exceeds its
+    ``limits`` entry (a plant's ``LOG_LIMITS``: far beyond anything its robot can do, so a wrong
+    unit or a corrupt row rather than a measurement)."""
+    for name, column in log.columns.items():
+        if name not in limits:
+            continue
+        bad = np.nonzero(np.abs(column) > limits[name])[0]
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"log {log.source!r}: column {name!r} is {column[i]:g} at row {i + 1}, beyond the "
+                f"{limits[name]:g} no such robot reaches (a wrong unit?)"
+            )
+
+
 def write_log(path, t, columns: dict, comment: str | None = None) -> None:
     """A log as CSV (``#`` comment line first, if given), every value at full precision, written
     atomically (a reader sees the old file or the new one)."""

@@ -118,6 +118,47 @@ def test_known_parameters_are_recovered_within_three_standard_errors(closed_loop
     assert 0.9 < result.scale < 1.1 and result.confounded == ()
 
 
+def test_quantized_measurements_weighted_by_their_counts_recover_the_truth(closed_loop_log):
+    """The angles read by 4096-count encoders (o as the hoop angle's counts times r) and no other
+    noise: given the counts, those channels are weighted by q^2/12 and the estimates hold."""
+    from hoopjax.identify import identify
+
+    system, log, trajectory, rows = closed_loop_log
+    q = 2 * np.pi / 4096
+    quantized = dict(log.columns)
+    quantized["o"] = -0.18 * q * np.round(-np.asarray(trajectory.states.o)[rows] / 0.18 / q)
+    quantized["theta_a"] = q * np.round(np.asarray(trajectory.states.theta_a)[rows] / q)
+    result = identify(system, HOOP, [Log(log.t, quantized, "quantized")], list(TRUTH), segment=0.5, starts=1,
+                      encoder_counts=4096, noise={"o": 1e-12, "theta_a": 1e-12})  # fmt: skip
+    assert result.noise["theta_a"] == pytest.approx(q / np.sqrt(12), rel=1e-6)
+    for e in result.estimates:
+        assert abs(e.value - TRUTH[e.name]) < 3 * e.std_error, e
+
+
+def test_the_standard_errors_match_the_spread_over_noise_seeds(closed_loop_log):
+    """Over 12 noise seeds the estimates scatter as their standard errors say (the mean standard
+    error within a factor 1.6 of the estimates' standard deviation, whose own sampling error at 12
+    seeds is about 20 %); the experiment with 50 seeds measures the interval coverage."""
+    from hoopjax.identify import identify
+
+    system, log, trajectory, rows = closed_loop_log
+    estimates, errors = [], []
+    for seed in range(12):
+        rng = np.random.default_rng(100 + seed)
+        columns = dict(log.columns)
+        for name, sigma in NOISE.items():
+            columns[name] = np.asarray(getattr(trajectory.states, name))[rows] + sigma * rng.normal(
+                size=rows.size
+            )
+        result = identify(
+            system, HOOP, [Log(log.t, columns, f"seed {seed}")], list(TRUTH), segment=0.5, starts=1
+        )
+        estimates.append([e.value for e in result.estimates])
+        errors.append([e.std_error for e in result.estimates])
+    ratio = np.mean(errors, axis=0) / np.std(estimates, axis=0, ddof=1)
+    assert np.all((ratio > 1 / 1.6) & (ratio < 1.6)), ratio
+
+
 def test_a_confounded_set_is_named_with_the_combinations_the_log_determines(closed_loop_log):
     from hoopjax.identify import identify
 
@@ -225,12 +266,23 @@ def test_bad_input_is_one_line_and_writes_nothing(example_log, tmp_path, capsys,
     assert not out.exists() or not any(out.iterdir())
 
 
-def test_a_bad_log_is_one_line_and_writes_nothing(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("t,tau,o\n0,0,0\n0,1,0\n", "strictly increasing"),
+        ("t,tau,o\n0,0,0\n1,1,2000\n", "column 'o' is 2000 at row 2, beyond the 1000"),
+        ("t,tau,theta_a\n0,5e4,0\n1,1,0\n", "column 'tau' is 50000 at row 1"),
+        ("t,tau,o\n", "at least 2 rows"),
+        ("t,o\n0,0\n1,0\n", "needs one command column"),
+    ],
+)
+def test_a_bad_log_is_one_line_and_writes_nothing(tmp_path, capsys, text, message):
     bad = tmp_path / "bad.csv"
-    bad.write_text("t,tau,o\n0,0,0\n0,1,0\n")
+    bad.write_text(text)
     out = tmp_path / "id"
     assert main(["identify", str(bad), "--out", str(out)]) == 2
-    assert "strictly increasing" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
     assert not out.exists() or not any(out.iterdir())
 
 

@@ -178,11 +178,10 @@ def run(args) -> int:
     table = robot.tables(settings.model)
     channels = None if args.channels is None else tuple(c.strip() for c in args.channels.split(","))
     fit_logs = [logs.read_log(path) for path in args.logs]
-    for log in fit_logs:
-        logs.check_columns(log, table["noise"])
     validation = [logs.read_log(path) for path in args.validate or []]
-    for log in validation:
+    for log in (*fit_logs, *validation):
         logs.check_columns(log, table["noise"])
+        logs.check_ranges(log, plant.defaults.LOG_LIMITS)
     noise = parse_pairs(args.noise, "--noise", table["noise"]) if args.noise else dict(settings.noise or {})
     system = _system(args, settings, plant)
 

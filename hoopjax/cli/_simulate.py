@@ -70,6 +70,7 @@ def replay_scenario(scenario, log_path: str, x0_text, settings, T=None):
 
     log = logs.read_log(log_path)
     column = logs.check_columns(log, robot.tables(settings.model)["noise"])
+    logs.check_ranges(log, plant_package(settings).defaults.LOG_LIMITS)
     hardware = scenario.hardware
     if hardware.timing.sampled or hardware.sensors is not None:
         warn("--commands replays the log open loop: the control rate, delay and sensors are left out")
