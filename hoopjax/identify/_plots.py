@@ -103,7 +103,14 @@ def intervals_figure(identification, title: str):
             label="estimate, 95 %",
         )
         ax.set_xlabel(f"{e.unit}: {e.value:.5g}, 95 % [{lo:.5g}, {hi:.5g}]", fontsize=8)
-    axes[0, 0].legend(loc="upper right", fontsize=7)
+        ax.ticklabel_format(axis="x", useOffset=False)  # the values themselves, not an offset
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    for ax in axes[1:, 0]:  # one entry per kind, whichever panel has it
+        for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            if label not in labels:
+                handles.append(h)
+                labels.append(label)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.legend(handles, labels, loc="upper right", fontsize=7, ncol=2)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
     return fig
