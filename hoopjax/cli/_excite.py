@@ -72,14 +72,13 @@ def register(sub, helpers) -> None:
 
 def run(args) -> int:
     import json
-    import types
 
     import jax
     import numpy as np
 
     from hoopjax import __version__, robot
     from hoopjax._io import atomic_write_bytes, rounded
-    from hoopjax.cli._identify import _system
+    from hoopjax.cli._identify import robot_system
     from hoopjax.identify import resolve_parameters
     from hoopjax.identify._excite import HIGHEST_FREQUENCY, chirp, design, information, prbs, predicted_errors
     from hoopjax.identify.defaults import DEFAULT_EXCITE_RATE
@@ -109,8 +108,7 @@ def run(args) -> int:
     if not names:
         raise UsageError("--params needs at least one parameter name")
     noise = parse_pairs(args.noise, "--noise", table["noise"]) if args.noise else dict(settings.noise or {})
-    ident_args = types.SimpleNamespace(plant=None, beta_deg=args.beta_deg)
-    system = _system(ident_args, settings, plant)
+    system = robot_system(settings, plant, args.beta_deg)
     parameters, system = resolve_parameters(plant, names, system)
     channels = tuple(table["noise"])
     defaults = plant.identification.DEFAULT_NOISE

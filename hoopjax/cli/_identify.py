@@ -97,10 +97,10 @@ def register(sub, helpers) -> None:
     p.set_defaults(run=run)
 
 
-def _system(args, settings, plant):
-    """The closed loop the fit starts from: the robot as its file describes it (its [plant] and
-    the ``--plant`` values, on the ``--beta-deg`` incline, through its actuator and friction); the
-    controller, sampling and sensors play no part."""
+def robot_system(settings, plant, beta_deg: float, plant_text: str | None = None):
+    """The closed loop a fit or a design starts from: the robot as its file describes it (its
+    [plant] and the ``--plant`` values, on the ``beta_deg`` incline, through its actuator and
+    friction); the controller, sampling and sensors play no part."""
     import dataclasses
 
     from hoopjax import robot
@@ -110,10 +110,10 @@ def _system(args, settings, plant):
         for name in ("control_rate", "delay", "noise", "encoder_counts", "velocity", "velocity_filter")
     }
     hardware = robot.resolve(dataclasses.replace(settings, **loop_only), plant.defaults.PAPER_DT)
-    overrides = {**(settings.plant or {}), **parse_plant(args.plant)}
+    overrides = {**(settings.plant or {}), **parse_plant(plant_text)}
     scenario = plant.scenarios.paper_scenario(
         "fixed_point",
-        beta_deg=args.beta_deg,
+        beta_deg=beta_deg,
         plant_overrides=overrides,
         plant_scale=1.0,
         actuator=settings.actuator or plant.defaults.ACTUATORS[0],
@@ -183,7 +183,7 @@ def run(args) -> int:
         logs.check_columns(log, table["noise"])
         logs.check_ranges(log, plant.defaults.LOG_LIMITS)
     noise = parse_pairs(args.noise, "--noise", table["noise"]) if args.noise else dict(settings.noise or {})
-    system = _system(args, settings, plant)
+    system = robot_system(settings, plant, args.beta_deg, args.plant)
 
     def progress(iteration, cost):
         if not args.no_progress:
@@ -260,11 +260,10 @@ def run(args) -> int:
         },
     }
     if validation:
-        start_system = _system(args, settings, plant)
         record["validation"] = {
             "logs": [str(p) for p in args.validate],
             "prediction_rms_identified": prediction_error(result, plant, validation),
-            "prediction_rms_start": prediction_error(result, plant, validation, start_system),
+            "prediction_rms_start": prediction_error(result, plant, validation, system),
             "definition": "RMS of measured minus predicted per channel, each segment from its fitted "
             "initial state, the parameters as identified or as the robot file gives them",
         }

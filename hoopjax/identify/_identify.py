@@ -464,7 +464,7 @@ def identify(
         delay_costs={int(k): float(v) for k, v in delay_costs.items()},
         segment_rows=rows,
         wall_time_s=time.perf_counter() - t_start,
-        system=jax.tree_util.tree_map(lambda x: x, fitted),
+        system=fitted,
         problem=problem,
         z=z,
     )
