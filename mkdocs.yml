@@ -11,6 +11,7 @@ nav:
   - Hardware in the loop: realism.md
   - Monte-Carlo sweeps: sweeps.md
   - Gain tuning: tuning.md
+  - Rare failures: falsification.md
   - The controller as C: export.md
   - A robot's logs and identification: identification.md
   - Performance: performance.md

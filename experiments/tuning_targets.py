@@ -70,7 +70,9 @@ def main() -> None:
             print(f"wrote {args.out}")
             return
         out = pathlib.Path(tmp) / "falsify"
-        wall = run(["falsify", "--spread", "0.2", "--no-progress", "--out", str(out)])
+        # The search of the cost, as recorded (falsify's default target is now the failure margin).
+        wall = run(["falsify", "--spread", "0.2", "--target", "cost", "--method", "gradient", "--no-progress",
+                    "--out", str(out)])  # fmt: skip
         report = json.loads((out / "falsify.json").read_text())
         results["falsify_paper_gains_box_20pct"] = {"wall_time_s": wall, **report}
         figure = pathlib.Path("docs/figures/falsify_paper_gains_20pct.png")

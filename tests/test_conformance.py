@@ -175,15 +175,18 @@ def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware(name):
     )
     assert result.summary["n"] == 64 and np.all(np.isfinite(result.metrics["ise"]))
     assert set(np.unique(result.metrics["status"])) <= {int(s) for s in hj.Status}
+    excursion = result.metrics["max_excursion"]  # the plant's excursion toward failing, in [0, 1]
+    assert np.all((excursion >= 0) & (excursion <= 1))
 
 
 def test_the_core_imports_no_plant_and_the_engines_only_the_registry():
     """The generic core loads without any robot's folder; the sweep engine and the robot file
-    load only the registry, which names the folders (a fresh interpreter each)."""
+    load only the registry, which names the folders (a fresh interpreter each; ``hoopjax.sweeps``
+    itself loads its names on first use)."""
     import subprocess
     import sys
 
-    for module, expected in (("hoopjax.core", "[]"), ("hoopjax.sweeps", "['hoopjax.plants']"),
+    for module, expected in (("hoopjax.core", "[]"), ("hoopjax.sweeps._sweep", "['hoopjax.plants']"),
                              ("hoopjax.robot", "['hoopjax.plants']")):  # fmt: skip
         code = (
             f"import sys, {module}; print(sorted(m for m in sys.modules if m.startswith('hoopjax.plants')))"

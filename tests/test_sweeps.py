@@ -103,7 +103,7 @@ def test_the_failure_margin_is_positive_exactly_where_a_rollout_fails():
     # and frozen at the end, dt / (T + dt).
     edge = metrics._replace(status=np.array([0, 2]), max_abs_omega_a=np.array([100.0, 100.0]),
                             failure_time=np.array([np.inf, T]), tail_max_abs_error=np.zeros(2),
-                            ise=np.ones(2))  # fmt: skip
+                            ise=np.ones(2), max_excursion=np.zeros(2))  # fmt: skip
     np.testing.assert_allclose(failure_margin(edge, Criteria(), T, dt), [0.0, dt / (T + dt)], rtol=1e-6)
 
 

@@ -1,6 +1,7 @@
 """Gain tuning: feasibility by construction, resume, the command line, fronts, worst-case search
 and min-max tuning (gradients: test_gradients.py)."""
 
+import dataclasses
 import json
 import os
 import re
@@ -292,22 +293,26 @@ def test_feasible_gains_compare_every_field_and_configs_reject_bad_values():
 
 
 def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tmp_path, capsys):
-    """Gradient ascent from 2 starts; the worst plant, rerun with the reported simulate flags,
-    gives the reported ISE to the last bit."""
+    """Gradient ascent of the cost from 2 starts; the worst plant, rerun with the reported
+    simulate flags, gives the reported ISE to the last bit."""
     out = tmp_path / "f"
     # The long-run problem's horizon and step: the adversarial test reuses these programs.
-    argv = ["falsify", "--starts", "2", "--iters", "3", "--T", "1", "--dt", "0.01", "--spread", "0.2"]
+    argv = ["falsify", "--starts", "2", "--iters", "3", "--T", "1", "--dt", "0.01", "--spread", "0.2",
+            "--target", "cost", "--method", "gradient"]  # fmt: skip
     assert main([*argv, "--beta-deg", "30", "--no-progress", "--out", str(out)]) == 0
     worst = json.loads((out / "worst.json").read_text())
     report = json.loads((out / "falsify.json").read_text())
-    assert [w["cost"] for w in worst] == sorted((w["cost"] for w in worst), reverse=True) and len(worst) == 2
+    assert [w["value"] for w in worst] == sorted((w["value"] for w in worst), reverse=True) and len(
+        worst
+    ) == 2
+    assert set(report["methods"]) == {"gradient", "random"} and report["target"] == "cost"
     assert report["budget_rollouts"] == 2 * 3 * 6 and report["random_sampling"]["rollouts"] == 36
     for entry in worst:
         p = entry["plant"]
         assert 0.8 * 1.0 - 1e-6 <= p["m_h"] <= 1.2 * 1.0 + 1e-6 and abs(entry["beta_deg"]) <= 30 + 1e-4
         assert p["r"] == pytest.approx(0.18) and p["l"] == pytest.approx(0.14)  # exact parameters stay exact
     assert (out / "worst.png").stat().st_size > 10_000
-    assert "rerun the worst: hoopjax simulate" in capsys.readouterr().out
+    assert "rerun: hoopjax simulate" in capsys.readouterr().out
     rerun = tmp_path / "rerun.npz"
     simulate_args = worst[0]["simulate"].split()[1:]
     assert main([*simulate_args, "--out", str(rerun)]) == 0
@@ -315,16 +320,22 @@ def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tm
     assert int(np.load(rerun)["metric_status"]) == worst[0]["status"]
     # The search climbs from its random starts, and reports the best it saw.
     progress = report["search_worst_by_iteration"]
-    assert len(progress) == 4 and progress[-1] > progress[0] and worst[0]["cost"] >= max(progress) - 1e-3
+    assert len(progress) == 4 and progress[-1] > progress[0] and worst[0]["value"] >= max(progress) - 1e-3
     from tuning.falsify import falsify
 
     config = TuneConfig(T_train=1.0, dt_train=0.01, spread=0.2, beta_deg=30.0)
     for bad, message in (
         ({"starts": 0}, "starts must be a positive integer"),
         ({"step": -1.0}, "step must be"),
+        ({"target": "ise"}, "target must be one of margin, cost"),
+        ({"methods": ("gradient", "gradient")}, "methods must be distinct names"),
+        ({"methods": ("cmaes",), "starts": 1}, "CMA-ES needs a population"),
+        ({"window": 2.0}, "window must be 0"),
     ):
         with pytest.raises(ValueError, match=message):
             falsify(hj.Gains(), config, **bad)
+    with pytest.raises(ValueError, match="the box has no volume"):
+        falsify(hj.Gains(), dataclasses.replace(config, spread=0.0, beta_deg=0.0))
 
 
 def test_a_front_of_weightings_runs_as_one_batched_program(tmp_path, capsys):

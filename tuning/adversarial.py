@@ -115,7 +115,7 @@ def tune_adversarial(
     def costs_at(gains, points):
         """Costs of ``gains`` at cube points (in chunks of ``starts``: the search's own program);
         a non-finite cost counts as the worst there is."""
-        values = point_costs(gains, objective, box, points, noise_seed, step, chunk=starts)
+        values = point_costs(gains, objective, box, points, noise_seed, step, chunk=starts, target="cost")
         return np.where(np.isfinite(values), values, np.inf)
 
     pool_z, found, log, history, results = None, [], [], [], []
@@ -128,7 +128,7 @@ def tune_adversarial(
     for r in range(rounds + 1):
         gains = param(u)
         z, cost, _ = search(gains, objective, box, starts=starts, iters=search_iters, step=step,
-                            seed=noise_seed + r)  # fmt: skip
+                            seed=noise_seed + r, target="cost")  # fmt: skip
         found.append(z)
         worst = float(np.max(np.where(np.isfinite(cost), cost, np.inf)))
         if r > 0:

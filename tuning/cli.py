@@ -117,23 +117,74 @@ def register(sub, helpers) -> None:
     p.add_argument("--out", required=True, help="output directory (checkpoint, gains.json, history, plots)")
     p.set_defaults(run=lambda args: cmd_tune(args, helpers))
 
-    p = sub.add_parser("falsify", help="worst-case plant search: gradient ascent over the uncertainty box")
+    from hoopjax.sweeps.defaults import CE_FINAL, CE_LEVELS, CE_SAMPLES, MC_ROLLOUTS
+    from tuning.config import FALSIFY_ITERS as DEFAULT_ITERS
+    from tuning.config import FALSIFY_METHODS as DEFAULT_METHODS
+    from tuning.config import FALSIFY_STARTS as DEFAULT_STARTS
+    from tuning.config import FALSIFY_STEP as DEFAULT_STEP
+    from tuning.config import FALSIFY_TARGET as DEFAULT_TARGET
+
+    p = sub.add_parser(
+        "falsify", help="search the uncertainty box for plants that make the controller fail; P(fail)"
+    )
     helpers.add_model_option(p)
     p.add_argument(
         "--gains", default=helpers.GAINS_TEXT, help=f"kp,kd,ki to falsify (default {helpers.GAINS_TEXT})"
     )
     p.add_argument(
-        "--starts", type=int, default=16, help="searches run at once from random points (default 16)"
-    )
-    p.add_argument("--iters", type=int, default=20, help="ascent steps of each search (default 20)")
-    p.add_argument("--step", type=float, default=0.1, help="Adam step in the unit box (default 0.1)")
+        "--target", choices=("margin", "cost"), default=DEFAULT_TARGET,
+        help="what the searches climb: the failure margin (positive: failed) or the tuning cost "
+        f"(default {DEFAULT_TARGET})",
+    )  # fmt: skip
+    p.add_argument(
+        "--method", default=",".join(DEFAULT_METHODS), metavar="M[,M]",
+        help=f"searches, each at the same budget: gradient, cmaes (default {','.join(DEFAULT_METHODS)}); "
+        "random sampling at that budget is always run beside them",
+    )  # fmt: skip
+    p.add_argument(
+        "--starts", type=int, default=DEFAULT_STARTS,
+        help=f"gradient ascents run at once from random points, and CMA-ES's population "
+        f"(default {DEFAULT_STARTS})",
+    )  # fmt: skip
+    p.add_argument(
+        "--iters", type=int, default=DEFAULT_ITERS,
+        help=f"ascent steps of each gradient search; the budget of every method is starts x iters x "
+        f"(coordinates + 1) rollouts (default {DEFAULT_ITERS})",
+    )  # fmt: skip
+    p.add_argument("--step", type=float, default=DEFAULT_STEP,
+                   help=f"Adam step in the unit box (default {DEFAULT_STEP:g})")  # fmt: skip
+    p.add_argument(
+        "--window", type=float, default=0.0, metavar="S",
+        help="cut the gradient's state sensitivity every S seconds (the windowed estimator; default 0: "
+        "the exact gradient)",
+    )  # fmt: skip
     helpers.add_seed_option(p, "seed of the starts, samples and sensor noise")
     _add_problem_options(p, d, helpers)
     p.add_argument("--T", type=float, default=d.T_train, help=f"horizon, s (default {d.T_train:g})")
     p.add_argument("--dt", type=float, default=d.dt_train, help=f"RK4 step, s (default {d.dt_train:g})")
+    g = p.add_argument_group("failure probability (--probability)")
+    g.add_argument(
+        "--probability", action="store_true",
+        help="also estimate P(fail) over the box: Monte Carlo with an exact interval, and cross-entropy "
+        "importance sampling",
+    )  # fmt: skip
+    g.add_argument(
+        "--mc-rollouts", type=int, default=MC_ROLLOUTS, metavar="N",
+        help=f"Monte-Carlo rollouts, 0 for none (default {MC_ROLLOUTS})",
+    )  # fmt: skip
+    g.add_argument(
+        "--ce-samples", type=int, default=CE_SAMPLES, metavar="N",
+        help=f"cross-entropy points per level, 0 for none (default {CE_SAMPLES})",
+    )  # fmt: skip
+    g.add_argument("--ce-final", type=int, default=CE_FINAL, metavar="N",
+                   help=f"points of the cross-entropy estimate (default {CE_FINAL})")  # fmt: skip
+    g.add_argument("--ce-levels", type=int, default=CE_LEVELS, metavar="L",
+                   help=f"most cross-entropy levels (default {CE_LEVELS})")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     helpers.add_hardware_options(p)
-    p.add_argument("--out", required=True, help="output directory (worst.json, falsify.json, worst.png)")
+    p.add_argument(
+        "--out", required=True, help="output directory (worst.json, falsify.json, worst.png; probability.png)"
+    )
     p.set_defaults(run=lambda args: cmd_falsify(args, helpers))
 
 
@@ -418,19 +469,42 @@ def cmd_falsify(args, helpers) -> int:
     for name in ("starts", "iters"):
         if not 1 <= getattr(args, name) <= 100_000:
             raise helpers.UsageError(f"--{name} must be between 1 and 100000, got {getattr(args, name)}")
+    from tuning.config import FALSIFY_METHODS as METHODS
+
+    methods = tuple(m.strip() for m in args.method.split(","))
+    if not methods or any(m not in METHODS for m in methods) or len(set(methods)) != len(methods):
+        raise helpers.UsageError(
+            f"--method takes distinct names among {', '.join(METHODS)}, got {args.method!r}"
+        )
+    if "cmaes" in methods and args.starts < 2:
+        raise helpers.UsageError(
+            f"--method cmaes needs a population of --starts 2 or more, got {args.starts}"
+        )
     problem, _, _ = build_problem(
         args, helpers, args.dt, lambda dt: _config(args, T_train=args.T, dt_train=dt)
     )
     config, nominal, hardware = problem.config, problem.nominal, problem.hardware
+    box = problem.distribution
+    if not box.has_volume:
+        raise helpers.UsageError(
+            "the box has no volume (--spread 0 and --beta-deg 0, or an identification that left nothing "
+            "uncertain): nothing to falsify"
+        )
+    if not 0 <= args.window < args.T:
+        raise helpers.UsageError(
+            f"--window must be 0 (exact) or in (0, --T) = (0, {args.T:g}) s, got {args.window:g}"
+        )
+    probability = _probability_settings(args, helpers, box) if args.probability else None
     import numpy as np
 
     from hoopjax import __version__
     from hoopjax.utils import ResultFiles
     from tuning.config import WORST_UNITS
     from tuning.falsify import falsify, simulate_command
-    from tuning.plots import plot_falsification
+    from tuning.plots import plot_falsification, plot_probability
 
-    result = falsify(gains, problem, starts=args.starts, iters=args.iters, step=args.step, seed=args.seed,
+    result = falsify(gains, problem, target=args.target, methods=methods, starts=args.starts,
+                     iters=args.iters, step=args.step, window=args.window, seed=args.seed,
                      progress=not args.no_progress)  # fmt: skip
     # Every flag that shapes the system, so the printed simulate command reruns the same one.
     extra = ["--seed", str(args.seed)] + (["--smooth-limit"] if args.smooth_limit else [])
@@ -438,37 +512,134 @@ def cmd_falsify(args, helpers) -> int:
                  "encoder_counts", "velocity", "velocity_filter", "friction"):  # fmt: skip
         if getattr(args, dest) is not None:
             extra += [f"--{dest.replace('_', '-')}={getattr(args, dest)!s}"]
-    for entry in result.worst:
+
+    def with_command(entry):
         entry["simulate"] = "hoopjax " + " ".join(simulate_command(entry, gains, config, tuple(extra)))
+        return entry
+
+    for entry in [*result.worst, *result.failures, *([result.random] if result.random else [])]:
+        with_command(entry)
+    estimates = None
+    if probability is not None:
+        from hoopjax.control import SCENARIO_REFERENCES
+        from hoopjax.sweeps import failure_probability
+        from tuning.falsify import Scorer
+
+        estimates = failure_probability(
+            box, seed=args.seed, progress=not args.no_progress, **probability,
+            controller=problem.parametrization.controller(gains, box.nominal),
+            reference=SCENARIO_REFERENCES[config.scenario](), T=config.T_train, dt=config.dt_train,
+            hardware=hardware,
+        )  # fmt: skip
+        design, ce = estimates["design_point"], estimates["estimates"][-1]
+        estimates["design_entry"] = (
+            None if design is None
+            else with_command(Scorer(gains, problem, args.seed, "margin")(
+                box, design, ce.details["design_margin"], "cross_entropy"))
+        )  # fmt: skip
     report = {
         "gains": {"kp": gains.kp, "kd": gains.kd, "ki": gains.ki},
+        "target": result.target,
+        "failure_found": bool(result.failures),
         "budget_rollouts": result.budget,
         "starts": args.starts,
         "iters": args.iters,
+        "methods": result.searches,
         "worst": result.worst[0],
+        "failures": result.failures,
         "random_sampling": result.random,
-        # The highest cost among the starts' iterates at each step (the search's progress).
+        # The highest value among the gradient search's iterates at each step (its progress).
         "search_worst_by_iteration": [float(np.nanmax(row)) for row in result.history],
         "problem": {**problem.description,
                     "spread": config.spread, "beta_deg": config.beta_deg, "scenario": config.scenario,
                     "T": config.T_train, "dt": config.dt_train, "seed": args.seed},
-        "units": {**WORST_UNITS, "worst.json": "the entries of worst.json carry these units and z_names"},
+        "units": {**WORST_UNITS, "worst.json": "the entries of worst.json carry these units and z_names",
+                  "failure_probability": "fraction of the box's rollouts that fail (diverge or lose track); "
+                  "ci95: the 95 % interval"},
         "hoopjax_version": __version__,
     }  # fmt: skip
+    if estimates is not None:
+        report["failure_probability"] = [e.as_dict() for e in estimates["estimates"]]
+        report["design_point"] = estimates["design_entry"]
+        report["cross_entropy_levels"] = [
+            {
+                "threshold": lv.threshold,
+                "failures": lv.failures,
+                "components": [
+                    {"weight": float(w), "mean_z": _cube_mean(m)}
+                    for w, m in zip(lv.proposal.weights, lv.proposal.means, strict=True)
+                ],
+            }
+            for lv in estimates["levels"]
+        ]
     with ResultFiles(out, "falsify") as files:
         files.write_bytes("worst.json", (json.dumps(result.worst, indent=2) + "\n").encode())
         files.write_bytes("falsify.json", (json.dumps(report, indent=2) + "\n").encode())
         plot_falsification(result, files, config, nominal, hardware, gains, args.seed)
-    w, r = result.worst[0], result.random
-    print(
-        f"falsify: worst of {args.starts} searches: cost {w['cost']:.4g}, ISE {w['ise']:.4g} m^2 s"
-        f"{', diverged' if w['diverged'] else ''}, beta {w['beta_deg']:.3g} deg; random sampling, "
-        f"{result.budget} rollouts: cost {r['cost']:.4g}, ISE {r['ise']:.4g} m^2 s"
-        f"{', diverged' if r['diverged'] else ''}"
-    )
-    print(f"rerun the worst: {w['simulate']}")
-    print(f"wrote worst.json, falsify.json and worst.png to {out}")
+        if estimates is not None:
+            plot_probability(estimates, files, config, gains)
+    _print_falsification(result, estimates)
+    written = "worst.json, falsify.json, worst.png" + (" and probability.png" if estimates else "")
+    print(f"wrote {written} to {out}")
     return 0
+
+
+def _cube_mean(u_mean) -> list:
+    """A proposal's mean in u as a cube point."""
+    import math
+
+    return [0.5 * math.erfc(-float(v) / math.sqrt(2.0)) for v in u_mean]
+
+
+def _probability_settings(args, helpers, box) -> dict:
+    """The failure-probability settings of the command line, checked before any work."""
+    from hoopjax.sweeps._probability import check_cross_entropy
+    from hoopjax.sweeps.defaults import CE_ELITE
+
+    if args.mc_rollouts < 0 or args.ce_samples < 0:
+        raise helpers.UsageError("--mc-rollouts and --ce-samples must be 0 (skip) or positive")
+    if args.mc_rollouts == 0 and args.ce_samples == 0:
+        raise helpers.UsageError("--probability needs a method: --mc-rollouts or --ce-samples above 0")
+    if args.mc_rollouts > 2**31 - 1:
+        raise helpers.UsageError(f"--mc-rollouts must be below 2^31, got {args.mc_rollouts}")
+    if args.ce_samples:
+        try:
+            check_cross_entropy(box.dimension, samples=args.ce_samples, final=args.ce_final, elite=CE_ELITE,
+                                levels=args.ce_levels)  # fmt: skip
+        except ValueError as exc:
+            raise helpers.UsageError(f"--probability: {exc}") from None
+    return {
+        "monte_carlo_rollouts": args.mc_rollouts or None,
+        "cross_entropy_samples": args.ce_samples or None,
+        "cross_entropy_final": args.ce_final,
+        "levels": args.ce_levels,
+    }
+
+
+def _print_falsification(result, estimates) -> None:
+    name = {"gradient": "gradient ascent", "cmaes": "CMA-ES", "random": "random sampling"}
+    print(f"falsify: {result.target} target, {result.budget} rollouts per method")
+    for method, record in result.searches.items():
+        found = f"failure found ({record['failures']} plant(s))" if record["failure_found"] else "no failure"
+        print(f"  {name[method]}: {found}, best {result.target} {record['best_' + result.target]:.4g}")
+    if result.failures:
+        w = result.failures[0]
+        when = f"{w['status_message']} at t = {w['failure_time']:.4g} s"
+        print(f"a failing plant ({when}), rerun: {w['simulate']}")
+    else:
+        w = result.worst[0]
+        print(f"no failure found; the closest (margin {w['margin']:.4g}), rerun: {w['simulate']}")
+    if estimates is None:
+        return
+    for e in estimates["estimates"]:
+        label = "Monte Carlo" if e.method == "monte_carlo" else "cross entropy"
+        ci = "no interval" if e.ci95 is None else f"95 % [{e.ci95[0]:.3g}, {e.ci95[1]:.3g}]"
+        note = f"; {e.details['note']}" if "note" in e.details else ""
+        final = e.details.get("final_samples")
+        among = (
+            f"of {e.rollouts}" if final is None else f"among its final {final} ({e.rollouts} rollouts in all)"
+        )
+        print(f"P(fail), {label}: {e.estimate:.3g}, {ci}; {e.failures} failed {among}{note}")
 
 
 def _cmd_front(args, helpers, config, out) -> int:
@@ -581,10 +752,10 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
     ):
         runs[name] = problem.held_out(gains)
         # The held-out worst case: a fresh search (other starts, other noise), twice as long.
-        worst = falsify(gains, problem, starts=args.adversarial_starts,
+        worst = falsify(gains, problem, target="cost", methods=("gradient",), starts=args.adversarial_starts,
                         iters=2 * args.adversarial_iters, seed=config.seed + VALIDATION_SEED_OFFSET,
                         compare_random=False).worst[0]  # fmt: skip
-        held[name] = {**gains_dict(gains), **score(runs[name]), "worst_case_cost": worst["cost"],
+        held[name] = {**gains_dict(gains), **score(runs[name]), "worst_case_cost": worst["value"],
                       "worst_case_ise": worst["ise"], "worst_case_diverged": worst["diverged"],
                       "worst_case": {"plant": worst["plant"], "beta_deg": worst["beta_deg"]}}  # fmt: skip
     import jax

@@ -136,11 +136,19 @@ REPORT_UNITS = {
     "wall_time_s": "s",
 }
 
+#: Falsification's defaults: what the searches climb, the searches, starts, ascent steps, Adam step.
+FALSIFY_TARGET, FALSIFY_METHODS = "margin", ("gradient", "cmaes")
+FALSIFY_STARTS, FALSIFY_ITERS, FALSIFY_STEP = 16, 20, 0.1
+
 #: Units and definitions of the fields of each worst.json entry (falsify).
 WORST_UNITS = {
     "plant": "SI: m_h, m_a in kg; I_h, I_a in kg m^2; r, l in m",
     "beta_deg": "deg",
-    "cost": "m^2 s: the training objective of the rollout (capped ISE plus the weighted terms)",
+    "value": "the searched target at the point, by the search's own evaluation: the failure margin "
+    "(positive: failed) or the cost (m^2 s: the training objective, capped ISE plus the weighted terms)",
+    "margin": "the failure margin of the rerun (hoopjax.sweeps.failure_margin): positive exactly where "
+    "the rollout failed (diverged or lost track), 1 - t_f / (T + dt) then; in [-1, 0] otherwise",
+    "method": "the search that found the point: gradient, cmaes or random",
     "ise": "m^2 s",
     "failure_time": "s (null: the rollout did not fail)",
     "z": "the point in the box's unit cube, in the order of z_names (0: a range's low end, 1: its high end)",

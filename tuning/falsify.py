@@ -1,25 +1,35 @@
-r"""Worst-case plant search: projected gradient ascent of the rollout cost over the uncertainty box.
+r"""Falsification: search the uncertainty box for the plants on which a controller fails.
 
-Given gains, find the plants and inclines in the box on which they do worst. The
-search runs in the unit cube ``z`` of :meth:`hoopjax.sweeps.Box.at` (one
-coordinate per uncertain factor, then beta): from ``starts`` random points at
-once (vmapped), each step takes the forward-mode gradient of the tuning cost
-(:func:`tuning.objective.gains_cost`, the cost the tuner minimizes) and moves up
-it with Adam, then projects back onto the cube (clip to [0, 1]). Adam's
-per-coordinate normalization keeps the step size sane where the chaotic loop
-makes the gradient's magnitude meaningless.
+Given gains, find the plants and inclines in the box on which they do worst. The search runs in
+the unit cube ``z`` of :meth:`~hoopjax.core.AbstractBox.at` (one coordinate per uncertain
+factor, then beta) and climbs a *target*:
 
-Budget: a forward-mode gradient in d coordinates costs about d + 1 rollouts, so
-``starts x iters x (d + 1)`` rollout-equivalents; plain random sampling gets the
-same number of rollouts for comparison.
+``margin`` (the default)
+    the failure margin (:func:`hoopjax.sweeps.failure_margin`): positive exactly where the rollout
+    fails (diverged or lost track), and below zero graded by how close it came (the peak actuator
+    speed against its bound, the plant's excursion toward its failure mode, the final window's
+    error). A failure is found when the margin is positive.
+``cost``
+    the tuning cost the tuner minimizes (:func:`tuning.objective.gains_cost`): capped and
+    saturating, so flat wherever plants converge (min-max tuning climbs it).
 
-Each reported plant is scored again with :func:`hoopjax.simulate`, the function
-``hoopjax simulate`` calls, from the JSON's own values: its ISE is what that
-command prints for the reported flags.
+Methods, each at the same budget of rollouts (a forward-mode gradient in d coordinates costs
+``d + 1`` rollouts): ``gradient``, projected gradient ascent from ``starts`` random points at once
+(vmapped forward-mode gradients, Adam, then a clip back onto the cube; Adam's per-coordinate
+normalization keeps the step sane where the chaotic loop makes the gradient's magnitude
+meaningless; ``window`` cuts the state's sensitivity every ``window`` seconds, the windowed
+estimator of :mod:`tuning.gradients`), ``starts x iters x (d + 1)`` rollouts; ``cmaes``, CMA-ES
+(the ``cma`` package) with ``starts`` points a generation inside the cube's bounds, for the same
+number of rollouts; and plain random sampling, for comparison.
+
+Each reported plant is scored again with :func:`hoopjax.simulate`, the function ``hoopjax
+simulate`` calls, from the JSON's own values: its ISE, status and margin are what that command
+gives for the reported flags.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import NamedTuple
@@ -33,21 +43,45 @@ from hoopjax.control import Gains
 from hoopjax.model import PARAM_FIELDS
 from hoopjax.plants.hoop.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
+from hoopjax.sweeps import Criteria, failure_margin
 from tuning import best as best_iterate
-from tuning.config import WORST_UNITS, TuneConfig
+from tuning.config import (
+    FALSIFY_ITERS,
+    FALSIFY_METHODS,
+    FALSIFY_STARTS,
+    FALSIFY_STEP,
+    FALSIFY_TARGET,
+    WORST_UNITS,
+    TuneConfig,
+)
 from tuning.objective import gains_cost
 from tuning.problem import TuningProblem, as_problem
 
 #: The plant parameters a worst case reports (g is never uncertain).
 REPORTED = ("m_h", "I_h", "r", "m_a", "I_a", "l")
+#: What a search climbs, and the searches there are.
+TARGETS = ("margin", "cost")
+METHODS = FALSIFY_METHODS
+#: Falsification's defaults (the command line's too; :mod:`tuning.config`).
+DEFAULT_TARGET, DEFAULT_METHODS = FALSIFY_TARGET, FALSIFY_METHODS
+DEFAULT_STARTS, DEFAULT_ITERS, DEFAULT_STEP = FALSIFY_STARTS, FALSIFY_ITERS, FALSIFY_STEP
+#: CMA-ES's initial step in the unit cube.
+CMAES_SIGMA = 0.3
+#: At most this many failing points of one method are scored and reported.
+MAX_FAILURES_REPORTED = 8
 
 
 class FalsifyResult(NamedTuple):
-    worst: list  #: one entry per start, worst first: plant, beta_deg, cost, ise, diverged, status
-    random: dict  #: the worst of plain random sampling at the same budget
-    history: np.ndarray  #: (iters + 1, starts) cost of each start's iterate
+    worst: list  #: the searches' best points as entries, worst first (every method's)
+    random: dict | None  #: the worst of plain random sampling at the same budget
+    history: np.ndarray  #: (iters + 1, starts) the gradient search's target at each start's iterate
     random_history: np.ndarray  #: (rollouts,) running worst of the random samples, in draw order
-    budget: int  #: rollout-equivalents spent by the search (and by random sampling)
+    budget: int  #: rollouts spent by each method
+    target: str = DEFAULT_TARGET  #: what the searches climbed
+    #: per method ("gradient", "cmaes", "random"): rollouts, best value, failure found, and
+    #: ``progress``, the running best against rollouts spent [(rollouts, best), ...]
+    searches: dict | None = None
+    failures: tuple = ()  #: every failing plant found (status not ok when rerun), worst first
 
 
 def falsify(
@@ -56,69 +90,168 @@ def falsify(
     nominal=None,
     hardware: Hardware | None = None,
     *,
-    starts: int = 16,
-    iters: int = 20,
-    step: float = 0.1,
+    target: str = DEFAULT_TARGET,
+    methods: tuple = DEFAULT_METHODS,
+    starts: int = DEFAULT_STARTS,
+    iters: int = DEFAULT_ITERS,
+    step: float = DEFAULT_STEP,
+    window: float = 0.0,
     seed: int = 0,
     progress: bool = False,
     compare_random: bool = True,
 ) -> FalsifyResult:
     """Search the box of ``config`` (``spread``, ``beta_deg``, ``scenario``, horizon ``T_train``,
     step ``dt_train``, the objective's weights; or a whole :class:`~tuning.problem.TuningProblem`)
-    for the plants on which ``gains`` cost most.
+    for the plants on which ``gains`` fail, or cost most (``target``), by ``methods``.
 
-    ``seed`` draws the starts and the random samples and is the sensor-noise seed of every
-    rollout (``hoopjax simulate --seed``). ``compare_random=False`` skips the random sampling
-    (``random`` is then None).
+    ``seed`` draws the starts and the random samples, seeds CMA-ES and is the sensor-noise seed
+    of every rollout (``hoopjax simulate --seed``). ``compare_random=False`` skips the random
+    sampling (``random`` is then None). ``window``: the gradient's sensitivity window, s (0: the
+    exact gradient through the whole horizon).
     """
     problem = as_problem(config, nominal, hardware)
     config = problem.config
     config.validate()
+    if target not in TARGETS:
+        raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
+    methods = tuple(methods)
+    if not methods or any(m not in METHODS for m in methods) or len(set(methods)) != len(methods):
+        raise ValueError(f"methods must be distinct names among {', '.join(METHODS)}, got {methods!r}")
     for name, value in (("starts", starts), ("iters", iters)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    if "cmaes" in methods and starts < 2:
+        raise ValueError(f"CMA-ES needs a population (starts) of at least 2, got {starts}")
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"step must be positive and finite, got {step!r}")
+    if not (math.isfinite(window) and 0 <= window < config.T_train):
+        raise ValueError(f"window must be 0 (exact) or in (0, T) = (0, {config.T_train:g}) s, got {window!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
     objective, box = problem.objective, problem.distribution
+    if not box.has_volume:
+        raise ValueError("the box has no volume (every range is a single value): nothing to falsify")
     d = box.dimension
     gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
-    best_z, best_cost, history = search(
-        gains, objective, box, starts=starts, iters=iters, step=step, seed=seed, progress=progress
-    )
     budget = starts * iters * (d + 1)
-    scorer = _Scorer(gains, problem, seed)
-    worst = sorted((scorer(box, best_z[i], best_cost[i]) for i in range(starts)), key=lambda e: -e["cost"])
-    if not compare_random:
-        return FalsifyResult(
-            worst=worst, random=None, history=history, random_history=np.zeros(0), budget=budget
+    scorer = Scorer(gains, problem, seed, target)
+    worst, searches, failing = [], {}, []
+    history = np.zeros((0, starts))
+    if "gradient" in methods:
+        ascent = dataclasses.replace(objective, gradient_window=window) if window else objective
+        best_z, best_value, history = search(
+            gains, ascent, box, starts=starts, iters=iters, step=step, seed=seed, progress=progress,
+            target=target,
+        )  # fmt: skip
+        entries = [scorer(box, best_z[i], best_value[i], "gradient") for i in range(starts)]
+        worst += entries
+        failing += [e for e in entries if e["status"] != 0]
+        running = np.maximum.accumulate(np.nanmax(np.where(np.isfinite(history), history, -np.inf), axis=1))
+        per_iteration = starts * (d + 1)
+        searches["gradient"] = _summary(
+            [((i + 1) * per_iteration, float(v)) for i, v in enumerate(running)], budget, entries, target
         )
-
-    # Plain random sampling, the same number of rollouts, in chunks of `starts` (the program
-    # compiled for the search's evaluation; budget is a whole number of them).
-    samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
-    random_costs = point_costs(gains, objective, box, samples, seed, step, chunk=starts)
-    i_worst = int(np.nanargmax(np.where(np.isfinite(random_costs), random_costs, -np.inf)))
-    random_entry = scorer(box, samples[i_worst], random_costs[i_worst])
-    random_entry["rollouts"] = budget
+    if "cmaes" in methods:
+        points, values, curve = cmaes(gains, objective, box, popsize=starts, rollouts=budget, seed=seed,
+                                      target=target, step=step)  # fmt: skip
+        order = np.argsort(-values)
+        entries = [scorer(box, points[order[0]], values[order[0]], "cmaes")]
+        entries += [scorer(box, points[i], values[i], "cmaes") for i in _failing(values, order, target)[1:]]
+        worst += entries[:1]
+        failing += [e for e in entries if e["status"] != 0]
+        searches["cmaes"] = _summary(curve, budget, entries, target)
+    worst.sort(key=lambda e: -e["value"])
+    random_entry, random_history = None, np.zeros(0)
+    if compare_random:
+        # Plain random sampling, the same number of rollouts, in chunks of `starts` (the program
+        # compiled for the search's evaluation; the budget is a whole number of them).
+        samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
+        values = point_costs(gains, objective, box, samples, seed, step, chunk=starts, target=target)
+        order = np.argsort(-np.where(np.isfinite(values), values, -np.inf))
+        random_entry = scorer(box, samples[order[0]], values[order[0]], "random")
+        random_entry["rollouts"] = budget
+        random_history = np.maximum.accumulate(np.where(np.isnan(values), -np.inf, values))
+        entries = [random_entry] + [
+            scorer(box, samples[i], values[i], "random") for i in _failing(values, order, target)[1:]
+        ]
+        failing += [e for e in entries if e["status"] != 0]
+        curve = [(i + 1, float(v)) for i, v in enumerate(random_history)]
+        searches["random"] = _summary(curve[:: max(1, budget // 200)] + curve[-1:], budget, entries, target)
+    failing.sort(key=lambda e: -e["margin"])
     return FalsifyResult(
-        worst=worst,
-        random=random_entry,
-        history=history,
-        random_history=np.maximum.accumulate(random_costs),
-        budget=budget,
-    )
+        worst=worst, random=random_entry, history=history, random_history=random_history, budget=budget,
+        target=target, searches=searches, failures=failing,
+    )  # fmt: skip
 
 
-def search(gains: Gains, objective, box, *, starts: int, iters: int, step: float, seed: int, progress=False):
-    """The ascent itself: (best cube point of each start (starts, d), its cost (starts,), the
-    cost of every start's iterate at each step (iters + 1, starts)). ``seed``: the starts'
-    draw and the sensor-noise key of every rollout."""
+def _failing(values, order, target: str) -> list:
+    """The indices (in ``order``, best first) of the best point and of the points whose margin
+    says they failed, at most :data:`MAX_FAILURES_REPORTED` (the cost says nothing of failure:
+    the best point alone)."""
+    failed = [int(i) for i in order[:MAX_FAILURES_REPORTED] if target == "margin" and values[i] > 0]
+    return failed if failed and failed[0] == int(order[0]) else [int(order[0]), *failed]
+
+
+def _summary(curve, rollouts: int, entries: list, target: str) -> dict:
+    """A method's record: its rollouts, the best value it reached, whether it found a failure
+    (status not ok when rerun), how many, and its progress [(rollouts spent, best so far), ...]."""
+    failures = [e for e in entries if e["status"] != 0]
+    return {
+        "rollouts": rollouts,
+        f"best_{target}": max(e["value"] for e in entries),
+        "failure_found": bool(failures),
+        "failures": len(failures),
+        "progress": [[int(n), float(v)] for n, v in curve],
+    }
+
+
+def cmaes(gains: Gains, objective, box, *, popsize: int, rollouts: int, seed: int, target: str, step: float):
+    """CMA-ES up the target inside the unit cube: (every point evaluated (n, d), its value (n,),
+    the running best after each generation [(rollouts, best), ...]). Generations of ``popsize``
+    points, one rollout each, until ``rollouts`` are spent; the points are evaluated by the
+    search's own compiled program (``step``: the search's, part of its cache key)."""
+    import cma
+
+    d = box.dimension
+    es = cma.CMAEvolutionStrategy(
+        np.full(d, 0.5), CMAES_SIGMA,
+        {"bounds": [0.0, 1.0], "popsize": popsize, "seed": seed % (2**32 - 1) + 1, "verbose": -9,
+         "maxfevals": rollouts},
+    )  # fmt: skip
+    points, values, curve, best = [], [], [], -np.inf
+    while len(values) + popsize <= rollouts:
+        xs = np.clip(np.asarray(es.ask()), 0.0, 1.0)
+        v = point_costs(gains, objective, box, jnp.asarray(xs, jnp.float32), seed, step, chunk=popsize,
+                        target=target)  # fmt: skip
+        v = np.where(np.isfinite(v), v, np.where(np.isnan(v), -np.inf, v))
+        # cma minimizes; a non-finite value (a failed rollout's +inf margin) counts as the best.
+        es.tell(list(xs), list(np.where(np.isfinite(v), -v, -1e30)))
+        points.append(xs)
+        values += list(v)
+        best = max(best, float(np.max(v)))
+        curve.append((len(values), best))
+    return np.concatenate(points), np.asarray(values), curve
+
+
+def search(
+    gains: Gains,
+    objective,
+    box,
+    *,
+    starts: int,
+    iters: int,
+    step: float,
+    seed: int,
+    target: str,
+    progress=False,
+):
+    """The gradient ascent itself: (best cube point of each start (starts, d), its value of the
+    target (starts,), the value of every start's iterate at each step (iters + 1, starts)).
+    ``seed``: the starts' draw and the sensor-noise key of every rollout."""
     from tqdm.auto import tqdm
 
     noise_key = jax.random.key(seed)
-    ascend, evaluate = _programs(objective, box, float(step))
+    ascend, evaluate = _programs(objective, box, float(step), target)
     optimizer = optax.adam(step)
     z = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 1), (starts, box.dimension), jnp.float32)
     opt_state = optimizer.init(z)
@@ -131,56 +264,61 @@ def search(gains: Gains, objective, box, *, starts: int, iters: int, step: float
         z, opt_state, value = ascend(gains, noise_key, z, opt_state)
         history.append(np.asarray(value))
         best = best_iterate.update(best, z_before, history[-1], it, maximize=True)
-    final, _ = evaluate(gains, noise_key, z)
+    final = evaluate(gains, noise_key, z)
     history.append(np.asarray(final))
     best = best_iterate.update(best, z, history[-1], iters, maximize=True)
     return best.u, best.value, np.stack(history)
 
 
-def point_costs(gains: Gains, objective, box, z, seed: int, step: float = 0.1, chunk: int | None = None):
-    """The tuning cost of ``gains`` at cube points ``z`` (one rollout each, sensor noise from
-    ``seed``), by the search's own compiled evaluation (``step``: the search's), as a numpy
-    array. ``chunk``: evaluate ``chunk`` points at a time (the search's number of starts, so
-    that its compiled program serves any number of points that is a multiple of it)."""
-    _, evaluate = _programs(objective, box, float(step))
+def point_costs(
+    gains: Gains, objective, box, z, seed: int, step: float = DEFAULT_STEP, chunk: int | None = None,
+    *, target: str,
+):  # fmt: skip
+    """The ``target`` (the tuning cost or the failure margin) of ``gains`` at cube points ``z`` (one
+    rollout each, sensor noise from ``seed``), by the search's own compiled evaluation (``step``:
+    the search's), as a numpy array. ``chunk``: evaluate ``chunk`` points at a time (the search's
+    number of starts, so that its compiled program serves any number of points that is a
+    multiple of it)."""
+    _, evaluate = _programs(objective, box, float(step), target)
     key = jax.random.key(seed)
     size = int(jnp.shape(z)[0])
     chunk = chunk or size
-    return np.concatenate(
-        [np.asarray(evaluate(gains, key, z[i : i + chunk])[0]) for i in range(0, size, chunk)]
-    )
+    return np.concatenate([np.asarray(evaluate(gains, key, z[i : i + chunk])) for i in range(0, size, chunk)])
 
 
 @functools.lru_cache(maxsize=4)
-def _programs(objective, box, step: float):
-    """(ascend, evaluate), jitted once per problem: later searches reuse them."""
+def _programs(objective, box, step: float, target: str):
+    """(ascend, evaluate), jitted once per problem and target: later searches reuse them."""
     optimizer = optax.adam(step)
+    horizon = objective.n_steps * objective.dt
 
-    def cost(gains, key, z):
-        value, diverged, _ = gains_cost(objective, gains, box.case(box.at(z)), key=key)
-        return value, diverged
+    def value(gains, key, z):
+        cost, _, metrics = gains_cost(objective, gains, box.case(box.at(z)), key=key)
+        if target == "cost":
+            return cost
+        return failure_margin(metrics, objective.criteria, horizon, objective.dt)
 
     def ascend(gains, key, z, opt_state):
-        one = jax.jacfwd(lambda v: (cost(gains, key, v)[0], cost(gains, key, v)), has_aux=True)
-        jac, (value, _) = jax.vmap(one)(z)
-        # Up the cost: Adam on its negative; a non-finite gradient moves nothing.
+        one = jax.jacfwd(lambda v: (value(gains, key, v),) * 2, has_aux=True)
+        jac, values = jax.vmap(one)(z)
+        # Up the target: Adam on its negative; a non-finite gradient moves nothing.
         jac = jnp.where(jnp.isfinite(jac), jac, 0.0)
         updates, opt_state = optimizer.update(-jac, opt_state, z)
-        return jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0), opt_state, value
+        return jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0), opt_state, values
 
-    evaluate = jax.vmap(cost, in_axes=(None, None, 0))
+    evaluate = jax.vmap(value, in_axes=(None, None, 0))
     return jax.jit(ascend), jax.jit(evaluate)
 
 
-class _Scorer:
-    """A cube point as a JSON entry: its cost from the search, its ISE and status from
-    :func:`hoopjax.simulate` of the entry's own (printed) values."""
+class Scorer:
+    """A cube point as a JSON entry: the search's value of its target there, and its ISE, status
+    and margin from :func:`hoopjax.simulate` of the entry's own (printed) values."""
 
-    def __init__(self, gains, problem: TuningProblem, seed):
+    def __init__(self, gains, problem: TuningProblem, seed, target: str):
         self.gains = Gains(*(float(getattr(gains, k)) for k in ("kp", "kd", "ki")))
-        self.problem, self.seed = problem, seed
+        self.problem, self.seed, self.target = problem, seed, target
 
-    def __call__(self, box, z, cost) -> dict:
+    def __call__(self, box, z, value, method: str) -> dict:
         sample = box.at(jnp.asarray(z))
         plant = {name: float(getattr(sample.plant, name)) for name in REPORTED}
         beta_deg = math.degrees(float(sample.beta))
@@ -188,17 +326,21 @@ class _Scorer:
         p = self.problem
         scenario = worst_scenario(entry, self.gains, p.config, p.nominal, p.hardware)
         m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
+        margin = float(failure_margin(m, Criteria(), scenario.T, scenario.dt))
         return {
             "plant": plant,
             "beta_deg": beta_deg,
-            "cost": float(cost),
+            "method": method,
+            "target": self.target,
+            "value": float(value),
+            "margin": margin,
             "ise": float(m.ise),
             "diverged": bool(int(m.status) != 0),
             "status": int(m.status),
             "status_message": STATUS_NAMES[int(m.status)],
             "failure_time": float(m.failure_time) if math.isfinite(float(m.failure_time)) else None,
             "z": [float(v) for v in np.asarray(z)],
-            "z_names": [*(name for name, _ in box.factors), "beta"],
+            "z_names": [name for name, _ in box.coordinates],
             "units": WORST_UNITS,
         }
 
@@ -224,8 +366,14 @@ def simulate_command(entry: dict, gains: Gains, config: TuneConfig, extra: tuple
 
 
 __all__ = [
+    "DEFAULT_METHODS",
+    "DEFAULT_TARGET",
+    "METHODS",
     "REPORTED",
+    "TARGETS",
     "FalsifyResult",
+    "Scorer",
+    "cmaes",
     "falsify",
     "point_costs",
     "search",

@@ -144,10 +144,7 @@ def derivative_free_points(
 ) -> dict:
     """Random search and CMA-ES (:mod:`tuning.search`) on the front's unit-factor objective and
     training batch, from ``config.init``, ``evaluations`` loss evaluations each; name -> held-out
-    point (as the front's). CMA-ES is left out, with a warning, when ``cma`` is not installed."""
-    import importlib.util
-    import warnings
-
+    point (as the front's)."""
     if isinstance(evaluations, bool) or not isinstance(evaluations, int) or evaluations < 1:
         raise ValueError(f"evaluations must be a positive integer, got {evaluations!r}")
     from hoopjax.control import Gains
@@ -160,9 +157,6 @@ def derivative_free_points(
     u0 = parametrization.inverse(Gains(*problem.config.init))
     f = lambda u: float(program(jnp.asarray(u, u0.dtype), batch))  # noqa: E731
     searches = {"random_search": random_search, "cma_es": cma_es}
-    if importlib.util.find_spec("cma") is None:
-        warnings.warn("CMA-ES left out of the front: pip install cma", stacklevel=2)
-        del searches["cma_es"]
     points = {}
     for name, run in searches.items():
         *_, (done, u, best) = run(f, np.asarray(u0), evaluations=evaluations, seed=seed)

@@ -58,8 +58,9 @@ def plot_history(
 
 
 def plot_falsification(result, files, config, nominal, hardware, gains, seed: int) -> None:
-    """``worst.png``: the worst cost found against rollouts spent (the search and random sampling at
-    the same budget), and the worst plant's trajectory."""
+    """``worst.png``: the best value of the target found against rollouts spent (each search and
+    random sampling at the same budget), and the trajectory of the worst plant (a failing one
+    where one was found)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -69,19 +70,22 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     from tuning.falsify import worst_scenario
 
     fig, (ax, ax_o, ax_w) = plt.subplots(1, 3, figsize=(14, 3.8))
-    history = np.asarray(result.history)
-    per_step = result.budget / max(history.shape[0] - 1, 1)
-    running = np.maximum.accumulate(np.nanmax(np.where(np.isfinite(history), history, -np.inf), axis=1))
-    ax.plot(
-        np.arange(history.shape[0]) * per_step, running, "o-", label="gradient ascent (best of the starts)"
-    )
-    ax.plot(np.arange(1, result.random_history.size + 1), result.random_history, label="random sampling")
-    ax.set_xscale("symlog", linthresh=10)
+    labels = {
+        "gradient": "gradient ascent (best of the starts)",
+        "cmaes": "CMA-ES",
+        "random": "random sampling",
+    }
+    for method, record in result.searches.items():
+        curve = np.asarray(record["progress"], float).reshape(-1, 2)
+        ax.plot(curve[:, 0], curve[:, 1], "o-" if method == "gradient" else "-", ms=3, label=labels[method])
+    if result.target == "margin":
+        ax.axhline(0.0, color="k", lw=0.8, ls="--", label="failure (margin > 0)")
+    ax.set_xscale("log")
     ax.set_xlabel("rollouts spent")
-    ax.set_ylabel("worst cost found")
+    ax.set_ylabel(f"highest {result.target} found")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    worst = result.worst[0]
+    worst = result.failures[0] if result.failures else result.worst[0]
     tr = worst_scenario(worst, gains, config, nominal, hardware).run(seed=seed)
     t = np.asarray(tr.t)
     ax_o.plot(t, np.asarray(tr.o_ref), label="reference")
@@ -96,10 +100,13 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     p = worst["plant"]
     ax_o.set_title(f"m_h {p['m_h']:.3g}, I_h {p['I_h']:.3g}, m_a {p['m_a']:.3g}, I_a {p['I_a']:.3g}, "
                    f"beta {worst['beta_deg']:.3g} deg", fontsize=9)  # fmt: skip
-    ax_w.set_title(f"ISE {worst['ise']:.3g} m$^2$ s, cost {worst['cost']:.3g}"
-                   + (" (diverged)" if worst["diverged"] else ""), fontsize=9)  # fmt: skip
-    title = f"worst case of gains ({gains.kp:g}, {gains.kd:g}, {gains.ki:g}) over the ±{config.spread:g} box"
-    fig.suptitle(f"{title}, |beta| <= {config.beta_deg:g} deg", fontsize=10)
+    ax_w.set_title(f"ISE {worst['ise']:.3g} m$^2$ s, margin {worst['margin']:.3g}"
+                   + (f" ({worst['status_message']})" if worst["diverged"] else ""), fontsize=9)  # fmt: skip
+    found = "a failing plant" if result.failures else "no failure found; the worst plant"
+    title = (
+        f"falsification of gains ({gains.kp:g}, {gains.kd:g}, {gains.ki:g}) over the ±{config.spread:g} box"
+    )
+    fig.suptitle(f"{title}, |beta| <= {config.beta_deg:g} deg: {found}", fontsize=10)
     fig.tight_layout()
     files.savefig(fig, "worst.png", dpi=120)
     plt.close(fig)
@@ -170,3 +177,59 @@ def plot_adversarial(rounds: list, held: dict, files) -> None:
     fig.tight_layout()
     files.savefig(fig, "adversarial.png", dpi=120)
     plt.close(fig)
+
+
+def plot_probability(estimates: dict, files, config, gains) -> None:
+    """``probability.png``: each method's estimate of P(fail) with its 95 % interval, and the
+    cross-entropy levels (the margin threshold each level reached, failures among its points)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, (ax, ax_l) = plt.subplots(1, 2, figsize=(11, 3.8))
+    names = {"monte_carlo": "Monte Carlo", "cross_entropy": "cross entropy"}
+    for i, e in enumerate(estimates["estimates"]):
+        label = f"{names[e.method]}\n{e.rollouts} rollouts"
+        if e.ci95 is None:
+            ax.annotate(
+                "no failure met", (i, 0.5), xycoords=("data", "axes fraction"), ha="center", fontsize=8
+            )
+            continue
+        lo, hi = e.ci95
+        value = max(e.estimate, lo)
+        if e.estimate > 0:
+            ax.errorbar([i], [value], yerr=[[value - lo], [hi - value]], fmt="o", capsize=6, label=label)
+        else:  # an upper bound only
+            ax.errorbar([i], [hi], yerr=[[0.0], [0.0]], fmt="v", capsize=6, label=label + " (upper bound)")
+    ax.set_xticks(range(len(estimates["estimates"])))
+    ax.set_xticklabels([names[e.method] for e in estimates["estimates"]])
+    ax.set_xlim(-0.6, len(estimates["estimates"]) - 0.4)
+    ax.set_yscale("log")
+    ax.set_ylabel("P(fail), 95 % interval")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    levels = estimates["levels"]
+    if levels:
+        k = np.arange(1, len(levels) + 1)
+        ax_l.plot(k, [lv.threshold for lv in levels], "o-", label="margin threshold of the level")
+        ax_l.axhline(0.0, color="k", lw=0.8, ls="--", label="failure (margin > 0)")
+        ax_l.set_xlabel("cross-entropy level")
+        ax_l.set_ylabel("margin")
+        ax_l.set_xticks(k)
+        twin = ax_l.twinx()
+        twin.bar(
+            k, [lv.failures for lv in levels], alpha=0.25, color="tab:red", label="failures among its points"
+        )
+        twin.set_ylabel("failures among the level's points")
+        lines = ax_l.get_legend_handles_labels()
+        bars = twin.get_legend_handles_labels()
+        ax_l.legend(lines[0] + bars[0], lines[1] + bars[1], fontsize=8, loc="lower right")
+        ax_l.grid(alpha=0.3)
+    else:
+        ax_l.axis("off")
+    title = f"P(fail) of gains ({gains.kp:g}, {gains.kd:g}, {gains.ki:g}) over the ±{config.spread:g} box"
+    fig.suptitle(f"{title}, |beta| <= {config.beta_deg:g} deg, T = {config.T_train:g} s", fontsize=10)
+    fig.tight_layout()
+    files.savefig(fig, "probability.png", dpi=120)

@@ -3,7 +3,7 @@
 Both minimize the same training loss on the same fixed batch as the gradient
 method, and report their best point after each block of evaluations, so that
 the three can be compared at equal budget (counted in rollouts).
-CMA-ES comes from the maintained ``cma`` package (``pip install -e ".[cma]"``).
+CMA-ES comes from the maintained ``cma`` package (a runtime dependency).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ distributions of plants implement :class:`AbstractDistribution`.
 from hoopjax.core import trig
 from hoopjax.core._actuator import AbstractActuator, Drive
 from hoopjax.core._controller import AbstractController
-from hoopjax.core._distribution import AbstractDistribution, Case
+from hoopjax.core._distribution import AbstractBox, AbstractDistribution, Case
 from hoopjax.core._integrators import rk4_step
 from hoopjax.core._interface import ControllerInterface, Signal
 from hoopjax.core._loop import (
@@ -80,6 +80,7 @@ __all__ = [
     "STATUS_OK",
     "STATUS_SPEED",
     "AbstractActuator",
+    "AbstractBox",
     "AbstractController",
     "AbstractDistribution",
     "AbstractMonitor",

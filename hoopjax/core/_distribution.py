@@ -58,3 +58,35 @@ class AbstractDistribution(abc.ABC):
     def nominal_controller(self, gains=None) -> Any:
         """The controller a sweep runs when given none: ``gains`` (None: the default ones) on the
         nominal model."""
+
+
+class AbstractBox(AbstractDistribution):
+    """A distribution that is the image of the uniform unit cube: ``draw`` is distributed as
+    :meth:`at` of a point uniform in ``[0, 1]^dimension``.
+
+    What searches and rare-event estimators over the box ask of it (falsification,
+    :func:`hoopjax.sweeps.failure_probability`): they choose the cube points, and a sweep runs
+    ``at(point)`` for each (``hoopjax.sweeps.sweep(box, points=...)``).
+    """
+
+    @property
+    @abc.abstractmethod
+    def coordinates(self) -> tuple:
+        """The cube's coordinates in order: ``(name, (low, high))`` each, the range that 0 and 1 map
+        to (in the units of the sample's own field; a factor of a nominal value for a scaled
+        parameter)."""
+
+    @property
+    def dimension(self) -> int:
+        """The number of cube coordinates."""
+        return len(self.coordinates)
+
+    @property
+    def has_volume(self) -> bool:
+        """Whether any coordinate has a range of positive width (else every draw is the same)."""
+        return any(high > low for _, (low, high) in self.coordinates)
+
+    @abc.abstractmethod
+    def at(self, z, dtype) -> Any:
+        """The sample at cube point ``z`` (shape ``(dimension,)``; 0 is each range's low end, 1 its
+        high end). Pure and differentiable in ``z``; vmaps over points."""

@@ -30,7 +30,8 @@ class Observation(NamedTuple):
     tracking error's magnitude (m, :meth:`~hoopjax.core.AbstractPlant.tracking_error`);
     ``position``, the output coordinate whose peak is reported
     (:meth:`~hoopjax.core.AbstractPlant.progress`); ``speed``, the actuator's speed
-    (rad/s, :meth:`~hoopjax.core.AbstractPlant.actuator_speed`).
+    (rad/s, :meth:`~hoopjax.core.AbstractPlant.actuator_speed`); ``excursion``, how far toward
+    its failure mode the robot is (in [0, 1], :meth:`~hoopjax.core.AbstractPlant.excursion`).
     """
 
     k: jnp.ndarray
@@ -40,6 +41,7 @@ class Observation(NamedTuple):
     error: jnp.ndarray
     position: jnp.ndarray
     speed: jnp.ndarray
+    excursion: jnp.ndarray
 
 
 class AbstractMonitor(abc.ABC):

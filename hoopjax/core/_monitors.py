@@ -149,22 +149,24 @@ class Tracking(AbstractMonitor):
 
 @pytree_dataclass
 class Speed(AbstractMonitor):
-    """Actuator speed: max |omega_a| and dt times the sum of omega_a^2 over every sample, end included."""
+    """Actuator speed: max |omega_a| and dt times the sum of omega_a^2 over every sample, end
+    included; and the peak of the plant's excursion toward its failure mode."""
 
     def init(self, zero):
-        return (zero, zero)
+        return (zero, zero, zero)
 
     def update(self, acc, obs: Observation, alive):
-        peak, total = acc
+        peak, total, excursion = acc
         speed = obs.speed
         return (
             _keep(alive, jnp.maximum(peak, speed), peak),
             _keep(alive, total + speed**2, total),
+            _keep(alive, jnp.maximum(excursion, obs.excursion), excursion),
         )
 
     def finish(self, acc, last: Observation, alive, dt) -> dict:
-        peak, total = self.update(acc, last, alive)
-        return dict(max_abs_omega_a=peak, actuator_speed_integral=dt * total)
+        peak, total, excursion = self.update(acc, last, alive)
+        return dict(max_abs_omega_a=peak, actuator_speed_integral=dt * total, max_excursion=excursion)
 
 
 @pytree_dataclass

@@ -91,6 +91,12 @@ class AbstractPlant(abc.ABC):
     def actuator_speed(self, x):
         """The actuator's speed magnitude (rad/s), bounded by a rollout's ``omega_a_limit``."""
 
+    def excursion(self, x):
+        """How far the state has gone toward the robot's way of failing, in [0, 1] (1: there);
+        its peak over a rollout enters the failure margin (:func:`hoopjax.sweeps.failure_margin`)
+        and guides the searches for rare failures to them. Default 0 (no such mode known)."""
+        return jnp.zeros_like(self.actuator_speed(x))
+
     # Sensors ----------------------------------------------------------------------------
 
     def sensor_channels(self, x) -> tuple[tuple, tuple]:

@@ -58,7 +58,8 @@ class Metrics(NamedTuple):
     (inf if it never does). tail_max_abs_error: max |o_e| over t >= tail_start (m).
     max_abs_tau: peak |torque the actuator applied| (N m); max_abs_command:
     peak |limited torque command| (N m); effort: integral of tau^2 dt
-    (N^2 m^2 s); max_abs_power: peak |tau (omega - omega_a)| (W); energy_in:
+    (N^2 m^2 s); max_abs_power: peak |tau (omega - omega_a)| (W); max_excursion: the peak of
+    the plant's :meth:`~hoopjax.core.AbstractPlant.excursion` (in [0, 1]); energy_in:
     energy drawn from the actuator's supply (J; None for an ideal torque source).
     extra: the results of the monitors passed to :func:`rollout`, in order.
     """
@@ -78,6 +79,7 @@ class Metrics(NamedTuple):
     max_abs_command: jnp.ndarray | None = None
     effort: jnp.ndarray | None = None
     max_abs_power: jnp.ndarray | None = None
+    max_excursion: jnp.ndarray | None = None
     energy_in: jnp.ndarray | None = None
     extra: Any = ()
 
@@ -126,6 +128,7 @@ def _observe(system: ClosedLoop, k, t, x, signals) -> Observation:
         error=plant.tracking_error(x, signals.o_ref),
         position=plant.progress(x),
         speed=plant.actuator_speed(x),
+        excursion=plant.excursion(x),
     )
 
 

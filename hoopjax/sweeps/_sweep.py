@@ -31,6 +31,7 @@ from hoopjax.core import (
     STATUS_LOST_TRACK,
     STATUS_NAMES,
     STATUS_OK,
+    AbstractBox,
     AbstractController,
     AbstractDistribution,
     ClosedLoop,
@@ -127,25 +128,32 @@ def failure_margin(metrics: Metrics, criteria: Criteria, horizon, dt, settling: 
     .. math::
 
         \mu = \begin{cases}
-        \max\big(\max_t|\omega_a| / \omega_{\max} - 1,\ -1 / (1 + r)\big)
+        \max\big(\max_t|\omega_a| / \omega_{\max} - 1,\ \max_t e - 1,\ -1 / (1 + r)\big)
             & \text{ran to the end (status ok)} \\
         1 - t_f / (T + \Delta t) & \text{frozen at } t_f \text{ (diverged or lost track)}
         \end{cases}
 
-    with ``r`` the final window's max |o_e| over ``criteria.tolerance`` (a loop near the edge of
-    stability settles ever more slowly, and ``-1 / (1 + r)`` rises to 0), and :math:`+\infty`
-    for a non-finite run. A rollout frozen at its failure time ``t_f <= T`` has a margin in
-    ``(0, 1]``, larger the earlier it failed. Where the speed bound is first reached near the
-    end of the run the margin is continuous across it to within ``dt / (T + dt)`` (``t_f`` is
-    interpolated inside the step, so it is differentiable); a peak that crosses the bound
-    earlier makes it jump to ``1 - t_f / (T + dt)``, and so does the lost-track bound (the
-    metrics keep no peak tracking error). ``settling=True`` also counts the final
-    window's ``max|o_e| / criteria.tolerance - 1`` for a rollout that ran to the end, so that the
-    margin is positive exactly where the rollout is not a success of :func:`outcome`.
+    with ``e`` the plant's :meth:`~hoopjax.core.AbstractPlant.excursion` toward its failure mode
+    (for the hoop: the pendulum's height, 1 at the top, past which it goes around and runs away;
+    0 for a plant without one), ``r`` the final window's max |o_e| over ``criteria.tolerance``
+    (a loop near the edge of stability settles ever more slowly, and ``-1 / (1 + r)`` rises to
+    0), and :math:`+\infty` for a non-finite run. A rollout frozen at its failure time
+    ``t_f <= T`` has a margin in ``(0, 1]``, larger the earlier it failed; one that ran to the
+    end, a margin in ``[-1, 0]``. Where the speed bound is first reached near the end of the run
+    the margin is continuous across it to within ``dt / (T + dt)`` (``t_f`` is interpolated
+    inside the step, so it is differentiable); a peak that crosses the bound earlier makes it
+    jump to ``1 - t_f / (T + dt)``, and so does the lost-track bound (the metrics keep no peak
+    tracking error). ``settling=True`` also counts the final window's
+    ``max|o_e| / criteria.tolerance - 1`` for a rollout that ran to the end, so that the margin is
+    positive exactly where the rollout is not a success of :func:`outcome`.
     ``horizon``: T (s), ``dt``: the step (s).
     """
     failed = metrics.status != STATUS_OK
     speed = metrics.max_abs_omega_a / criteria.omega_a_max - 1.0
+    if metrics.max_excursion is not None:
+        # The plant's own precursor: the hoop's pendulum swings ever higher before it goes over
+        # the top (measured: the failures' neighbours rank first by it, not by speed).
+        speed = jnp.maximum(speed, metrics.max_excursion - 1.0)
     tail = metrics.tail_max_abs_error / criteria.tolerance
     if settling:
         ratio = jnp.maximum(speed, tail - 1.0)
@@ -156,6 +164,25 @@ def failure_margin(metrics: Metrics, criteria: Criteria, horizon, dt, settling: 
     frozen = 1.0 - jnp.minimum(metrics.failure_time, horizon) / (horizon + dt)
     margin = jnp.where(failed, frozen, ratio)
     return jnp.where((jnp.isfinite(metrics.ise) & jnp.isfinite(margin)) | failed, margin, jnp.inf)
+
+
+def _check_points(distribution, points) -> np.ndarray:
+    """``points`` as a float64 array ``(n, dimension)`` in the unit cube of ``distribution``, or a
+    ValueError that says what is wrong."""
+    if not isinstance(distribution, AbstractBox):
+        raise ValueError(
+            f"points need a distribution with unit-cube coordinates (an AbstractBox); "
+            f"{type(distribution).__name__} has none"
+        )
+    points = np.asarray(points, np.float64)
+    d = distribution.dimension
+    if points.ndim != 2 or points.shape[1] != d or len(points) < 1:
+        raise ValueError(
+            f"points must have shape (n, {d}) with n >= 1 (one row per rollout), got {points.shape}"
+        )
+    if not np.all(np.isfinite(points)) or points.min() < 0 or points.max() > 1:
+        raise ValueError("points must be finite and inside the unit cube [0, 1]")
+    return points
 
 
 def split_failures(status: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -237,9 +264,13 @@ def chunk_inputs(
     )
 
 
-def rollout_one(distribution, n_steps: int, criteria: Criteria, dtype, index, inputs: ChunkInputs):
-    """Rollout ``index`` of a sweep: its sample, its closed loop, its metrics and outcome."""
-    sample = distribution.draw(inputs.key, index, dtype)
+def rollout_one(distribution, n_steps: int, criteria: Criteria, dtype, item, inputs: ChunkInputs):
+    """Rollout ``item`` of a sweep: its sample, its closed loop, its metrics and outcome.
+
+    ``item``: the rollout's index (its sample drawn by the distribution), or ``(index, point)``
+    (its sample at the cube point of an :class:`~hoopjax.core.AbstractBox`)."""
+    index, point = item if isinstance(item, tuple) else (item, None)
+    sample = distribution.draw(inputs.key, index, dtype) if point is None else distribution.at(point, dtype)
     case = distribution.case(sample)
     system = ClosedLoop(plant=case.plant, controller=inputs.controller, reference=inputs.reference)
     _, metrics = rollout(
@@ -257,10 +288,11 @@ def rollout_one(distribution, n_steps: int, criteria: Criteria, dtype, index, in
 
 
 def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, mesh: Mesh):
-    """A jitted ``(indices, ChunkInputs) -> (metrics, outcome, samples)`` sharded over ``mesh``."""
+    """A jitted ``(items, ChunkInputs) -> (metrics, outcome, samples)`` sharded over ``mesh``
+    (``items``: indices, or ``(indices, points)``; see :func:`rollout_one`)."""
 
-    def one(index, inputs: ChunkInputs):
-        return rollout_one(distribution, n_steps, criteria, dtype, index, inputs)
+    def one(item, inputs: ChunkInputs):
+        return rollout_one(distribution, n_steps, criteria, dtype, item, inputs)
 
     spec = PartitionSpec(AXIS)
     # check_vma=False: constant initial states are not "varying"; rollouts never communicate.
@@ -274,18 +306,23 @@ def make_chunk_runner(distribution, *, n_steps: int, criteria: Criteria, dtype, 
     return jax.jit(shard)
 
 
-def compile_chunk_runner(distribution, inputs: ChunkInputs, *, n_steps, criteria, devices, chunk):
-    """The compiled program for chunks of ``chunk`` rollouts over ``devices`` (cached)."""
+def compile_chunk_runner(
+    distribution, inputs: ChunkInputs, *, n_steps, criteria, devices, chunk, point_dimension=None
+):
+    """The compiled program for chunks of ``chunk`` rollouts over ``devices`` (cached); with
+    ``point_dimension``, for chunks of ``(indices, points)`` with points of that many coordinates."""
     leaves, treedef = jax.tree_util.tree_flatten(inputs)
     avals = tuple((leaf.shape, leaf.dtype) for leaf in leaves)
     dtype_name = np.dtype(inputs.dt.dtype).name
     return _compiled_chunk_runner(
-        distribution, n_steps, criteria, dtype_name, tuple(devices), chunk, treedef, avals
+        distribution, n_steps, criteria, dtype_name, tuple(devices), chunk, treedef, avals, point_dimension
     )
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled_chunk_runner(distribution, n_steps, criteria, dtype_name, devices, chunk, treedef, avals):
+def _compiled_chunk_runner(
+    distribution, n_steps, criteria, dtype_name, devices, chunk, treedef, avals, point_dimension
+):
     """The compiled sweep program for one static configuration, reused by later sweeps.
 
     Repeated sweeps that change only numbers (gains, seed, reference parameters)
@@ -295,9 +332,15 @@ def _compiled_chunk_runner(distribution, n_steps, criteria, dtype_name, devices,
     run = make_chunk_runner(
         distribution, n_steps=n_steps, criteria=criteria, dtype=np.dtype(dtype_name), mesh=mesh
     )
-    indices = jax.ShapeDtypeStruct((chunk,), np.int32, sharding=NamedSharding(mesh, PartitionSpec(AXIS)))
+    sharding = NamedSharding(mesh, PartitionSpec(AXIS))
+    items = jax.ShapeDtypeStruct((chunk,), np.int32, sharding=sharding)
+    if point_dimension is not None:
+        items = (
+            items,
+            jax.ShapeDtypeStruct((chunk, point_dimension), np.dtype(dtype_name), sharding=sharding),
+        )
     inputs = jax.tree_util.tree_unflatten(treedef, [jax.ShapeDtypeStruct(shape, dt) for shape, dt in avals])
-    return run.lower(indices, inputs).compile(compiler_options=COMPILER_OPTIONS)
+    return run.lower(items, inputs).compile(compiler_options=COMPILER_OPTIONS)
 
 
 class ShardRunner:
@@ -312,7 +355,17 @@ class ShardRunner:
     devices' shards and the processes' results are joined in that order.
     """
 
-    def __init__(self, distribution, inputs: ChunkInputs, *, n_steps, criteria, devices, shard: int):
+    def __init__(
+        self,
+        distribution,
+        inputs: ChunkInputs,
+        *,
+        n_steps,
+        criteria,
+        devices,
+        shard: int,
+        point_dimension=None,
+    ):
         here = jax.process_index()
         self.devices = list(devices)
         if [d.process_index for d in self.devices] != sorted(d.process_index for d in self.devices):
@@ -324,8 +377,9 @@ class ShardRunner:
 
         def compile_for(device):
             return compile_chunk_runner(
-                distribution, inputs, n_steps=n_steps, criteria=criteria, devices=[device], chunk=shard
-            )
+                distribution, inputs, n_steps=n_steps, criteria=criteria, devices=[device], chunk=shard,
+                point_dimension=point_dimension,
+            )  # fmt: skip
 
         with ThreadPoolExecutor(max_workers=max(1, len(self.local))) as pool:
             self.programs = list(pool.map(compile_for, [d for _, d in self.local]))
@@ -339,14 +393,15 @@ class ShardRunner:
         """Rollouts per dispatch: one shard per device, over every process."""
         return self.shard * len(self.devices)
 
-    def launch(self, indices: np.ndarray) -> list:
-        """Start the chunk ``indices`` (``chunk`` global rollout indices); returns the pending shards."""
+    def launch(self, items) -> list:
+        """Start the chunk ``items`` (``chunk`` global rollout indices, or ``(indices, points)``);
+        returns the pending shards."""
         out = []
         for (j, d), program, inputs in zip(self.local, self.programs, self.inputs, strict=True):
             sharding = NamedSharding(Mesh(np.array([d]), (AXIS,)), PartitionSpec(AXIS))
-            out.append(
-                program(jax.device_put(indices[j * self.shard : (j + 1) * self.shard], sharding), inputs)
-            )
+            rows = slice(j * self.shard, (j + 1) * self.shard)
+            shard = jax.tree_util.tree_map(lambda x, rows=rows: x[rows], items)
+            out.append(program(jax.device_put(shard, sharding), inputs))
         return out
 
     def gather(self, pending: list):
@@ -383,6 +438,7 @@ def sweep(
     devices=None,
     progress: bool = True,
     hardware: Hardware | None = None,
+    points=None,
 ) -> SweepResult:
     """Run ``n`` closed-loop rollouts drawn from ``distribution`` and summarize them.
 
@@ -398,6 +454,9 @@ def sweep(
     actuator, sensors, friction and timing shared by every rollout (default:
     the paper's ideal loop); the sensor noise of each rollout has its own key.
     A ``Grid`` runs each grid point once (``n`` defaults to the grid size).
+    ``points``: cube points ``(n, dimension)`` of an :class:`~hoopjax.core.AbstractBox`, rollout
+    ``i`` running the box's sample at ``points[i]`` instead of a draw (searches and importance
+    sampling choose them; ``n`` defaults to their number); each keeps its index's sensor noise.
     """
     if distribution is None:
         distribution = plants.load(plants.DEFAULT_PLANT).distributions.box()
@@ -415,6 +474,11 @@ def sweep(
         defaults = plants.load(distribution.model).defaults
         T = defaults.SWEEP_T if T is None else T
         dt = defaults.SWEEP_DT if dt is None else dt
+    if points is not None:
+        points = _check_points(distribution, points)
+        n = len(points) if n is None else n
+        if n != len(points):
+            raise ValueError(f"n = {n} rollouts for {len(points)} points: give one point per rollout")
     if n is None:
         n = distribution.size or 4096
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n < 2**31:
@@ -485,9 +549,13 @@ def sweep(
         hardware=hardware,
     )
 
+    if points is not None:
+        points = np.asarray(points, dtype)
+
     def indices(start):
-        # Padding repeats the last index; padded results are dropped.
-        return np.minimum(np.arange(start, start + chunk), n - 1).astype(np.int32)
+        # Padding repeats the last index (and point); padded results are dropped.
+        index = np.minimum(np.arange(start, start + chunk), n - 1).astype(np.int32)
+        return index if points is None else (index, points[index])
 
     starts = list(range(0, n, chunk))
     if progress and jax.process_index() == 0:
@@ -500,8 +568,9 @@ def sweep(
         )
     t_compile = time.perf_counter()
     runner = ShardRunner(
-        distribution, inputs, n_steps=n_steps, criteria=criteria, devices=devices, shard=chunk // n_dev
-    )
+        distribution, inputs, n_steps=n_steps, criteria=criteria, devices=devices, shard=chunk // n_dev,
+        point_dimension=None if points is None else distribution.dimension,
+    )  # fmt: skip
     compile_time = time.perf_counter() - t_compile
     parts = []
     t0 = time.perf_counter()

@@ -117,6 +117,12 @@ class Hoop(AbstractPlant):
     def actuator_speed(self, x: PlantState):
         return jnp.abs(x.omega_a)
 
+    def excursion(self, x: PlantState):
+        """The actuator's height above its lowest point as a fraction of its highest,
+        ``(1 - cos(theta_a + beta)) / 2`` (its potential energy is ``-m_a g l cos(theta_a + beta)``):
+        1 at the top, past which it goes around and runs away (docs/falsification.md)."""
+        return 0.5 * (1.0 - jnp.cos(x.theta_a + self.beta))
+
     def sensor_channels(self, x: PlantState):
         """Encoders read the hoop angle theta = -o/r and theta_a; rate sensors omega and omega_a."""
         return (-x.o / self.params.r, x.theta_a), (x.omega, x.omega_a)

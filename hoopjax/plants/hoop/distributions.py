@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import cast_floats
-from hoopjax.core import AbstractDistribution, Case
+from hoopjax.core import AbstractBox, AbstractDistribution, Case
 from hoopjax.plants.hoop._params import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
 from hoopjax.plants.hoop._pid import Controller, Gains
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, Hoop, State
@@ -86,7 +86,7 @@ def _check_range(name: str, bounds, *, positive: bool = False) -> tuple[float, f
 
 
 @dataclasses.dataclass(frozen=True)
-class Box(HoopDistribution):
+class Box(HoopDistribution, AbstractBox):
     """Independent uniform draws (the project's default "box").
 
     ``factors``: name -> (low, high) multiplying the nominal value of a plant
@@ -116,20 +116,33 @@ class Box(HoopDistribution):
     size = None  #: unbounded: any number of draws
 
     @property
-    def dimension(self) -> int:
-        """Coordinates of :meth:`at`: one per factor, then beta."""
-        return len(self.factors) + 1
+    def coordinates(self) -> tuple:
+        """The cube's coordinates: each factor (a multiple of the nominal value), then beta (rad),
+        then each ``x0_ranges`` component."""
+        return (*self.factors, ("beta", tuple(self.beta)), *(("x0_" + k, r) for k, r in self.x0_ranges))
 
     def at(self, z, dtype=jnp.float32) -> Sample:
-        """The sample at unit-cube coordinates ``z`` (factors in order, then beta; 0 is each
-        range's low end, 1 its high end); the initial state is ``x0``. Differentiable in ``z``."""
+        """The sample at unit-cube coordinates ``z`` (:attr:`coordinates` in order; 0 is each
+        range's low end, 1 its high end); components of the initial state without a range are
+        ``x0``'s. Differentiable in ``z``; :meth:`draw` is distributed as ``at`` of a uniform point."""
         z = jnp.asarray(z, dtype)
+        n = len(self.factors)
         changes = {name: jnp.asarray(getattr(self.nominal, name), dtype) * (lo + (hi - lo) * z[i])
                    for i, (name, (lo, hi)) in enumerate(self.factors)}  # fmt: skip
         lo, hi = self.beta
-        beta = lo + (hi - lo) * z[len(self.factors)]
+        beta = lo + (hi - lo) * z[n]
+        ranges = {name: n + 1 + i for i, (name, _) in enumerate(self.x0_ranges)}
+        bounds = dict(self.x0_ranges)
+        x0 = State(
+            *(
+                bounds[name][0] + (bounds[name][1] - bounds[name][0]) * z[ranges[name]]
+                if name in ranges
+                else jnp.asarray(getattr(self.x0, name), dtype)
+                for name in STATE_FIELDS
+            )
+        )
         plant = cast_floats(self.nominal, dtype).replace(**changes)
-        return Sample(plant=plant, beta=beta, x0=State(*(jnp.asarray(v, dtype) for v in self.x0)))
+        return Sample(plant=plant, beta=beta, x0=x0)
 
     def draw(self, key, index, dtype=jnp.float32) -> Sample:
         keys = jax.random.split(jax.random.fold_in(key, index), len(PARAM_FIELDS) + 1 + len(STATE_FIELDS))
