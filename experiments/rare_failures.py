@@ -15,7 +15,13 @@ paper's gains (16, 7, 4), the fixed point, 40 s at dt = 2.5 ms (``hoopjax sweep 
 4. A box where nothing fails (+-5 %, |beta| <= 2 deg): ``falsify --probability`` reports no
    failure, a Monte-Carlo bound and no cross-entropy estimate.
 
-    python experiments/rare_failures.py [BRUTE] [SEEDS]   # defaults 2097152 and 3: ~25 min on 2 cores
+5. The evidence behind the margin's excursion term and the estimator's design: which rollouts the
+   margin ranks nearest to failure with and without it; how high the pendulum swings; the
+   estimator on failure sets of known probability; one Gaussian against the mixture on a failure
+   set in two pieces.
+
+    python experiments/rare_failures.py                    # every part: ~30 min on 2 cores
+    python experiments/rare_failures.py --parts swing,known_answers   # some (the others keep their record)
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ import time
 import numpy as np
 
 from hoopjax.sweeps import box, clopper_pearson, failure_probability, sweep
+from hoopjax.utils import finite_or_none
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "results" / "rare_failures.json"
@@ -48,16 +55,21 @@ def hoopjax(*args: str) -> str:
 
 def brute_force(n: int) -> dict:
     start = time.perf_counter()
-    failed = np.zeros(0, bool)
+    failed, where = np.zeros(0, bool), []
     # In sweeps of 2^20 (each a fresh seed), so the results of one fit in memory.
     for seed in range(-(-n // 2**20)):
         size = min(2**20, n - seed * 2**20)
         result = sweep(box(0.1, 5.0), n=size, seed=seed, progress=True, **HORIZON)
-        failed = np.concatenate([failed, result.metrics["status"] != 0])
+        now = result.metrics["status"] != 0
+        failed = np.concatenate([failed, now])
+        for i in np.flatnonzero(now):  # each failure's plant, incline and failure time
+            sample = {k: float(result.samples[k][i]) for k in ("m_h", "I_h", "m_a", "I_a", "beta")}
+            where.append({"seed": seed, "index": int(i),
+                          "failure_time_s": float(result.metrics["failure_time"][i]), **sample})  # fmt: skip
     k = int(failed.sum())
     lo, hi = clopper_pearson(k, n)
     return {"rollouts": n, "failures": k, "estimate": k / n, "ci95": [lo, hi],
-            "wall_time_s": time.perf_counter() - start}  # fmt: skip
+            "wall_time_s": time.perf_counter() - start, "failed_rollouts": where}  # fmt: skip
 
 
 def cross_entropy_runs(seeds: int) -> list:
@@ -154,29 +166,149 @@ def figure(result: dict) -> None:
     fig.savefig(FIGURE, dpi=120)
 
 
+def margin_ranking() -> dict:
+    """Which rollouts the margin calls nearest to failure, with and without the excursion term:
+    the share of the 130 it ranks first (0.1 % of 131,072) that lie in a neighbourhood of the
+    failures (m_h, m_a, I_a in the upper 40 / 20 / 20 % of their ranges, beta within 1 deg of -5)."""
+    result = sweep(box(0.1, 5.0), n=131_072, seed=0, progress=False, **HORIZON)
+    m, samples = result.metrics, result.samples
+    nominal = box(0.1, 5.0).nominal
+    z = {k: (samples[k] / getattr(nominal, k) - 0.9) / 0.2 for k in ("m_h", "m_a", "I_a")}
+    z_beta = (samples["beta"] + np.radians(5.0)) / np.radians(10.0)
+    near = (z["m_h"] > 0.6) & (z["m_a"] > 0.8) & (z["I_a"] > 0.8) & (z_beta < 0.1)
+    failed = m["status"] != 0
+    without = np.maximum(m["max_abs_omega_a"] / 100 - 1, -1 / (1 + m["tail_max_abs_error"] / 0.01))
+    ranked = {"with_excursion": m["margin"], "without_excursion": np.where(failed, m["margin"], without)}
+    share = {name: float(near[np.argsort(-v, kind="stable")[:130]].mean()) for name, v in ranked.items()}
+    return {
+        "rollouts": 131_072,
+        "neighbourhood_share_of_box": float(near.mean()),
+        "share_of_first_130": share,
+    }
+
+
+def swing() -> dict:
+    """How high the pendulum swings under the paper's gains (max |theta_a + beta| over 40 s, rad),
+    at the box's centre and near its failing corner; and the corner plant one step of beta away
+    from the failures, which goes around later than 40 s."""
+    from hoopjax.plants.hoop.scenarios import paper_scenario
+
+    nominal = box(0.1, 5.0).nominal
+
+    def plant(z):
+        return {
+            k: getattr(nominal, k) * (0.9 + 0.2 * v)
+            for k, v in zip(("m_h", "I_h", "m_a", "I_a"), z, strict=True)
+        }
+
+    corner = (0.928, 0.635, 0.894, 0.963)  # a failing plant of the brute force (m_h, I_h, m_a, I_a)
+    out = {}
+    for name, z, beta_deg, T in (("centre", (0.5,) * 4, 0.0, 40.0), ("corner, beta 0", corner, 0.0, 40.0),
+                                 ("corner, beta -4.7 deg, 80 s", corner, -4.7, 80.0)):  # fmt: skip
+        run = paper_scenario("fixed_point", beta_deg=beta_deg, plant_overrides=plant(z), plant_scale=1.0,
+                             T=T, dt=0.0025).run()  # fmt: skip
+        angle = np.abs(np.asarray(run.states.theta_a) + np.radians(beta_deg))
+        alive = np.asarray(run.t) <= float(run.metrics.failure_time)
+        metrics = run.metrics
+        out[name] = {"max_abs_angle_from_hanging_rad": float(angle[alive].max()),
+                     "status": int(metrics.status),
+                     "failure_time_s": float(metrics.failure_time)}  # fmt: skip
+    return out
+
+
+KNOWN = {
+    "half-space 1e-4": (lambda z: z[:, 0] - (1 - 1e-4), 1e-4),
+    "slab corner 1e-4": (
+        lambda z: np.minimum(np.minimum(0.02 - z[:, 4], z[:, 3] - 0.9), z[:, 2] - 0.95),
+        1e-4,
+    ),
+    "two slabs 1e-4": (lambda z: np.maximum(z[:, 0] - (1 - 5e-5), 5e-5 - z[:, 0]), 1e-4),
+    "two corners 2e-4": (
+        lambda z: np.maximum(
+            np.minimum(z[:, 0] - 0.99, z[:, 1] - 0.99), np.minimum(0.01 - z[:, 0], 0.01 - z[:, 2])
+        ),
+        2e-4,
+    ),
+    "large set 0.235": (lambda z: np.maximum(z[:, 0] - 0.85, 0.1 - z[:, 1]), 1 - 0.85 * 0.9),
+}
+
+
+def known_answers(seeds: int = 20) -> dict:
+    """The estimator on failure sets of known probability in the 5-D cube, ``seeds`` seeds each."""
+    from hoopjax.sweeps import cross_entropy
+
+    out = {}
+    for name, (margin_of, p) in KNOWN.items():
+        runs = [cross_entropy(margin_of, 5, seed=s).estimate for s in range(seeds)]
+        values = np.array([r.estimate for r in runs])
+        out[name] = {"answer": p, "mean_over_answer": float(values.mean() / p),
+                     "spread_over_answer": float(values.std() / p),
+                     "mean_relative_std_error": float(np.mean([r.details["relative_std_error"]
+                                                               for r in runs])),
+                     "intervals_holding_it": sum(r.ci95 is not None and r.ci95[0] <= p <= r.ci95[1]
+                                                 for r in runs),
+                     "seeds": seeds}  # fmt: skip
+    return out
+
+
+def mixture_against_single(seeds: int = 3) -> dict:
+    """A failure set in two pieces (+-30 %, |beta| <= 10 deg, 10 s at dt = 10 ms: one piece at each
+    end of the incline range): one Gaussian against the mixture, beside Monte Carlo."""
+    from hoopjax.sweeps._probability import CE_COMPONENTS
+
+    wide, horizon = box(0.3, 10.0), {"T": 10.0, "dt": 0.01}
+    plain = sweep(wide, n=2**17, seed=1, progress=False, **horizon)
+    k = int((plain.metrics["status"] != 0).sum())
+    out = {"monte_carlo": {"rollouts": 2**17, "failures": k, "estimate": k / 2**17,
+                           "ci95": list(clopper_pearson(k, 2**17))}}  # fmt: skip
+    for components in (1, CE_COMPONENTS):
+        runs = []
+        for seed in range(seeds):
+            result = failure_probability(wide, monte_carlo_rollouts=None, components=components, seed=seed,
+                                         **horizon)  # fmt: skip
+            e = result["estimates"][0]
+            runs.append({"estimate": e.estimate, "ci95": e.ci95, "components": e.details["components"]})
+        out[f"at most {components} component(s)"] = runs
+    return out
+
+
+PARTS = ("falsify", "no_failure_case", "cross_entropy", "brute_force", "margin_ranking", "swing",
+         "known_answers", "mixture_against_single")  # fmt: skip
+
+
 def main() -> int:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 2**21
-    seeds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--brute", type=int, default=2**21, help="brute-force rollouts (default 2^21)")
+    parser.add_argument("--seeds", type=int, default=3, help="seeds of falsify and cross entropy (default 3)")
+    parser.add_argument(
+        "--parts", default=",".join(PARTS), help="the parts to run (the others keep their record)"
+    )
+    args = parser.parse_args()
+    parts = args.parts.split(",")
     work = pathlib.Path(tempfile.mkdtemp(prefix="hoopjax-rare-"))
-    result = {"box": "m_h, I_h, m_a, I_a x U[0.9, 1.1], beta ~ U[-5, 5] deg", "gains": [16, 7, 4], **HORIZON}
-    result["falsify"] = falsify_runs(seeds, work)
-    result["no_failure_case"] = no_failure_case(work)
-    result["cross_entropy"] = cross_entropy_runs(seeds)
-    result["brute_force"] = brute_force(n)
+    result = json.loads(OUT.read_text()) if OUT.exists() else {}
+    result.update(box="m_h, I_h, m_a, I_a x U[0.9, 1.1], beta ~ U[-5, 5] deg", gains=[16, 7, 4], **HORIZON)
+    runs = {"falsify": lambda: falsify_runs(args.seeds, work),
+            "no_failure_case": lambda: no_failure_case(work),
+            "cross_entropy": lambda: cross_entropy_runs(args.seeds),
+            "brute_force": lambda: brute_force(args.brute),
+            "margin_ranking": margin_ranking, "swing": swing, "known_answers": known_answers,
+            "mixture_against_single": mixture_against_single}  # fmt: skip
+    for part in parts:
+        print(f"{part} ...", flush=True)
+        result[part] = runs[part]()
     lo, hi = result["brute_force"]["ci95"]
     result["cross_entropy_within_brute_force_interval"] = [
         lo <= r["estimate"] <= hi for r in result["cross_entropy"]
     ]
     result["cross_entropy_rollouts_over_brute_force"] = (
-        max(r["rollouts"] for r in result["cross_entropy"]) / n
+        max(r["rollouts"] for r in result["cross_entropy"]) / result["brute_force"]["rollouts"]
     )
-    OUT.write_text(json.dumps(result, indent=2) + "\n")
+    OUT.write_text(json.dumps(finite_or_none(result), indent=2, allow_nan=False) + "\n")
     figure(result)
-    print(
-        json.dumps(
-            {k: result[k] for k in ("brute_force", "cross_entropy_within_brute_force_interval")}, indent=2
-        )
-    )
+    print(json.dumps({k: result[k] for k in parts}, indent=2, default=str)[:4000])
     print(f"wrote {OUT} and {FIGURE}")
     return 0
 

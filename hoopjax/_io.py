@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import io
+import math
 import os
 import pathlib
 import re
@@ -97,6 +98,18 @@ def rounded(value, digits: int = 6):
         return [rounded(v, digits) for v in value]
     if isinstance(value, float) and value == value and abs(value) != float("inf"):
         return float(f"{value:.{digits}g}")
+    return value
+
+
+def finite_or_none(value):
+    """``value`` (nested dicts, lists and tuples) with every non-finite float replaced by None,
+    so that it is valid JSON (``json.dumps`` would write NaN and Infinity)."""
+    if isinstance(value, dict):
+        return {k: finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_or_none(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 

@@ -10,11 +10,20 @@ several files committed as a whole (a kill leaves the previous result or the new
 ``read_npz``: every array of an ``.npz`` file, with a short reason when it is damaged;
 ``batch``: a pytree batched over the leaves you name, the rest repeated (vmap it with no
 ``in_axes`` tree); ``use_cpu_cores``: one JAX device per CPU core, before JAX starts;
-``rounded``: floats of a JSON-ready value rounded to 6 significant digits.
+``rounded``: floats of a JSON-ready value rounded to 6 significant digits; ``finite_or_none``: its
+non-finite floats as None (valid JSON).
 """
 
 from hoopjax._devices import use_cpu_cores
-from hoopjax._io import ResultFiles, atomic_savefig, atomic_savez, atomic_write_bytes, read_npz, rounded
+from hoopjax._io import (
+    ResultFiles,
+    atomic_savefig,
+    atomic_savez,
+    atomic_write_bytes,
+    finite_or_none,
+    read_npz,
+    rounded,
+)
 from hoopjax._pytree import batch, cast_floats, resolve_dtype, stack
 
 __all__ = [
@@ -24,6 +33,7 @@ __all__ = [
     "atomic_write_bytes",
     "batch",
     "cast_floats",
+    "finite_or_none",
     "read_npz",
     "resolve_dtype",
     "rounded",

@@ -40,8 +40,10 @@ KNOWN = {
 
 @pytest.mark.parametrize("name", sorted(KNOWN))
 def test_cross_entropy_is_unbiased_with_honest_intervals_on_known_answers(name):
-    """Over 6 seeds the estimates scatter about 1e-4 as their standard errors say, and each 95 %
-    interval holds it."""
+    """Over 6 seeds the estimates scatter about 1e-4 as their standard errors say, and at least 5
+    of the 6 intervals hold it; where the proposal still covers the cube, the weights' mean is 1
+    within its standard error (it is 1 in expectation whatever the proposal: a wrong weight would
+    move it)."""
     estimates = [cross_entropy(KNOWN[name], 5, seed=seed)[0] for seed in range(6)]
     values = np.array([e.estimate for e in estimates])
     errors = np.array([e.details["std_error"] for e in estimates])
@@ -55,10 +57,11 @@ def test_cross_entropy_is_unbiased_with_honest_intervals_on_known_answers(name):
 
 def test_cross_entropy_refuses_settings_that_cannot_work():
     for kwargs, message in (
-        ({"samples": 100}, "samples per level must be an integer of at least 240"),
-        ({"final": 1}, "final samples must be an integer of at least 2"),
+        ({"samples": 100}, "samples per level must be an integer from 240 to 2"),
+        ({"samples": 2**31}, "samples per level must be an integer from 240 to 2"),
+        ({"final": 9}, "final samples must be an integer from 10 to 2"),
         ({"elite": 0.7}, "elite fraction must be in"),
-        ({"levels": 0}, "levels must be an integer of at least 1"),
+        ({"levels": 0}, "levels must be an integer from 1 to 2"),
     ):
         with pytest.raises(ValueError, match=message):
             cross_entropy(KNOWN["half-space"], 5, **kwargs)
@@ -82,7 +85,9 @@ def test_failure_probability_agrees_between_methods_and_for_any_chunking():
     mc_error = np.sqrt(mc.estimate * (1 - mc.estimate) / 32768)
     assert abs(ce.estimate - mc.estimate) < 3 * np.hypot(mc_error, ce.details["std_error"])
     assert ce.details["std_error"] < mc_error and ce.rollouts < 32768
-    assert ce.details["reached_failure"] and ce.details["components"] >= 2
+    # Both pieces of the failure set, one at each end of the incline range, are in the proposal.
+    beta_of_means = both["proposal"].cube_means()[:, -1]
+    assert ce.details["reached_failure"] and beta_of_means.min() < 0.2 and beta_of_means.max() > 0.8
     # Chunks of 2048: the levels' program again, and the final draw in four chunks.
     rechunked = failure_probability(rare_box, monte_carlo_rollouts=None, chunk=2048, **settings)
     assert rechunked["estimates"][0].estimate == ce.estimate
@@ -99,7 +104,7 @@ def test_a_box_where_nothing_fails_gives_a_bound_and_no_estimate():
     mc, ce = result["estimates"]
     assert mc.failures == 0 and mc.ci95 == (0.0, pytest.approx(1 - 0.025 ** (1 / 2048)))
     assert "no failure in 2048 rollouts" in mc.details["note"]
-    assert ce.ci95 is None and ce.failures == 0 and not ce.details["reached_failure"]
+    assert ce.ci95 is None and ce.estimate is None and ce.failures == 0 and not ce.details["reached_failure"]
     assert result["design_point"] is None
 
 
@@ -127,12 +132,12 @@ def test_falsify_finds_failures_on_the_margin_and_estimates_their_probability(tm
     figure; bad input is refused in one line with nothing written."""
     out = tmp_path / "f"
     argv = ["falsify", "--starts", "8", "--iters", "2", "--method", "cmaes", "--spread", "0.2",
-            "--beta-deg", "30", "--T", "1", "--dt", "0.01", "--no-progress"]  # fmt: skip
+            "--beta-deg", "30", "--T", "10", "--dt", "0.01", "--no-progress"]  # fmt: skip
     probability = ["--probability", "--mc-rollouts", "4096", "--ce-samples", "256", "--ce-final", "1024"]
     assert main([*argv, *probability, "--out", str(out)]) == 0
     report = json.loads((out / "falsify.json").read_text())
     assert report["target"] == "margin" and set(report["methods"]) == {"cmaes", "random"}
-    assert report["failure_found"] and report["methods"]["cmaes"]["rollouts"] == 8 * 2 * 6
+    assert report["failure_found"] and report["methods"]["cmaes"]["rollouts"] == 8 * (2 * 6 + 1)
     for entry in report["failures"]:
         assert entry["status"] != 0 and entry["margin"] > 0 and entry["value"] > 0
     rerun = tmp_path / "rerun.npz"
@@ -147,12 +152,14 @@ def test_falsify_finds_failures_on_the_margin_and_estimates_their_probability(tm
     printed = capsys.readouterr().out
     assert "CMA-ES: failure found" in printed and "P(fail), cross entropy" in printed
     for bad, message in (
-        (["--method", "newton"], "--method takes distinct names among gradient, cmaes"),
-        (["--method", "cmaes", "--starts", "1"], "needs a population of --starts 2 or more"),
+        (["--method", "newton"], "methods must be distinct names among gradient, cmaes"),
+        (["--method", "cmaes", "--starts", "1"], "CMA-ES needs a population (starts) of at least 2"),
         (["--spread", "0", "--beta-deg", "0"], "the box has no volume"),
         (["--probability", "--mc-rollouts", "0", "--ce-samples", "0"], "--probability needs a method"),
-        (["--probability", "--ce-samples", "10"], "samples per level must be an integer of at least 240"),
-        (["--window", "5"], "--window must be 0"),
+        (["--probability", "--ce-samples", "10"], "samples per level must be an integer from 240"),
+        (["--ce-final", "100"], "--ce-final sets the failure probability: add --probability"),
+        (["--window", "5"], "window must be 0 (the exact gradient) or in [dt, T)"),
+        (["--window", "0.1", "--method", "cmaes"], "window applies to the gradient search"),
     ):
         target = tmp_path / "bad"
         assert main(["falsify", "--T", "1", "--dt", "0.01", *bad, "--out", str(target)]) == 2

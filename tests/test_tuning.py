@@ -306,7 +306,7 @@ def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tm
         worst
     ) == 2
     assert set(report["methods"]) == {"gradient", "random"} and report["target"] == "cost"
-    assert report["budget_rollouts"] == 2 * 3 * 6 and report["random_sampling"]["rollouts"] == 36
+    assert report["budget_rollouts"] == 2 * (3 * 6 + 1) and report["random_sampling"]["rollouts"] == 38
     for entry in worst:
         p = entry["plant"]
         assert 0.8 * 1.0 - 1e-6 <= p["m_h"] <= 1.2 * 1.0 + 1e-6 and abs(entry["beta_deg"]) <= 30 + 1e-4
@@ -319,13 +319,13 @@ def test_falsify_finds_a_worse_plant_than_its_start_and_the_report_reproduces(tm
     assert float(np.load(rerun)["metric_ise"]) == worst[0]["ise"]
     assert int(np.load(rerun)["metric_status"]) == worst[0]["status"]
     # The search climbs from its random starts, and reports the best it saw.
-    progress = report["search_worst_by_iteration"]
+    progress = [v for _, v in report["methods"]["gradient"]["progress"]]
     assert len(progress) == 4 and progress[-1] > progress[0] and worst[0]["value"] >= max(progress) - 1e-3
     from tuning.falsify import falsify
 
     config = TuneConfig(T_train=1.0, dt_train=0.01, spread=0.2, beta_deg=30.0)
     for bad, message in (
-        ({"starts": 0}, "starts must be a positive integer"),
+        ({"starts": 0}, "starts must be an integer from 1 to 100000"),
         ({"step": -1.0}, "step must be"),
         ({"target": "ise"}, "target must be one of margin, cost"),
         ({"methods": ("gradient", "gradient")}, "methods must be distinct names"),
@@ -463,6 +463,7 @@ def test_adversarial_tuning_trains_on_the_worst_plants_and_reports_against_the_p
         (["--force", "--resample-every", "2"], "resample_every must be 0"),
         (["--force", "--sigma", "0.1", "--gradient", "clipped"], "--sigma applies to --gradient smoothed"),
         (["--force", "--baselines", "4"], "--baselines applies to --front only"),
+        (["--force", "--spread", "0", "--beta-deg", "0"], "has no volume"),
     ):
         assert main([*argv, *extra, "--out", str(tmp_path)]) == 2
         assert message in capsys.readouterr().err

@@ -115,7 +115,7 @@ def tune_adversarial(
     def costs_at(gains, points):
         """Costs of ``gains`` at cube points (in chunks of ``starts``: the search's own program);
         a non-finite cost counts as the worst there is."""
-        values = point_costs(gains, objective, box, points, noise_seed, step, chunk=starts, target="cost")
+        values = point_costs(gains, objective, box, points, noise_seed, chunk=starts, target="cost")
         return np.where(np.isfinite(values), values, np.inf)
 
     pool_z, found, log, history, results = None, [], [], [], []

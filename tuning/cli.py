@@ -169,16 +169,16 @@ def register(sub, helpers) -> None:
         "importance sampling",
     )  # fmt: skip
     g.add_argument(
-        "--mc-rollouts", type=int, default=MC_ROLLOUTS, metavar="N",
+        "--mc-rollouts", type=int, default=None, metavar="N",
         help=f"Monte-Carlo rollouts, 0 for none (default {MC_ROLLOUTS})",
     )  # fmt: skip
     g.add_argument(
-        "--ce-samples", type=int, default=CE_SAMPLES, metavar="N",
+        "--ce-samples", type=int, default=None, metavar="N",
         help=f"cross-entropy points per level, 0 for none (default {CE_SAMPLES})",
     )  # fmt: skip
-    g.add_argument("--ce-final", type=int, default=CE_FINAL, metavar="N",
+    g.add_argument("--ce-final", type=int, default=None, metavar="N",
                    help=f"points of the cross-entropy estimate (default {CE_FINAL})")  # fmt: skip
-    g.add_argument("--ce-levels", type=int, default=CE_LEVELS, metavar="L",
+    g.add_argument("--ce-levels", type=int, default=None, metavar="L",
                    help=f"most cross-entropy levels (default {CE_LEVELS})")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     helpers.add_hardware_options(p)
@@ -466,39 +466,20 @@ def cmd_falsify(args, helpers) -> int:
     for name in ("kp", "kd", "ki"):
         if getattr(gains, name) <= 0:
             raise helpers.UsageError(f"--gains: {name} must be positive, got {getattr(gains, name):g}")
-    for name in ("starts", "iters"):
-        if not 1 <= getattr(args, name) <= 100_000:
-            raise helpers.UsageError(f"--{name} must be between 1 and 100000, got {getattr(args, name)}")
-    from tuning.config import FALSIFY_METHODS as METHODS
-
-    methods = tuple(m.strip() for m in args.method.split(","))
-    if not methods or any(m not in METHODS for m in methods) or len(set(methods)) != len(methods):
-        raise helpers.UsageError(
-            f"--method takes distinct names among {', '.join(METHODS)}, got {args.method!r}"
-        )
-    if "cmaes" in methods and args.starts < 2:
-        raise helpers.UsageError(
-            f"--method cmaes needs a population of --starts 2 or more, got {args.starts}"
-        )
     problem, _, _ = build_problem(
         args, helpers, args.dt, lambda dt: _config(args, T_train=args.T, dt_train=dt)
     )
     config, nominal, hardware = problem.config, problem.nominal, problem.hardware
     box = problem.distribution
-    if not box.has_volume:
-        raise helpers.UsageError(
-            "the box has no volume (--spread 0 and --beta-deg 0, or an identification that left nothing "
-            "uncertain): nothing to falsify"
-        )
-    if not 0 <= args.window < args.T:
-        raise helpers.UsageError(
-            f"--window must be 0 (exact) or in (0, --T) = (0, {args.T:g}) s, got {args.window:g}"
-        )
-    probability = _probability_settings(args, helpers, box) if args.probability else None
-    import numpy as np
+    from tuning.falsify import check_settings
+
+    methods = check_settings(problem, target=args.target, methods=[m.strip() for m in args.method.split(",")],
+                             starts=args.starts, iters=args.iters, step=args.step, window=args.window,
+                             seed=args.seed)  # fmt: skip
+    probability = _probability_settings(args, helpers, box)
 
     from hoopjax import __version__
-    from hoopjax.utils import ResultFiles
+    from hoopjax.utils import ResultFiles, finite_or_none
     from tuning.config import WORST_UNITS
     from tuning.falsify import falsify, simulate_command
     from tuning.plots import plot_falsification, plot_probability
@@ -548,12 +529,12 @@ def cmd_falsify(args, helpers) -> int:
         "worst": result.worst[0],
         "failures": result.failures,
         "random_sampling": result.random,
-        # The highest value among the gradient search's iterates at each step (its progress).
-        "search_worst_by_iteration": [float(np.nanmax(row)) for row in result.history],
         "problem": {**problem.description,
                     "spread": config.spread, "beta_deg": config.beta_deg, "scenario": config.scenario,
                     "T": config.T_train, "dt": config.dt_train, "seed": args.seed},
         "units": {**WORST_UNITS, "worst.json": "the entries of worst.json carry these units and z_names",
+                  "failure_found": "a search found a plant whose rerun fails (the probability's own failures "
+                  "are counted in failure_probability)",
                   "failure_probability": "fraction of the box's rollouts that fail (diverge or lose track); "
                   "ci95: the 95 % interval"},
         "hoopjax_version": __version__,
@@ -566,15 +547,17 @@ def cmd_falsify(args, helpers) -> int:
                 "threshold": lv.threshold,
                 "failures": lv.failures,
                 "components": [
-                    {"weight": float(w), "mean_z": _cube_mean(m)}
-                    for w, m in zip(lv.proposal.weights, lv.proposal.means, strict=True)
+                    {"weight": float(w), "z_of_mean": [float(v) for v in z]}
+                    for w, z in zip(lv.proposal.weights, lv.proposal.cube_means(), strict=True)
                 ],
             }
             for lv in estimates["levels"]
         ]
     with ResultFiles(out, "falsify") as files:
-        files.write_bytes("worst.json", (json.dumps(result.worst, indent=2) + "\n").encode())
-        files.write_bytes("falsify.json", (json.dumps(report, indent=2) + "\n").encode())
+        for name, value in (("worst.json", result.worst), ("falsify.json", report)):
+            files.write_bytes(
+                name, (json.dumps(finite_or_none(value), indent=2, allow_nan=False) + "\n").encode()
+            )
         plot_falsification(result, files, config, nominal, hardware, gains, args.seed)
         if estimates is not None:
             plot_probability(estimates, files, config, gains)
@@ -584,36 +567,38 @@ def cmd_falsify(args, helpers) -> int:
     return 0
 
 
-def _cube_mean(u_mean) -> list:
-    """A proposal's mean in u as a cube point."""
-    import math
+def _probability_settings(args, helpers, box) -> dict | None:
+    """The failure-probability settings of the command line (None without --probability), checked
+    before any work."""
+    from hoopjax.sweeps import check_cross_entropy
+    from hoopjax.sweeps.defaults import CE_ELITE, CE_FINAL, CE_LEVELS, CE_SAMPLES, MC_ROLLOUTS
 
-    return [0.5 * math.erfc(-float(v) / math.sqrt(2.0)) for v in u_mean]
-
-
-def _probability_settings(args, helpers, box) -> dict:
-    """The failure-probability settings of the command line, checked before any work."""
-    from hoopjax.sweeps._probability import check_cross_entropy
-    from hoopjax.sweeps.defaults import CE_ELITE
-
-    if args.mc_rollouts < 0 or args.ce_samples < 0:
+    given = [
+        f for f in ("mc_rollouts", "ce_samples", "ce_final", "ce_levels") if getattr(args, f) is not None
+    ]
+    if not args.probability:
+        if given:
+            raise helpers.UsageError(
+                f"--{given[0].replace('_', '-')} sets the failure probability: add --probability"
+            )
+        return None
+    mc = MC_ROLLOUTS if args.mc_rollouts is None else args.mc_rollouts
+    samples = CE_SAMPLES if args.ce_samples is None else args.ce_samples
+    final = CE_FINAL if args.ce_final is None else args.ce_final
+    levels = CE_LEVELS if args.ce_levels is None else args.ce_levels
+    if mc < 0 or samples < 0:
         raise helpers.UsageError("--mc-rollouts and --ce-samples must be 0 (skip) or positive")
-    if args.mc_rollouts == 0 and args.ce_samples == 0:
+    if mc == 0 and samples == 0:
         raise helpers.UsageError("--probability needs a method: --mc-rollouts or --ce-samples above 0")
-    if args.mc_rollouts > 2**31 - 1:
-        raise helpers.UsageError(f"--mc-rollouts must be below 2^31, got {args.mc_rollouts}")
-    if args.ce_samples:
+    if mc > 2**31 - 1:
+        raise helpers.UsageError(f"--mc-rollouts must be below 2^31, got {mc}")
+    if samples:
         try:
-            check_cross_entropy(box.dimension, samples=args.ce_samples, final=args.ce_final, elite=CE_ELITE,
-                                levels=args.ce_levels)  # fmt: skip
+            check_cross_entropy(box.dimension, samples=samples, final=final, elite=CE_ELITE, levels=levels)
         except ValueError as exc:
             raise helpers.UsageError(f"--probability: {exc}") from None
-    return {
-        "monte_carlo_rollouts": args.mc_rollouts or None,
-        "cross_entropy_samples": args.ce_samples or None,
-        "cross_entropy_final": args.ce_final,
-        "levels": args.ce_levels,
-    }
+    return {"monte_carlo_rollouts": mc or None, "cross_entropy_samples": samples or None,
+            "cross_entropy_final": final, "levels": levels}  # fmt: skip
 
 
 def _print_falsification(result, estimates) -> None:
@@ -628,7 +613,8 @@ def _print_falsification(result, estimates) -> None:
         print(f"a failing plant ({when}), rerun: {w['simulate']}")
     else:
         w = result.worst[0]
-        print(f"no failure found; the closest (margin {w['margin']:.4g}), rerun: {w['simulate']}")
+        closest = f"the closest (margin {w['margin']:.4g})"
+        print(f"no failure found by the searches; {closest}, rerun: {w['simulate']}")
     if estimates is None:
         return
     for e in estimates["estimates"]:
@@ -639,7 +625,8 @@ def _print_falsification(result, estimates) -> None:
         among = (
             f"of {e.rollouts}" if final is None else f"among its final {final} ({e.rollouts} rollouts in all)"
         )
-        print(f"P(fail), {label}: {e.estimate:.3g}, {ci}; {e.failures} failed {among}{note}")
+        value = "no estimate" if e.estimate is None else f"{e.estimate:.3g}"
+        print(f"P(fail), {label}: {value}, {ci}; {e.failures} failed {among}{note}")
 
 
 def _cmd_front(args, helpers, config, out) -> int:
@@ -721,6 +708,9 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
         )
     if args.resume:
         raise helpers.UsageError("--adversarial runs are not resumable: drop --resume")
+    if args.box_from is None and args.spread == 0 and args.beta_deg == 0:
+        raise helpers.UsageError("--adversarial searches the box for its worst plants: this one (--spread 0, "
+                                 "--beta-deg 0) has no volume")  # fmt: skip
     if (out / "gains.json").exists() and not args.force:
         raise helpers.UsageError(f"--out {args.out!r} holds a tuning result (gains.json): --force a new one")
     import time

@@ -41,9 +41,10 @@ import optax
 
 from hoopjax.control import Gains
 from hoopjax.model import PARAM_FIELDS
+from hoopjax.plants.hoop.distributions import Box
 from hoopjax.plants.hoop.scenarios import paper_scenario
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
-from hoopjax.sweeps import Criteria, failure_margin
+from hoopjax.sweeps import failure_margin
 from tuning import best as best_iterate
 from tuning.config import (
     FALSIFY_ITERS,
@@ -84,6 +85,42 @@ class FalsifyResult(NamedTuple):
     failures: tuple = ()  #: every failing plant found (status not ok when rerun), worst first
 
 
+def check_settings(problem: TuningProblem, *, target, methods, starts, iters, step, window, seed) -> tuple:
+    """ValueError unless these falsification settings can run on ``problem`` (one check, for the
+    function and the command line, before any work); returns the methods as a tuple."""
+    config = problem.config
+    config.validate()
+    if target not in TARGETS:
+        raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
+    methods = tuple(methods)
+    if not methods or any(m not in METHODS for m in methods) or len(set(methods)) != len(methods):
+        raise ValueError(f"methods must be distinct names among {', '.join(METHODS)}, got {methods!r}")
+    for name, value in (("starts", starts), ("iters", iters)):
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100_000:
+            raise ValueError(f"{name} must be an integer from 1 to 100000, got {value!r}")
+    if "cmaes" in methods and starts < 2:
+        raise ValueError(f"CMA-ES needs a population (starts) of at least 2, got {starts}")
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be positive and finite, got {step!r}")
+    if not (window == 0 or (math.isfinite(window) and config.dt_train <= window < config.T_train)):
+        raise ValueError(
+            f"window must be 0 (the exact gradient) or in [dt, T) = [{config.dt_train:g}, "
+            f"{config.T_train:g}) s, got {window!r}"
+        )
+    if window and "gradient" not in methods:
+        raise ValueError("window applies to the gradient search, which methods leaves out")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+    box = problem.distribution
+    if not box.has_volume:
+        raise ValueError("the box has no volume (every range is a single value): nothing to falsify")
+    if isinstance(box, Box) and box.x0_ranges:
+        raise ValueError(
+            "falsify reports plants and inclines: a box with initial-state ranges is not supported"
+        )
+    return methods
+
+
 def falsify(
     gains: Gains,
     config: TuneConfig | TuningProblem = TuneConfig(),
@@ -104,112 +141,115 @@ def falsify(
     step ``dt_train``, the objective's weights; or a whole :class:`~tuning.problem.TuningProblem`)
     for the plants on which ``gains`` fail, or cost most (``target``), by ``methods``.
 
+    Each method spends ``starts x (iters x (d + 1) + 1)`` rollouts (the gradient search's:
+    ``iters`` forward-mode gradients of the ``starts`` iterates, then the last iterates' values).
     ``seed`` draws the starts and the random samples, seeds CMA-ES and is the sensor-noise seed
     of every rollout (``hoopjax simulate --seed``). ``compare_random=False`` skips the random
     sampling (``random`` is then None). ``window``: the gradient's sensitivity window, s (0: the
     exact gradient through the whole horizon).
     """
     problem = as_problem(config, nominal, hardware)
-    config = problem.config
-    config.validate()
-    if target not in TARGETS:
-        raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
-    methods = tuple(methods)
-    if not methods or any(m not in METHODS for m in methods) or len(set(methods)) != len(methods):
-        raise ValueError(f"methods must be distinct names among {', '.join(METHODS)}, got {methods!r}")
-    for name, value in (("starts", starts), ("iters", iters)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    if "cmaes" in methods and starts < 2:
-        raise ValueError(f"CMA-ES needs a population (starts) of at least 2, got {starts}")
-    if not (math.isfinite(step) and step > 0):
-        raise ValueError(f"step must be positive and finite, got {step!r}")
-    if not (math.isfinite(window) and 0 <= window < config.T_train):
-        raise ValueError(f"window must be 0 (exact) or in (0, T) = (0, {config.T_train:g}) s, got {window!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-        raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+    methods = check_settings(problem, target=target, methods=methods, starts=starts, iters=iters, step=step,
+                             window=window, seed=seed)  # fmt: skip
     objective, box = problem.objective, problem.distribution
-    if not box.has_volume:
-        raise ValueError("the box has no volume (every range is a single value): nothing to falsify")
     d = box.dimension
     gains = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), gains)
-    budget = starts * iters * (d + 1)
+    per_iteration = starts * (d + 1)
+    budget = iters * per_iteration + starts
     scorer = Scorer(gains, problem, seed, target)
     worst, searches, failing = [], {}, []
     history = np.zeros((0, starts))
     if "gradient" in methods:
-        ascent = dataclasses.replace(objective, gradient_window=window) if window else objective
+        ascent = dataclasses.replace(objective, gradient_window=window)
         best_z, best_value, history = search(
             gains, ascent, box, starts=starts, iters=iters, step=step, seed=seed, progress=progress,
             target=target,
         )  # fmt: skip
         entries = [scorer(box, best_z[i], best_value[i], "gradient") for i in range(starts)]
         worst += entries
-        failing += [e for e in entries if e["status"] != 0]
-        running = np.maximum.accumulate(np.nanmax(np.where(np.isfinite(history), history, -np.inf), axis=1))
-        per_iteration = starts * (d + 1)
-        searches["gradient"] = _summary(
-            [((i + 1) * per_iteration, float(v)) for i, v in enumerate(running)], budget, entries, target
-        )
+        failing += entries
+        running = np.maximum.accumulate(np.max(_ranked(history), axis=1))
+        spent = [*((i + 1) * per_iteration for i in range(iters)), budget]
+        searches["gradient"] = _summary(list(zip(spent, running, strict=True)), budget, entries, target)
     if "cmaes" in methods:
         points, values, curve = cmaes(gains, objective, box, popsize=starts, rollouts=budget, seed=seed,
-                                      target=target, step=step)  # fmt: skip
-        order = np.argsort(-values)
-        entries = [scorer(box, points[order[0]], values[order[0]], "cmaes")]
-        entries += [scorer(box, points[i], values[i], "cmaes") for i in _failing(values, order, target)[1:]]
+                                      target=target)  # fmt: skip
+        order = np.argsort(-_ranked(values), kind="stable")
+        entries = [
+            scorer(box, points[i], values[i], "cmaes") for i in [order[0], *_failing(values, order, target)]
+        ]
         worst += entries[:1]
-        failing += [e for e in entries if e["status"] != 0]
+        failing += entries
         searches["cmaes"] = _summary(curve, budget, entries, target)
-    worst.sort(key=lambda e: -e["value"])
+    worst.sort(key=lambda e: -_ranked(e["value"]))
     random_entry, random_history = None, np.zeros(0)
     if compare_random:
         # Plain random sampling, the same number of rollouts, in chunks of `starts` (the program
         # compiled for the search's evaluation; the budget is a whole number of them).
         samples = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 2), (budget, d), jnp.float32)
-        values = point_costs(gains, objective, box, samples, seed, step, chunk=starts, target=target)
-        order = np.argsort(-np.where(np.isfinite(values), values, -np.inf))
-        random_entry = scorer(box, samples[order[0]], values[order[0]], "random")
-        random_entry["rollouts"] = budget
-        random_history = np.maximum.accumulate(np.where(np.isnan(values), -np.inf, values))
-        entries = [random_entry] + [
-            scorer(box, samples[i], values[i], "random") for i in _failing(values, order, target)[1:]
+        values = point_costs(gains, objective, box, samples, seed, chunk=starts, target=target)
+        order = np.argsort(-_ranked(values), kind="stable")
+        entries = [
+            scorer(box, samples[i], values[i], "random") for i in [order[0], *_failing(values, order, target)]
         ]
-        failing += [e for e in entries if e["status"] != 0]
-        curve = [(i + 1, float(v)) for i, v in enumerate(random_history)]
-        searches["random"] = _summary(curve[:: max(1, budget // 200)] + curve[-1:], budget, entries, target)
-    failing.sort(key=lambda e: -e["margin"])
+        random_entry = {**entries[0], "rollouts": budget}
+        failing += entries
+        random_history = np.maximum.accumulate(_ranked(values))
+        # The running best at about 200 rollout counts, evenly spaced on a log scale.
+        spent = np.unique(np.geomspace(1, budget, 200).astype(int))
+        curve = [(int(n), float(random_history[n - 1])) for n in spent]
+        searches["random"] = _summary(curve, budget, entries, target)
     return FalsifyResult(
         worst=worst, random=random_entry, history=history, random_history=random_history, budget=budget,
-        target=target, searches=searches, failures=failing,
+        target=target, searches=searches, failures=_distinct_failures(failing),
     )  # fmt: skip
 
 
+def _ranked(values):
+    """Values as a search ranks them: a NaN (an undefined cost) the worst, +inf (a non-finite
+    run's margin) the highest."""
+    return np.where(np.isnan(values), -np.inf, values)
+
+
 def _failing(values, order, target: str) -> list:
-    """The indices (in ``order``, best first) of the best point and of the points whose margin
-    says they failed, at most :data:`MAX_FAILURES_REPORTED` (the cost says nothing of failure:
-    the best point alone)."""
-    failed = [int(i) for i in order[:MAX_FAILURES_REPORTED] if target == "margin" and values[i] > 0]
-    return failed if failed and failed[0] == int(order[0]) else [int(order[0]), *failed]
+    """The indices of the points after the best (``order[0]``) whose margin says they failed, best
+    first, so that at most :data:`MAX_FAILURES_REPORTED` points in all are scored (the cost says
+    nothing of failure: none)."""
+    if target != "margin":
+        return []
+    return [int(i) for i in order[1:MAX_FAILURES_REPORTED] if values[i] > 0]
+
+
+def _distinct_failures(entries: list) -> list:
+    """The entries whose rerun failed, each plant and incline once, highest margin first."""
+    seen, out = set(), []
+    for e in sorted(entries, key=lambda e: -_ranked(e["margin"])):
+        key = (tuple(e["plant"].values()), e["beta_deg"])
+        if e["status"] != 0 and key not in seen:
+            seen.add(key)
+            out.append(e)
+    return out
 
 
 def _summary(curve, rollouts: int, entries: list, target: str) -> dict:
     """A method's record: its rollouts, the best value it reached, whether it found a failure
-    (status not ok when rerun), how many, and its progress [(rollouts spent, best so far), ...]."""
-    failures = [e for e in entries if e["status"] != 0]
+    (status not ok when rerun), how many distinct failing plants, and its progress
+    [(rollouts spent, best so far), ...]."""
+    failures = _distinct_failures(entries)
     return {
         "rollouts": rollouts,
-        f"best_{target}": max(e["value"] for e in entries),
+        f"best_{target}": float(np.max(_ranked(np.array([e["value"] for e in entries])))),
         "failure_found": bool(failures),
         "failures": len(failures),
         "progress": [[int(n), float(v)] for n, v in curve],
     }
 
 
-def cmaes(gains: Gains, objective, box, *, popsize: int, rollouts: int, seed: int, target: str, step: float):
+def cmaes(gains: Gains, objective, box, *, popsize: int, rollouts: int, seed: int, target: str):
     """CMA-ES up the target inside the unit cube: (every point evaluated (n, d), its value (n,),
     the running best after each generation [(rollouts, best), ...]). Generations of ``popsize``
     points, one rollout each, until ``rollouts`` are spent; the points are evaluated by the
-    search's own compiled program (``step``: the search's, part of its cache key)."""
+    search's own compiled program."""
     import cma
 
     d = box.dimension
@@ -221,11 +261,10 @@ def cmaes(gains: Gains, objective, box, *, popsize: int, rollouts: int, seed: in
     points, values, curve, best = [], [], [], -np.inf
     while len(values) + popsize <= rollouts:
         xs = np.clip(np.asarray(es.ask()), 0.0, 1.0)
-        v = point_costs(gains, objective, box, jnp.asarray(xs, jnp.float32), seed, step, chunk=popsize,
-                        target=target)  # fmt: skip
-        v = np.where(np.isfinite(v), v, np.where(np.isnan(v), -np.inf, v))
-        # cma minimizes; a non-finite value (a failed rollout's +inf margin) counts as the best.
-        es.tell(list(xs), list(np.where(np.isfinite(v), -v, -1e30)))
+        v = _ranked(point_costs(gains, objective, box, jnp.asarray(xs, jnp.float32), seed, chunk=popsize,
+                                target=target))  # fmt: skip
+        # cma minimizes the negated value; +inf (a non-finite run's margin) is the best there is.
+        es.tell(list(xs), list(np.clip(-v, -1e30, 1e30)))
         points.append(xs)
         values += list(v)
         best = max(best, float(np.max(v)))
@@ -251,7 +290,8 @@ def search(
     from tqdm.auto import tqdm
 
     noise_key = jax.random.key(seed)
-    ascend, evaluate = _programs(objective, box, float(step), target)
+    ascend = _ascent_program(objective, box, float(step), target)
+    evaluate = _evaluation_program(objective, box, target)
     optimizer = optax.adam(step)
     z = jax.random.uniform(jax.random.fold_in(jax.random.key(seed), 1), (starts, box.dimension), jnp.float32)
     opt_state = optimizer.init(z)
@@ -262,34 +302,27 @@ def search(
     for it in tqdm(range(iters), disable=not progress, desc="falsify", unit="iter", leave=False):
         z_before = z
         z, opt_state, value = ascend(gains, noise_key, z, opt_state)
-        history.append(np.asarray(value))
+        history.append(_ranked(np.asarray(value)))
         best = best_iterate.update(best, z_before, history[-1], it, maximize=True)
-    final = evaluate(gains, noise_key, z)
-    history.append(np.asarray(final))
+    history.append(_ranked(np.asarray(evaluate(gains, noise_key, z))))
     best = best_iterate.update(best, z, history[-1], iters, maximize=True)
     return best.u, best.value, np.stack(history)
 
 
-def point_costs(
-    gains: Gains, objective, box, z, seed: int, step: float = DEFAULT_STEP, chunk: int | None = None,
-    *, target: str,
-):  # fmt: skip
+def point_costs(gains: Gains, objective, box, z, seed: int, chunk: int | None = None, *, target: str):
     """The ``target`` (the tuning cost or the failure margin) of ``gains`` at cube points ``z`` (one
-    rollout each, sensor noise from ``seed``), by the search's own compiled evaluation (``step``:
-    the search's), as a numpy array. ``chunk``: evaluate ``chunk`` points at a time (the search's
-    number of starts, so that its compiled program serves any number of points that is a
-    multiple of it)."""
-    _, evaluate = _programs(objective, box, float(step), target)
+    rollout each, sensor noise from ``seed``), by the search's own compiled evaluation, as a numpy
+    array. ``chunk``: evaluate ``chunk`` points at a time (the search's number of starts, so that
+    its compiled program serves any number of points that is a multiple of it)."""
+    evaluate = _evaluation_program(objective, box, target)
     key = jax.random.key(seed)
     size = int(jnp.shape(z)[0])
     chunk = chunk or size
     return np.concatenate([np.asarray(evaluate(gains, key, z[i : i + chunk])) for i in range(0, size, chunk)])
 
 
-@functools.lru_cache(maxsize=4)
-def _programs(objective, box, step: float, target: str):
-    """(ascend, evaluate), jitted once per problem and target: later searches reuse them."""
-    optimizer = optax.adam(step)
+def _target(objective, box, target: str):
+    """``value(gains, key, z)``: the target of one rollout at cube point ``z``."""
     horizon = objective.n_steps * objective.dt
 
     def value(gains, key, z):
@@ -297,6 +330,15 @@ def _programs(objective, box, step: float, target: str):
         if target == "cost":
             return cost
         return failure_margin(metrics, objective.criteria, horizon, objective.dt)
+
+    return value
+
+
+@functools.lru_cache(maxsize=4)
+def _ascent_program(objective, box, step: float, target: str):
+    """One projected Adam step up the target from every start (jitted once per problem)."""
+    optimizer = optax.adam(step)
+    value = _target(objective, box, target)
 
     def ascend(gains, key, z, opt_state):
         one = jax.jacfwd(lambda v: (value(gains, key, v),) * 2, has_aux=True)
@@ -306,13 +348,19 @@ def _programs(objective, box, step: float, target: str):
         updates, opt_state = optimizer.update(-jac, opt_state, z)
         return jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0), opt_state, values
 
-    evaluate = jax.vmap(value, in_axes=(None, None, 0))
-    return jax.jit(ascend), jax.jit(evaluate)
+    return jax.jit(ascend)
+
+
+@functools.lru_cache(maxsize=4)
+def _evaluation_program(objective, box, target: str):
+    """The target at a batch of cube points (jitted once per problem: later searches reuse it)."""
+    return jax.jit(jax.vmap(_target(objective, box, target), in_axes=(None, None, 0)))
 
 
 class Scorer:
     """A cube point as a JSON entry: the search's value of its target there, and its ISE, status
-    and margin from :func:`hoopjax.simulate` of the entry's own (printed) values."""
+    and margin from :func:`hoopjax.simulate` of the entry's own (printed) values (with the
+    rollout's sensor noise from ``seed``, as ``hoopjax simulate --seed`` draws it)."""
 
     def __init__(self, gains, problem: TuningProblem, seed, target: str):
         self.gains = Gains(*(float(getattr(gains, k)) for k in ("kp", "kd", "ki")))
@@ -326,7 +374,7 @@ class Scorer:
         p = self.problem
         scenario = worst_scenario(entry, self.gains, p.config, p.nominal, p.hardware)
         m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
-        margin = float(failure_margin(m, Criteria(), scenario.T, scenario.dt))
+        margin = float(failure_margin(m, p.objective.criteria, scenario.T, scenario.dt))
         return {
             "plant": plant,
             "beta_deg": beta_deg,
@@ -373,6 +421,7 @@ __all__ = [
     "TARGETS",
     "FalsifyResult",
     "Scorer",
+    "check_settings",
     "cmaes",
     "falsify",
     "point_costs",

@@ -89,7 +89,12 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     tr = worst_scenario(worst, gains, config, nominal, hardware).run(seed=seed)
     t = np.asarray(tr.t)
     ax_o.plot(t, np.asarray(tr.o_ref), label="reference")
-    ax_o.plot(t, np.asarray(tr.states.o), color="tab:red", label="worst plant")
+    ax_o.plot(
+        t,
+        np.asarray(tr.states.o),
+        color="tab:red",
+        label="failing plant" if result.failures else "worst plant",
+    )
     ax_o.set_ylabel("hoop position o (m)")
     ax_o.legend(fontsize=8)
     ax_w.plot(t, np.asarray(tr.states.omega_a), color="tab:red")
@@ -193,9 +198,12 @@ def plot_probability(estimates: dict, files, config, gains) -> None:
     for i, e in enumerate(estimates["estimates"]):
         label = f"{names[e.method]}\n{e.rollouts} rollouts"
         if e.ci95 is None:
-            ax.annotate(
-                "no failure met", (i, 0.5), xycoords=("data", "axes fraction"), ha="center", fontsize=8
+            text = (
+                "no failure met"
+                if e.estimate is None
+                else f"{e.estimate:.2g}: too few failures for an interval"
             )
+            ax.annotate(text, (i, 0.5), xycoords=("data", "axes fraction"), ha="center", fontsize=8)
             continue
         lo, hi = e.ci95
         value = max(e.estimate, lo)

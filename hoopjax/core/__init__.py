@@ -25,6 +25,7 @@ from hoopjax.core._monitor import AbstractMonitor, Observation
 from hoopjax.core._monitors import (
     NONFINITE_START_MESSAGE,
     Effort,
+    Excursion,
     RolloutError,
     Speed,
     Status,
@@ -92,6 +93,7 @@ __all__ = [
     "ControllerInterface",
     "Drive",
     "Effort",
+    "Excursion",
     "Hardware",
     "LoopState",
     "Metrics",

@@ -149,24 +149,37 @@ class Tracking(AbstractMonitor):
 
 @pytree_dataclass
 class Speed(AbstractMonitor):
-    """Actuator speed: max |omega_a| and dt times the sum of omega_a^2 over every sample, end
-    included; and the peak of the plant's excursion toward its failure mode."""
+    """Actuator speed: max |omega_a| and dt times the sum of omega_a^2 over every sample, end included."""
 
     def init(self, zero):
-        return (zero, zero, zero)
+        return (zero, zero)
 
     def update(self, acc, obs: Observation, alive):
-        peak, total, excursion = acc
+        peak, total = acc
         speed = obs.speed
         return (
             _keep(alive, jnp.maximum(peak, speed), peak),
             _keep(alive, total + speed**2, total),
-            _keep(alive, jnp.maximum(excursion, obs.excursion), excursion),
         )
 
     def finish(self, acc, last: Observation, alive, dt) -> dict:
-        peak, total, excursion = self.update(acc, last, alive)
-        return dict(max_abs_omega_a=peak, actuator_speed_integral=dt * total, max_excursion=excursion)
+        peak, total = self.update(acc, last, alive)
+        return dict(max_abs_omega_a=peak, actuator_speed_integral=dt * total)
+
+
+@pytree_dataclass
+class Excursion(AbstractMonitor):
+    """The peak, over every sample, of the plant's excursion toward its failure mode
+    (:meth:`~hoopjax.core.AbstractPlant.excursion`, in [0, 1])."""
+
+    def init(self, zero):
+        return zero
+
+    def update(self, acc, obs: Observation, alive):
+        return _keep(alive, jnp.maximum(acc, obs.excursion), acc)
+
+    def finish(self, acc, last: Observation, alive, dt) -> dict:
+        return dict(max_excursion=self.update(acc, last, alive))
 
 
 @pytree_dataclass

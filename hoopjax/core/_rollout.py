@@ -22,7 +22,7 @@ from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_finite, require_memory, require_positive
 from hoopjax.core._loop import init_loop_state, loop_step, reported_state, state_dtype
 from hoopjax.core._monitor import Observation
-from hoopjax.core._monitors import Effort, Speed, Status, Tracking, raise_on_failure
+from hoopjax.core._monitors import Effort, Excursion, Speed, Status, Tracking, raise_on_failure
 from hoopjax.core._state import ClosedLoop, LoopState
 from hoopjax.core._step import require_interfaces, validate_system
 
@@ -193,7 +193,8 @@ def rollout(
     if tail_start is None:
         tail_start = jnp.maximum(n_steps * dt - DEFAULT_TAIL_WINDOW, 0.0)
     tracking = Tracking(tail_start=tail_start, settle_band=jnp.maximum(settle_fraction * o_e0, settle_floor))
-    all_monitors = (tracking, Speed(), Effort(), *monitors)
+    core_monitors = (tracking, Speed(), Effort(), Excursion())
+    all_monitors = (*core_monitors, *monitors)
     zero = jnp.zeros_like(system.plant.actuator_speed(s0.plant))
     acc0 = tuple(m.init(zero) for m in all_monitors)
     status0 = jnp.zeros(jnp.shape(zero), jnp.int32)
@@ -240,13 +241,13 @@ def rollout(
     last = _observe(system, final.k, t_end, final.plant, signals_end)
     results = [m.finish(a, last, alive, dt) for m, a in zip(all_monitors, acc, strict=True)]
     named = {}
-    for r in results[:3]:
+    for r in results[: len(core_monitors)]:
         named.update(r)
     metrics = Metrics(
         status=status,
         failure_time=failure_time,
         energy_in=None if isinstance(final.energy, tuple) else final.energy,
-        extra=tuple(results[3:]),
+        extra=tuple(results[len(core_monitors) :]),
         **named,
     )
     if not record:

@@ -12,8 +12,8 @@ from hoopjax._lazy import lazy_module
 _EXPORTS = {
     "hoopjax.core": ("AbstractBox", "AbstractDistribution", "Case"),
     "hoopjax.sweeps._probability": (
-        "CrossEntropyLevel", "Estimate", "Mixture", "clopper_pearson", "cross_entropy", "failure_probability",
-        "fit_mixture", "monte_carlo",
+        "CrossEntropyLevel", "CrossEntropyResult", "Estimate", "Mixture", "check_cross_entropy",
+        "clopper_pearson", "cross_entropy", "cube_point", "failure_probability", "fit_mixture", "monte_carlo",
     ),
     "hoopjax.sweeps._sweep": (
         "AXIS", "SENSOR_STREAM", "ChunkInputs", "Criteria", "ShardRunner", "SweepResult", "chunk_inputs",

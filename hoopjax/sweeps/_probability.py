@@ -13,31 +13,36 @@ them failed: :math:`\hat p = k / n` with the Clopper-Pearson interval, the exact
 **Cross-entropy importance sampling** (Rubinstein and Kroese, *The Cross-Entropy Method*,
 Springer 2004, ch. 3) in the standard normal space of the cube, :math:`z = \Phi(u)` with
 :math:`u \sim N(0, I_d)` (so the box's density is the standard normal :math:`\varphi`). A
-Gaussian proposal :math:`q = N(m, C)`, starting at :math:`N(0, I)`, is moved toward the failure
-set level by level: draw ``samples`` points from ``q``, take the level
-:math:`\gamma = \min(0, \text{the } (1 - \rho) \text{ quantile of the margins})`, and refit
-``m`` and ``C`` as the likelihood-ratio-weighted mean and covariance of the points with
-:math:`\mu \ge \gamma` (the elite, a fraction :math:`\rho` of the points), its eigenvalues
-floored at ``CE_VARIANCE_FLOOR``. When
-:math:`\gamma = 0` the elite are failures and the levels stop; a fresh draw of ``final`` points
-from the last proposal gives
+proposal :math:`q`, a mixture of up to ``CE_COMPONENTS`` Gaussians starting at
+:math:`N(0, I)`, is moved toward the failure set level by level: draw ``samples`` points from
+``q``, take the level :math:`\gamma = \min(0, \text{the } (1 - \rho) \text{ quantile of the
+margins})`, and refit ``q`` to the points with :math:`\mu \ge \gamma` (the elite, a fraction
+:math:`\rho` of the points), weighted by their likelihood ratios :math:`\varphi / q`, by
+weighted expectation-maximization (:func:`fit_mixture`; the cross-entropy update of a mixture
+family, Kurtz and Song, Structural Safety 42, 2013), each covariance's eigenvalues floored at
+``CE_VARIANCE_FLOOR``. When :math:`\gamma = 0` the elite are failures and the levels stop; they
+stop too where the threshold has not risen for ``CE_PATIENCE`` levels (a plateau of the
+margin). A fresh draw of ``final`` points gives
 
 .. math:: \hat p = \frac1N \sum_i w_i\,[\mu(z_i) > 0], \qquad
-          w_i = \frac{\varphi(u_i)}{q(u_i)},
+          w_i = \frac{\varphi(u_i)}{(1 - \alpha)\, q(u_i) + \alpha\, \varphi(u_i)} \le \frac1\alpha,
 
-unbiased whatever ``q``. The final draw takes a share ``CE_DEFENSIVE`` of its points from the box
-itself and weighs every point against that mixture, :math:`w_i = \varphi / ((1 - \alpha) q +
-\alpha \varphi) \le 1 / \alpha` (defensive importance sampling), so that no point of the failure
-set the proposal missed can carry an unbounded weight; the estimate comes with the standard error of the
-mean of :math:`w_i [\mu_i > 0]` and a normal 95 % interval. The draw's mean weight
-:math:`\frac1N\sum_i w_i` estimates :math:`\int \varphi = 1` (reported with its standard
-error: near 1 where the proposal still covers the box, far below where, as it should for a
-rare event, it left most of the box unvisited). The
-*design point* is the failure the levels met nearest the origin of ``u`` (the most likely one,
-in the sense of first-order reliability methods).
+a share :math:`\alpha` = ``CE_DEFENSIVE`` of its points drawn from the box itself (defensive
+importance sampling, Hesterberg, Technometrics 37, 1995: no weight exceeds :math:`1/\alpha`),
+unbiased whatever ``q``. Its standard error is that of the mean of :math:`w_i [\mu_i > 0]`, and
+its 95 % interval the normal one, given only where the final draw has at least
+``CE_MIN_EFFECTIVE`` effective failures (:math:`(\sum w_i f_i)^2 / \sum w_i^2 f_i`; fewer
+make the normal interval too narrow). Unbiased is not always right: a piece of the failure set
+that no level came near is sampled only by the defensive share, rarely, so the estimate is then
+usually low and its interval misses it; compare with Monte Carlo where the budget allows. The
+draw's mean weight :math:`\frac1N \sum_i w_i` estimates :math:`\int \varphi = 1` whatever ``q``
+(a check of the weights' computation). The *design point* is the failure nearest the origin of
+``u`` among every point drawn, levels and final (the most likely one, in the sense of
+first-order reliability methods).
 
 Both are exact for any chunking and device count: the sweeps they run are, and the points are
-drawn on the host from the seed.
+drawn on the host from the seed (on every process of a multi-process run alike, given the same
+numpy and BLAS).
 """
 
 from __future__ import annotations
@@ -58,23 +63,25 @@ Z95 = 1.959963984540054
 CE_COMPONENTS, CE_EM_ITERATIONS, CE_MIN_COMPONENT, CE_PATIENCE = 4, 30, 0.02, 3
 #: Points per level below which the elite would be too few to fit a covariance (per coordinate).
 CE_MIN_ELITE_PER_COORDINATE = 4
+#: Effective failures in the final draw below which no normal interval is given.
+CE_MIN_EFFECTIVE = 10
 #: The share of the final draw taken from the box itself (defensive importance sampling): it
-#: bounds every weight by 1 / share, so a proposal that misses part of the failure set costs
-#: variance, never a confidently wrong estimate (Hesterberg, Technometrics 37, 1995).
+#: bounds every weight by 1 / share.
 CE_DEFENSIVE = 0.1
 #: Floor on the eigenvalues of each refitted covariance (in u; a standard deviation of 0.5): a
 #: proposal narrower than the failure set's own spread gives weights with heavy tails and an
-#: estimate biased low (measured on known answers; docs/falsification.md).
+#: estimate biased low (measured on known answers: experiments/rare_failures.py).
 CE_VARIANCE_FLOOR = 0.25
 
 
 class Estimate(NamedTuple):
     """A failure-probability estimate: ``method`` ("monte_carlo" or "cross_entropy"), the
-    estimate, its 95 % interval (None where the method met no failure: see ``note``), the
-    rollouts it took, the failed rollouts among them, and what else the method reports."""
+    estimate (None where the method gives none: see ``note``), its 95 % interval (None likewise),
+    the rollouts it took, the failed rollouts (Monte Carlo: among them; cross entropy: in its final
+    draw), and what else the method reports."""
 
     method: str
-    estimate: float
+    estimate: float | None
     ci95: tuple | None
     rollouts: int
     failures: int
@@ -109,8 +116,10 @@ def _continued_fraction(a: float, b: float, x: float) -> float:
             c = c if abs(c) > tiny else tiny
             h *= d * c
         if abs(d * c - 1.0) < 1e-15:
-            break
-    return h
+            return h
+    raise ArithmeticError(
+        f"the incomplete beta function's continued fraction did not converge (a={a}, b={b})"
+    )
 
 
 def regularized_beta(a: float, b: float, x: float) -> float:
@@ -161,10 +170,6 @@ def monte_carlo(failed) -> Estimate:
     return Estimate("monte_carlo", k / n, (lo, hi), n, k, details)
 
 
-def _standard_normal_cdf(u: np.ndarray) -> np.ndarray:
-    return 0.5 * np.vectorize(math.erfc)(-np.asarray(u, np.float64) / math.sqrt(2.0))
-
-
 def _log_normal_density(u: np.ndarray, mean: np.ndarray, chol: np.ndarray) -> np.ndarray:
     """log N(u; mean, L L^T) for rows of ``u``."""
     y = np.linalg.solve(chol, (u - mean).T).T
@@ -198,6 +203,15 @@ class Mixture(NamedTuple):
             for w, m, cov in zip(self.weights, self.means, self.covariances, strict=True)
         ]
         return np.logaddexp.reduce(np.stack(terms), axis=0)
+
+    def cube_means(self) -> np.ndarray:
+        """Each component's mean mapped into the cube, ``Phi(mean)`` (K, d)."""
+        return cube_point(self.means)
+
+
+def cube_point(u) -> np.ndarray:
+    """The cube point ``z = Phi(u)`` of a point (or rows of points) of the standard normal space."""
+    return np.clip(0.5 * np.vectorize(math.erfc)(-np.asarray(u, np.float64) / math.sqrt(2.0)), 0.0, 1.0)
 
 
 def _floored(covariance: np.ndarray) -> np.ndarray:
@@ -253,6 +267,21 @@ class CrossEntropyLevel(NamedTuple):
     failures: int
 
 
+class CrossEntropyResult(NamedTuple):
+    """The estimate, the levels, the design point (a cube point, or None where no point failed;
+    its margin is ``estimate.details["design_margin"]``) and the last proposal (in u)."""
+
+    estimate: Estimate
+    levels: list
+    design_point: np.ndarray | None
+    proposal: Mixture
+
+
+#: Margins above this count as this in the levels' quantiles (a non-finite run's is +inf; every
+#: other margin is at most 1).
+_MARGIN_CAP = 2.0
+
+
 def cross_entropy(
     margin_of: Callable[[np.ndarray], np.ndarray],
     dimension: int,
@@ -264,30 +293,26 @@ def cross_entropy(
     components: int = CE_COMPONENTS,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
-) -> tuple[Estimate, list[CrossEntropyLevel], np.ndarray | None]:
+) -> CrossEntropyResult:
     """Cross-entropy importance sampling of P(margin > 0) for ``z`` uniform in the unit cube
     (see the module). ``margin_of(z)``: the margins of the rows of ``z`` (``(n, dimension)``, in
-    the cube), a numpy array; called once per level and once for the final draw. Returns the
-    estimate, the levels, and the design point (a cube point; None where no failure was met;
-    its margin is the estimate's ``details["design_margin"]``).
-    """
+    the cube), a numpy array; called once per level and once for the final draw."""
     check_cross_entropy(dimension, samples=samples, final=final, elite=elite, levels=levels)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x2C3E]))
     d = dimension
     proposal = Mixture.standard(d)
     history: list[CrossEntropyLevel] = []
-    design_u, rollouts, reached, stalled = None, 0, False, False
+    design, rollouts, reached, stalled = None, 0, False, False
 
     def draw(count, defensive=0.0):
-        """``count`` points from the proposal, a fraction ``defensive`` of them from the box's own
-        N(0, I); their margins and log weights against that mixture."""
+        """``count`` points from the proposal, a share ``defensive`` of them from the box's own
+        N(0, I); their margins (NaN, a failed run, as +inf) and log weights against that mixture."""
         n_box = round(defensive * count)
         u = np.concatenate([proposal.sample(rng, count - n_box), rng.standard_normal((n_box, d))])
-        z = np.clip(_standard_normal_cdf(u), 0.0, 1.0)
-        g = np.asarray(margin_of(z), np.float64)
+        g = np.asarray(margin_of(cube_point(u)), np.float64)
         if g.shape != (count,):
             raise ValueError(f"margin_of returned shape {g.shape} for {count} points")
-        g = np.where(np.isnan(g), np.inf, g)  # a non-finite run failed
+        g = np.where(np.isnan(g), np.inf, g)
         log_box = -0.5 * np.sum(u**2, axis=1) - 0.5 * d * math.log(2 * math.pi)
         log_q = proposal.log_density(u)
         share = n_box / count
@@ -305,12 +330,15 @@ def cross_entropy(
     for level in range(levels):
         u, g, log_w = draw(samples)
         rollouts += samples
-        design_u = nearest_failure(u, g, design_u)
-        threshold = min(0.0, float(np.quantile(g, 1.0 - elite)))
-        history.append(CrossEntropyLevel(threshold, proposal, int((g > 0).sum())))
+        design = nearest_failure(u, g, design)
+        threshold = min(0.0, float(np.quantile(np.minimum(g, _MARGIN_CAP), 1.0 - elite)))
+        failures = int((g > 0).sum())
+        history.append(CrossEntropyLevel(threshold, proposal, failures))
         if progress is not None:
-            progress(f"level {level + 1}: margin threshold {threshold:.4g}, {int((g > 0).sum())} failures")
-        chosen = g > 0 if threshold >= 0.0 else g >= threshold
+            progress(f"level {level + 1}: margin threshold {threshold:.4g}, {failures} failures")
+        # At the failure level the elite are the failures (or, where a tenth of the margins sit
+        # exactly at 0 and none above, those at 0).
+        chosen = g > 0 if threshold >= 0.0 and failures else g >= threshold
         w = np.exp(log_w[chosen] - log_w[chosen].max())
         proposal = fit_mixture(u[chosen], w / w.sum(), components, rng)
         if threshold >= 0.0:
@@ -323,12 +351,13 @@ def cross_entropy(
 
     u, g, log_w = draw(final, CE_DEFENSIVE)
     rollouts += final
-    design_u = nearest_failure(u, g, design_u)
+    design = nearest_failure(u, g, design)
     failed = g > 0
     weights = np.exp(log_w)
     contribution = weights * failed
     estimate = float(contribution.mean())
     std_error = float(contribution.std(ddof=1) / math.sqrt(final))
+    effective = float(contribution.sum() ** 2 / np.sum(contribution**2)) if failed.any() else 0.0
     details = {
         "levels": len(history),
         "samples_per_level": samples,
@@ -339,51 +368,63 @@ def cross_entropy(
         "components": len(proposal.weights),
         "std_error": std_error,
         "relative_std_error": std_error / estimate if estimate > 0 else None,
+        "effective_failures": effective,
         "weight_mean": float(weights.mean()),
         "weight_mean_std_error": float(weights.std(ddof=1) / math.sqrt(final)),
-        "effective_samples": float(contribution.sum() ** 2 / np.sum(contribution**2))
-        if failed.any()
-        else 0.0,
         "interval": "normal, estimate +- 1.96 standard errors of the weighted mean",
     }
-    if failed.any():
+    ci = None
+    if effective >= CE_MIN_EFFECTIVE:
         ci = (max(0.0, estimate - Z95 * std_error), estimate + Z95 * std_error)
+    elif failed.any():
+        details["note"] = (
+            f"{effective:.3g} effective failures in the final draw, below {CE_MIN_EFFECTIVE}: too few for an "
+            "interval; raise the final samples, or see the Monte-Carlo interval"
+        )
     else:
-        ci = None
+        estimate = None
         details["note"] = (
             f"no failure among the final {final} points"
-            + ("" if reached else f" (the levels did not reach a failure in {levels})")
+            + ("" if reached else f" (the levels reached no failure in {len(history)})")
             + ": no estimate; see the Monte-Carlo bound"
         )
-    if design_u is not None:
-        details["design_margin"] = float(design_u[1])
-        design_u = np.clip(_standard_normal_cdf(design_u[0][None])[0], 0.0, 1.0)
-    return Estimate("cross_entropy", estimate, ci, rollouts, int(failed.sum()), details), history, design_u
+    design_point = None
+    if design is not None:
+        details["design_margin"] = float(min(design[1], _MARGIN_CAP))
+        design_point = cube_point(design[0])
+    result = Estimate("cross_entropy", estimate, ci, rollouts, int(failed.sum()), details)
+    return CrossEntropyResult(result, history, design_point, proposal)
 
 
 def check_cross_entropy(dimension: int, *, samples: int, final: int, elite: float, levels: int) -> None:
     """ValueError unless the cross-entropy settings can work: enough elite points per level to fit a
-    ``dimension``-dimensional covariance, at least two final points, an elite fraction in (0, 0.5]."""
+    ``dimension``-dimensional covariance, enough final points for the box's own share to hold one,
+    an elite fraction in (0, 0.5], and points that fit in memory."""
+    from hoopjax._validate import require_memory
+
     if not (isinstance(dimension, int) and dimension >= 1):
         raise ValueError(f"dimension must be a positive integer, got {dimension!r}")
     if not 0 < elite <= 0.5:
         raise ValueError(f"the elite fraction must be in (0, 0.5], got {elite!r}")
     need = math.ceil(CE_MIN_ELITE_PER_COORDINATE * (dimension + 1) / elite)
-    for name, value, low in (
+    defensive = math.ceil(1 / CE_DEFENSIVE)  # at least one point from the box itself
+    checks = (
         ("samples per level", samples, need),
-        ("final samples", final, 2),
+        ("final samples", final, defensive),
         ("levels", levels, 1),
-    ):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+    )
+    for name, value, low in checks:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value < 2**31:
+            why = f" (an elite of {elite:g} x samples fits a {dimension}-D covariance)" if low == need else ""
             raise ValueError(
-                f"cross entropy: {name} must be an integer of at least {low}"
-                + (
-                    f" (an elite of {elite:g} x samples fits a {dimension}-D covariance)"
-                    if low == need
-                    else ""
-                )
-                + f", got {value!r}"
+                f"cross entropy: {name} must be an integer from {low} to 2^31 - 1{why}, got {value!r}"
             )
+    # The points, their margins and weights (float64), and the sweep's own results, per point.
+    require_memory(
+        max(samples, final) * (8 * (4 * dimension + 4) + 3 * 40 * 8),
+        f"cross entropy with {max(samples, final)} points a draw",
+        "draw fewer points",
+    )
 
 
 #: The seed stride between the sweeps of one estimate (their sensor-noise streams differ).
@@ -398,6 +439,7 @@ def failure_probability(
     cross_entropy_final: int = CE_FINAL,
     elite: float = CE_ELITE,
     levels: int = CE_LEVELS,
+    components: int = CE_COMPONENTS,
     seed: int = 0,
     progress: bool = False,
     **sweep_options,
@@ -405,11 +447,12 @@ def failure_probability(
     """P(fail) over ``box`` (an :class:`~hoopjax.core.AbstractBox`) by the methods asked for: plain
     Monte Carlo of ``monte_carlo_rollouts`` draws (the rollouts ``hoopjax sweep --seed SEED``
     runs) and cross-entropy importance sampling with ``cross_entropy_samples`` points per level
-    (None: skip a method). ``sweep_options`` go to every :func:`~hoopjax.sweeps.sweep` (the
-    controller or gains, reference, hardware, T, dt, criteria, dtype, devices, chunk).
+    (None: skip a method) and a proposal of at most ``components`` Gaussians. ``sweep_options``
+    go to every :func:`~hoopjax.sweeps.sweep` (the controller or gains, reference, hardware, T,
+    dt, criteria, dtype, devices, chunk).
 
     Returns ``{"estimates": [Estimate, ...], "levels": [CrossEntropyLevel, ...], "design_point":
-    cube point or None}``.
+    cube point or None, "proposal": the last cross-entropy proposal (a Mixture in u) or None}``.
     """
     from hoopjax.core import AbstractBox
     from hoopjax.sweeps._sweep import sweep
@@ -436,7 +479,7 @@ def failure_probability(
             elite=elite,
             levels=levels,
         )
-    estimates, history, design = [], [], None
+    estimates, history, design, proposal = [], [], None, None
     if monte_carlo_rollouts is not None:
         result = sweep(box, n=int(monte_carlo_rollouts), seed=seed, progress=progress, **sweep_options)
         estimates.append(monte_carlo(result.metrics["margin"] > 0))
@@ -452,9 +495,10 @@ def failure_probability(
             from tqdm.auto import tqdm
 
             report = lambda line: tqdm.write(f"cross entropy: {line}")  # noqa: E731
-        estimate, history, design = cross_entropy(
+        result = cross_entropy(
             margin_of, box.dimension, samples=cross_entropy_samples, final=cross_entropy_final,
-            elite=elite, levels=levels, seed=seed, progress=report,
+            elite=elite, levels=levels, components=components, seed=seed, progress=report,
         )  # fmt: skip
-        estimates.append(estimate)
-    return {"estimates": estimates, "levels": history, "design_point": design}
+        estimates.append(result.estimate)
+        history, design, proposal = result.levels, result.design_point, result.proposal
+    return {"estimates": estimates, "levels": history, "design_point": design, "proposal": proposal}

@@ -139,28 +139,29 @@ def failure_margin(metrics: Metrics, criteria: Criteria, horizon, dt, settling: 
     (a loop near the edge of stability settles ever more slowly, and ``-1 / (1 + r)`` rises to
     0), and :math:`+\infty` for a non-finite run. A rollout frozen at its failure time
     ``t_f <= T`` has a margin in ``(0, 1]``, larger the earlier it failed; one that ran to the
-    end, a margin in ``[-1, 0]``. Where the speed bound is first reached near the end of the run
-    the margin is continuous across it to within ``dt / (T + dt)`` (``t_f`` is interpolated
-    inside the step, so it is differentiable); a peak that crosses the bound earlier makes it
-    jump to ``1 - t_f / (T + dt)``, and so does the lost-track bound (the metrics keep no peak
-    tracking error). ``settling=True`` also counts the final window's
+    end, a margin in ``[-1, 0]`` (with ``settling=True``, up to ``r - 1``). Where the speed bound
+    is first reached near the end of the run the margin is continuous across it to within
+    ``dt / (T + dt)`` (``t_f`` is interpolated inside the step, so it is differentiable); a peak
+    that crosses the bound earlier makes it jump to ``1 - t_f / (T + dt)``, and so does the
+    lost-track bound (the metrics keep no peak tracking error). ``settling=True`` also counts the
+    final window's
     ``max|o_e| / criteria.tolerance - 1`` for a rollout that ran to the end, so that the margin is
     positive exactly where the rollout is not a success of :func:`outcome`.
     ``horizon``: T (s), ``dt``: the step (s).
     """
     failed = metrics.status != STATUS_OK
-    speed = metrics.max_abs_omega_a / criteria.omega_a_max - 1.0
+    approach = metrics.max_abs_omega_a / criteria.omega_a_max - 1.0
     if metrics.max_excursion is not None:
         # The plant's own precursor: the hoop's pendulum swings ever higher before it goes over
         # the top (measured: the failures' neighbours rank first by it, not by speed).
-        speed = jnp.maximum(speed, metrics.max_excursion - 1.0)
+        approach = jnp.maximum(approach, metrics.max_excursion - 1.0)
     tail = metrics.tail_max_abs_error / criteria.tolerance
     if settling:
-        ratio = jnp.maximum(speed, tail - 1.0)
+        ratio = jnp.maximum(approach, tail - 1.0)
     else:
         # A loop near the edge of stability settles ever more slowly: its final-window error grows
         # without bound, and -1 / (1 + tail) rises to 0 (measured: failures sit among slow settlers).
-        ratio = jnp.maximum(speed, -1.0 / (1.0 + tail))
+        ratio = jnp.maximum(approach, -1.0 / (1.0 + tail))
     frozen = 1.0 - jnp.minimum(metrics.failure_time, horizon) / (horizon + dt)
     margin = jnp.where(failed, frozen, ratio)
     return jnp.where((jnp.isfinite(metrics.ise) & jnp.isfinite(margin)) | failed, margin, jnp.inf)

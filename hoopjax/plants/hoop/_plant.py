@@ -119,9 +119,10 @@ class Hoop(AbstractPlant):
 
     def excursion(self, x: PlantState):
         """The actuator's height above its lowest point as a fraction of its highest,
-        ``(1 - cos(theta_a + beta)) / 2`` (its potential energy is ``-m_a g l cos(theta_a + beta)``):
-        1 at the top, past which it goes around and runs away (docs/falsification.md)."""
-        return 0.5 * (1.0 - jnp.cos(x.theta_a + self.beta))
+        ``(1 - cos(theta_a + beta)) / 2 = sin^2((theta_a + beta) / 2)`` (its potential energy is
+        ``-m_a g l cos(theta_a + beta)``): 1 at the top, past which it goes around and runs away
+        (docs/model.md). Written as the square of a sine, which keeps its precision near 0 and 1."""
+        return jnp.sin(0.5 * (x.theta_a + self.beta)) ** 2
 
     def sensor_channels(self, x: PlantState):
         """Encoders read the hoop angle theta = -o/r and theta_a; rate sensors omega and omega_a."""
