@@ -10,7 +10,10 @@ against finite differences (docs/identification.md, docs/performance.md).
    process (compilation included), and the same fit with the Jacobian by central differences of the
    same batched prediction (two predictions per unknown of a segment), in one run.
 
-    python experiments/identify_study.py [SEEDS]
+3. Coverage as in 1 with a dither added to the controller's command (``DITHER``: +-1 N m, its
+   sign switching every 5 control periods; the log records the command sent, dither included).
+
+    python experiments/identify_study.py [SEEDS] [PARTS]   # PARTS: speed,coverage,coverage_dithered
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 from hoopjax import plants, robot  # noqa: E402
-from hoopjax.core import Hardware, TorqueSource, sampled  # noqa: E402
+from hoopjax.core import CommandReplay, Dithered, Hardware, TorqueSource, sampled  # noqa: E402
 from hoopjax.identify import ShootingProblem, identify  # noqa: E402
 from hoopjax.identify import _identify as engine  # noqa: E402
 from hoopjax.logs import Log, write_log  # noqa: E402
@@ -41,10 +44,22 @@ NOISE = {"o": 1e-3, "omega": 0.02, "theta_a": 2e-3, "omega_a": 0.02}
 TRUTH = {"I_h": 0.021, "I_a": 0.035, "beta_deg": 20.0}
 
 
-def closed_loop_log(T, rate, dt, seed, hardware=None, settings_plant=None):
+#: The dither of the dithered study: +-1 N m, switching sign every 5 control periods (known, and
+#: recorded in the log's command column with the controller's own command).
+DITHER = 1.0
+
+
+def closed_loop_log(T, rate, dt, seed, hardware=None, settings_plant=None, dither=0.0):
     hardware = hardware or Hardware(actuator=TorqueSource(), timing=sampled(rate, dt))
     scenario = paper_scenario("fixed_point", plant_scale=1.0, hardware=hardware, T=T, dt=dt,
                               nominal_overrides=settings_plant)  # fmt: skip
+    system = scenario.system
+    if dither:
+        times = np.arange(0.0, T, 1 / rate)
+        square = dither * np.where(np.arange(times.size) // 5 % 2 == 0, 1.0, -1.0)
+        dithered = Dithered(system.controller, CommandReplay(times, square, 0.5 / rate))
+        system = dataclasses.replace(system, controller=dithered)
+        scenario = dataclasses.replace(scenario, system=system)
     trajectory = scenario.run(dtype="float64")
     if int(trajectory.metrics.status) != 0:
         raise RuntimeError(f"the logged run failed at t = {float(trajectory.metrics.failure_time):g} s")
@@ -58,15 +73,15 @@ def closed_loop_log(T, rate, dt, seed, hardware=None, settings_plant=None):
     return scenario.system, Log(np.asarray(trajectory.t)[rows], columns, f"seed {seed}")
 
 
-def coverage(seeds: int) -> dict:
-    system, _ = closed_loop_log(6.0, 100.0, 1e-3, 0)
+def coverage(seeds: int, dither: float = 0.0) -> dict:
+    system, _ = closed_loop_log(6.0, 100.0, 1e-3, 0, dither=dither)
     start = dataclasses.replace(system, plant=dataclasses.replace(
         system.plant, params=system.plant.params.replace(I_h=0.028, I_a=0.028), beta=0.0))  # fmt: skip
     hits = {name: 0 for name in TRUTH}
     worst = {name: 0.0 for name in TRUTH}
     walls = []
     for seed in range(seeds):
-        _, log = closed_loop_log(6.0, 100.0, 1e-3, seed)
+        _, log = closed_loop_log(6.0, 100.0, 1e-3, seed, dither=dither)
         result = identify(start, HOOP, [log], list(TRUTH), starts=1)
         walls.append(result.wall_time_s)
         for e in result.estimates:
@@ -77,6 +92,7 @@ def coverage(seeds: int) -> dict:
         print(f"seed {seed}: {found}", flush=True)
     return {
         "seeds": seeds,
+        "dither_N_m": dither,
         "coverage_95": {name: hits[name] / seeds for name in TRUTH},
         "largest_error_in_std_errors": worst,
         "median_fit_wall_s": float(np.median(walls)),
@@ -161,7 +177,12 @@ def speed() -> dict:
 
 def main() -> int:
     seeds = int(sys.argv[1]) if len(sys.argv) > 1 else 50
-    result = {"speed": speed(), "coverage": coverage(seeds)}
+    parts = sys.argv[2].split(",") if len(sys.argv) > 2 else ["speed", "coverage", "coverage_dithered"]
+    runs = {"speed": speed, "coverage": lambda: coverage(seeds),
+            "coverage_dithered": lambda: coverage(seeds, dither=DITHER)}  # fmt: skip
+    result = json.loads(OUT.read_text()) if OUT.exists() else {}
+    for part in parts:  # the others keep their record
+        result[part] = runs[part]()
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))

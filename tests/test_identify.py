@@ -241,9 +241,33 @@ def test_identify_writes_its_result_and_a_robot_file_every_command_reads(closed_
     assert settings.plant["l"] > 0
 
 
+def test_a_fit_split_over_two_devices_equals_the_fit_on_one(example_log, tmp_path):
+    """The segments split over two CPU devices (fresh interpreters, the device count set before JAX
+    starts) give the one-device estimates to 1e-6 of a standard error."""
+    import subprocess
+    import sys
+
+    records = []
+    for devices in (1, 2):
+        out = tmp_path / f"on{devices}"
+        args = [sys.executable, "-m", "hoopjax", "identify", str(example_log), "--robot", str(EXAMPLE_ROBOT),
+                "--params", "I_h,beta_deg", "--segment", "0.5", "--starts", "1", "--no-figure",
+                "--no-progress", "--cpu-devices", str(devices), "--out", str(out)]  # fmt: skip
+        subprocess.run(args, check=True, capture_output=True, timeout=300)
+        records.append(json.loads((out / "identify.json").read_text())["parameters"])
+    for name, one in records[0].items():
+        two = records[1][name]
+        assert abs(two["value"] - one["value"]) <= 1e-6 * one["std_error"], name
+        assert two["std_error"] == pytest.approx(one["std_error"], rel=1e-6)
+
+
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
+        (
+            ["--coordinator", "localhost:1", "--num-processes", "2", "--process-id", "0"],
+            "identify runs in one",
+        ),
         (["--params", ","], "--params needs at least one parameter name"),
         (["--params", "I_a,mass"], "unknown parameter 'mass'"),
         (["--params", "I_a,I_a"], "I_a is named twice"),

@@ -53,6 +53,37 @@ def test_a_replay_holds_each_command_to_the_next_row():
     assert float(replay.evaluate(jnp.asarray(0.3), None, None)[1]) == 1.0  # its state is the time
 
 
+def test_a_dithered_controller_adds_its_held_dither_to_the_command():
+    """On a zero controller (a replay of zeros) the command at each control instant is that
+    instant's dither row; with a zero dither the paper's loop runs as without it, to the bit."""
+    import dataclasses
+
+    import hoopjax
+    from hoopjax.core import CommandReplay, Dithered, Hardware, TorqueSource, sampled
+    from hoopjax.plants.hoop.scenarios import paper_scenario
+
+    rate, dt, T = 100.0, 0.005, 1.0
+    hardware = Hardware(actuator=TorqueSource(), timing=sampled(rate, dt))
+    scenario = paper_scenario("fixed_point", plant_scale=1.0, T=T, dt=dt, hardware=hardware)
+    times = np.arange(0.0, T, 1 / rate)
+    dither = np.where(np.arange(times.size) // 5 % 2 == 0, 0.5, -0.5)
+
+    def run(controller):
+        system = dataclasses.replace(scenario.system, controller=controller)
+        return hoopjax.simulate(system, x0=scenario.x0, T=T, dt=dt, dtype="float64")
+
+    zero = CommandReplay(times, np.zeros_like(times), 0.5 / rate)
+    alone = run(Dithered(zero, CommandReplay(times, dither, 0.5 / rate)))
+    instants = np.arange(0, alone.t.shape[0] - 1, 2)
+    np.testing.assert_array_equal(np.asarray(alone.command)[instants], dither)
+    pid = scenario.system.controller
+    plain, dithered = run(pid), run(Dithered(pid, zero))
+    for name in ("o", "omega", "theta_a", "omega_a"):
+        np.testing.assert_array_equal(
+            getattr(dithered.states, name), getattr(plain.states, name), err_msg=name
+        )
+
+
 def test_the_example_log_is_a_valid_log_of_the_example_robot():
     log = read_log(EXAMPLE_LOG)
     assert check_columns(log, CHANNELS) == "tau" and set(log.columns) == {"tau", *CHANNELS}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from hoopjax.cli._devices import add_device_options, configure_devices, distributed_options
 from hoopjax.cli._errors import UsageError, warn
 from hoopjax.cli._hardware import add_hardware_options, hardware_settings
 from hoopjax.cli._outputs import output_dir
@@ -93,6 +94,7 @@ def register(sub, helpers) -> None:
     )
     p.add_argument("--no-figure", action="store_true", help="write no figures")
     add_progress_option(p)
+    add_device_options(p)
     add_hardware_options(p, timing=False)
     p.set_defaults(run=run)
 
@@ -152,6 +154,9 @@ def run(args) -> int:
     import json
     import pathlib
 
+    if distributed_options(args):
+        raise UsageError("identify runs in one process: drop --coordinator, --num-processes and --process-id")
+    configure_devices(args)  # the segments are split over the devices
     import jax
 
     from hoopjax import __version__, logs, robot

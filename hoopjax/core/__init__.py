@@ -42,7 +42,7 @@ from hoopjax.core._references import (
     linear_velocity,
     sinusoidal,
 )
-from hoopjax.core._replay import CommandReplay, held_response
+from hoopjax.core._replay import CommandReplay, Dithered, held_response
 from hoopjax.core._rollout import (
     DEFAULT_ERROR_LIMIT,
     DEFAULT_OMEGA_A_LIMIT,
@@ -91,6 +91,7 @@ __all__ = [
     "ClosedLoop",
     "CommandReplay",
     "ControllerInterface",
+    "Dithered",
     "Drive",
     "Effort",
     "Excursion",

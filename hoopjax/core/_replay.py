@@ -91,3 +91,41 @@ def held_response(system, x, commands, durations, substeps: int):
 
     _, states = jax.lax.scan(interval, (x, actuator, energy), (jnp.asarray(commands, dtype), durations))
     return states
+
+
+@pytree_dataclass
+class Dithered(AbstractController):
+    r"""``controller``'s command plus a known excitation ``dither`` held from its rows (a
+    :class:`CommandReplay` of the dither alone): :math:`u = u_{controller} + d(t)`.
+
+    A closed loop excites a plant only as much as its reference and disturbances do; a dither
+    added to the command, small and known, makes the log informative about more parameters (the
+    log records the command sent, dither included). Its rows on the control instants, and
+    ``dither.half_step`` half the control period, make each instant hold its own row. The state
+    is the pair (the controller's, the elapsed time); the integral reported is the controller's.
+    """
+
+    controller: AbstractController
+    dither: CommandReplay
+
+    def init(self, x0):
+        return (self.controller.init(x0), self.dither.init(x0))
+
+    def evaluate(self, state, y, ref):
+        inner, elapsed = state
+        command, inner_dot = self.controller.evaluate(inner, y, ref)
+        excitation, elapsed_dot = self.dither.evaluate(elapsed, y, ref)
+        return command + excitation, (inner_dot, elapsed_dot)
+
+    def discrete_update(self, state, state_dot, period):
+        return (
+            self.controller.discrete_update(state[0], state_dot[0], period),
+            self.dither.discrete_update(state[1], state_dot[1], period),
+        )
+
+    def integral(self, state):
+        return self.controller.integral(state[0])
+
+    def validate(self, name: str = "controller") -> None:
+        self.controller.validate(f"{name}.controller")
+        self.dither.validate(f"{name}.dither")

@@ -89,6 +89,19 @@ def _evaluate(
     return jax.vmap(one)(X, commands, durations)
 
 
+def _over_devices(*arrays):
+    """``arrays`` split along their leading (segment) axis over every device of this
+    single-process run, when the segments divide evenly (otherwise as they are): XLA then
+    partitions the vmapped segments, each device predicting its own."""
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    devices = jax.devices()
+    if jax.process_count() != 1 or len(devices) == 1 or arrays[0].shape[0] % len(devices):
+        return arrays
+    sharding = NamedSharding(Mesh(np.array(devices), ("segments",)), PartitionSpec("segments"))
+    return tuple(jax.device_put(a, sharding) for a in arrays)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class ShootingProblem:
     """The residuals and Jacobians of one identification: ``system`` (a closed loop whose plant,
@@ -116,13 +129,14 @@ class ShootingProblem:
     def _run(self, z, jacobian: bool):
         c, X = self.split(z)
         seg = self.segments
+        X, commands, durations = _over_devices(jnp.asarray(X), seg.commands, seg.durations)
         return _evaluate(
             self.system,
             self.template,
             jnp.asarray(c),
-            jnp.asarray(X),
-            seg.commands,
-            seg.durations,
+            X,
+            commands,
+            durations,
             parameters=self.parameters,
             channels=self.channels,
             substeps=self.substeps,
