@@ -179,6 +179,33 @@ def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware(name):
     assert np.all((excursion >= 0) & (excursion <= 1))
 
 
+@pytest.mark.parametrize("name", plants.names())
+def test_every_plant_s_identification_hooks_fit_its_own_loop(name):
+    """What ``hoopjax identify`` asks of a plant's folder: every named parameter's path exists in
+    the plant's loop (friction included once asked), every combination is finite on the plant,
+    the state guessed from its own sensor channels has the plant state's structure, and the
+    quantization steps name measured channels. (No rollout: the hooks alone.)"""
+    from hoopjax._pytree import get_at
+    from hoopjax.identify import resolve_parameters
+
+    package = plants.load(name)
+    hooks = package.identification
+    system, example = closed_loop(name, "pid", "dc_motor", "sampled_delay_sensors_friction")
+    parameters, system = resolve_parameters(package, list(hooks.PARAMETERS), system)
+    for p in parameters:
+        assert np.all(np.isfinite(np.asarray(get_at(system, p.path)))), p.name
+    values = hooks.values_of(system.plant)
+    for text, (function, unit) in hooks.COMBINATIONS.items():
+        assert np.isfinite(float(function(values))) and unit, text
+    x = system.plant.initial_state(example["x0"])
+    channels = list(package.defaults.NOISE_CHANNELS)  # the log's channels: fields of the reported state
+    reported = system.plant.report_state(x, 0.0)
+    guess = hooks.guess_state({c: getattr(reported, c) for c in channels}, {}, system.plant)
+    assert jax.tree_util.tree_structure(guess) == jax.tree_util.tree_structure(x)
+    assert set(hooks.quantization_steps(4096, system.plant)) <= set(channels)
+    assert set(hooks.DEFAULT_NOISE) <= set(channels)
+
+
 def test_the_core_imports_no_plant_and_the_engines_only_the_registry():
     """The generic core loads without any robot's folder; the sweep engine and the robot file
     load only the registry, which names the folders (a fresh interpreter each; ``hoopjax.sweeps``

@@ -242,18 +242,23 @@ def test_identify_writes_its_result_and_a_robot_file_every_command_reads(closed_
 
 
 def test_a_fit_split_over_two_devices_equals_the_fit_on_one(example_log, tmp_path):
-    """The segments split over two CPU devices (fresh interpreters, the device count set before JAX
-    starts) give the one-device estimates to 1e-6 of a standard error."""
+    """The segments split over two CPU devices (a fresh interpreter, the device count set before
+    JAX starts) give this process's one-device estimates to 1e-6 of a standard error."""
     import subprocess
     import sys
 
     records = []
     for devices in (1, 2):
         out = tmp_path / f"on{devices}"
-        args = [sys.executable, "-m", "hoopjax", "identify", str(example_log), "--robot", str(EXAMPLE_ROBOT),
-                "--params", "I_h,beta_deg", "--segment", "0.5", "--starts", "1", "--no-figure",
-                "--no-progress", "--cpu-devices", str(devices), "--out", str(out)]  # fmt: skip
-        subprocess.run(args, check=True, capture_output=True, timeout=300)
+        args = ["identify", str(example_log), "--robot", str(EXAMPLE_ROBOT), "--params", "I_h,beta_deg",
+                "--segment", "0.5", "--starts", "1", "--no-figure", "--no-progress", "--cpu-devices",
+                str(devices), "--out", str(out)]  # fmt: skip
+        if devices == 1:
+            assert main(args) == 0
+        else:
+            subprocess.run(
+                [sys.executable, "-m", "hoopjax", *args], check=True, capture_output=True, timeout=300
+            )
         records.append(json.loads((out / "identify.json").read_text())["parameters"])
     for name, one in records[0].items():
         two = records[1][name]

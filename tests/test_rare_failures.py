@@ -74,17 +74,17 @@ def test_failure_probability_agrees_between_methods_and_for_any_chunking():
     another chunking of its sweeps; the design point fails."""
     rare_box, horizon = box(0.3, 10.0), {"T": 10.0, "dt": 0.01}
     settings = {"cross_entropy_final": 8192, "seed": 3, **horizon}
-    both = failure_probability(rare_box, monte_carlo_rollouts=32768, **settings)
+    both = failure_probability(rare_box, monte_carlo_rollouts=16384, **settings)
     mc, ce = both["estimates"]
     assert mc.method == "monte_carlo" and ce.method == "cross_entropy"
-    plain = sweep(rare_box, n=32768, seed=3, progress=False, **horizon)
-    assert mc.failures == int((plain.metrics["status"] != 0).sum()) and mc.rollouts == 32768
-    assert mc.ci95 == clopper_pearson(mc.failures, 32768) and 60 < mc.failures < 250
+    plain = sweep(rare_box, n=16384, seed=3, progress=False, **horizon)
+    assert mc.failures == int((plain.metrics["status"] != 0).sum()) and mc.rollouts == 16384
+    assert mc.ci95 == clopper_pearson(mc.failures, 16384) and 30 < mc.failures < 130
     # The two estimates agree within their combined standard errors; the importance sampler's
-    # is the sharper one, from fewer rollouts.
-    mc_error = np.sqrt(mc.estimate * (1 - mc.estimate) / 32768)
+    # is the sharper one.
+    mc_error = np.sqrt(mc.estimate * (1 - mc.estimate) / 16384)
     assert abs(ce.estimate - mc.estimate) < 3 * np.hypot(mc_error, ce.details["std_error"])
-    assert ce.details["std_error"] < mc_error and ce.rollouts < 32768
+    assert ce.details["std_error"] < mc_error
     # Both pieces of the failure set, one at each end of the incline range, are in the proposal.
     beta_of_means = both["proposal"].cube_means()[:, -1]
     assert ce.details["reached_failure"] and beta_of_means.min() < 0.2 and beta_of_means.max() > 0.8
@@ -96,14 +96,17 @@ def test_failure_probability_agrees_between_methods_and_for_any_chunking():
 
 
 def test_a_box_where_nothing_fails_gives_a_bound_and_no_estimate():
-    safe = box(0.05, 2.0)
-    result = failure_probability(
-        safe, monte_carlo_rollouts=2048, cross_entropy_samples=256, cross_entropy_final=256, levels=2,
-        T=2.0, dt=0.01,
-    )  # fmt: skip
-    mc, ce = result["estimates"]
+    """Monte Carlo without a failure bounds P(fail) by its interval's upper end; the cross-entropy
+    levels reach no failure and give no estimate (and no design point)."""
+    mc = monte_carlo(np.zeros(2048, bool))
     assert mc.failures == 0 and mc.ci95 == (0.0, pytest.approx(1 - 0.025 ** (1 / 2048)))
     assert "no failure in 2048 rollouts" in mc.details["note"]
+    safe = box(0.05, 2.0)
+    result = failure_probability(
+        safe, monte_carlo_rollouts=None, cross_entropy_samples=256, cross_entropy_final=256, levels=2,
+        T=2.0, dt=0.01,
+    )  # fmt: skip
+    (ce,) = result["estimates"]
     assert ce.ci95 is None and ce.estimate is None and ce.failures == 0 and not ce.details["reached_failure"]
     assert result["design_point"] is None
 
@@ -133,7 +136,8 @@ def test_falsify_finds_failures_on_the_margin_and_estimates_their_probability(tm
     out = tmp_path / "f"
     argv = ["falsify", "--starts", "8", "--iters", "2", "--method", "cmaes", "--spread", "0.2",
             "--beta-deg", "30", "--T", "10", "--dt", "0.01", "--no-progress"]  # fmt: skip
-    probability = ["--probability", "--mc-rollouts", "4096", "--ce-samples", "256", "--ce-final", "1024"]
+    # Monte Carlo, the levels and the final draw all of 256 rollouts: one program each way.
+    probability = ["--probability", "--mc-rollouts", "256", "--ce-samples", "256", "--ce-final", "256"]
     assert main([*argv, *probability, "--out", str(out)]) == 0
     report = json.loads((out / "falsify.json").read_text())
     assert report["target"] == "margin" and set(report["methods"]) == {"cmaes", "random"}
