@@ -708,9 +708,6 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
         )
     if args.resume:
         raise helpers.UsageError("--adversarial runs are not resumable: drop --resume")
-    if args.box_from is None and args.spread == 0 and args.beta_deg == 0:
-        raise helpers.UsageError("--adversarial searches the box for its worst plants: this one (--spread 0, "
-                                 "--beta-deg 0) has no volume")  # fmt: skip
     if (out / "gains.json").exists() and not args.force:
         raise helpers.UsageError(f"--out {args.out!r} holds a tuning result (gains.json): --force a new one")
     import time
@@ -726,6 +723,10 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
 
     args.dt = args.dt_train
     problem, _, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
+    if not problem.distribution.has_volume:
+        raise helpers.UsageError(
+            "--adversarial searches the box for its worst plants: this box has no volume"
+        )
     progress = not args.no_progress
     start = time.perf_counter()
     result = tune_adversarial(problem, rounds=args.adversarial, starts=args.adversarial_starts,

@@ -126,10 +126,15 @@ class ShootingProblem:
         """The number of unknowns: parameters and every segment's initial state."""
         return len(self.parameters) + self.segments.count * self.state_size
 
+    @functools.cached_property
+    def _placed_segments(self):
+        """The segments' commands and durations, placed on the devices once for every iteration."""
+        return _over_devices(self.segments.commands, self.segments.durations)
+
     def _run(self, z, jacobian: bool):
         c, X = self.split(z)
-        seg = self.segments
-        X, commands, durations = _over_devices(jnp.asarray(X), seg.commands, seg.durations)
+        (X,) = _over_devices(jnp.asarray(X))
+        commands, durations = self._placed_segments
         return _evaluate(
             self.system,
             self.template,
