@@ -244,3 +244,46 @@ def test_through_the_core_loop_a_replayed_torque_does_the_work_it_should_and_att
     ):
         with pytest.raises(ValueError, match=message):
             Sphere(params=params).validate()
+
+
+def test_in_the_e1_e3_plane_the_sphere_pid_is_the_hoop_pid():
+    """The sphere's regularized geometric PID (computed from its 3 x 3 shell equation and the
+    pendulum's attitude by autodiff) equals the hoop's closed-form law of eq. (TransformingControl)
+    on in-plane states, with the integral v_I2 = -o_I: the torque tau_2 = tau and dv_I2/dt = -do_I/dt
+    to 1e-12, nothing out of the plane; and its gain checks refuse bad gains."""
+    from hoopjax.core import Gains
+    from hoopjax.plants.hoop import GeometricPID, control
+    from hoopjax.plants.sphere._pid import SpherePID, SpherePIDState
+
+    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
+    sphere = PLANT.replace(
+        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_2=hoop.I_a, l=hoop.l, g=hoop.g
+    )
+    gains = jax.tree_util.tree_map(jnp.float64, Gains(16.0, 7.0, 4.0))
+    rng = np.random.default_rng(4)
+    o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot = (jnp.asarray(v) for v in rng.normal(size=(7, N)))
+
+    def one(o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot):
+        z = jnp.zeros(())
+        x = dynamics.SphereState(
+            p=jnp.stack([o, z]),
+            q_s=jnp.asarray([1.0, 0.0, 0.0, 0.0]),
+            q_a=jnp.stack([jnp.cos(-theta_a / 2), z, jnp.sin(-theta_a / 2), z]),
+            omega_s=jnp.stack([z, -omega, z]),
+            omega_a=jnp.stack([z, -omega_a, z]),
+        )
+        ref = (jnp.stack([o_ref, z]), jnp.stack([o_ref_dot, z]), jnp.zeros(2))
+        state = SpherePIDState(v_int=jnp.stack([z, -o_int, z]))
+        tau, dstate = SpherePID(gains=gains, nominal=sphere).evaluate(state, x, ref)
+        expected = control(GeometricPID(gains, hoop), o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot)
+        return tau, dstate.v_int, expected.tau, expected.o_int_dot
+
+    args = (o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot)
+    tau, v_int_dot, hoop_tau, o_int_dot = jax.jit(jax.vmap(one))(*args)
+    assert float(jnp.max(jnp.abs(hoop_tau))) > 0.1
+    np.testing.assert_allclose(tau[:, 1], hoop_tau, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(-v_int_dot[:, 1], o_int_dot, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(tau[:, ::2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(v_int_dot[:, ::2], 0.0, atol=1e-12)
+    with pytest.raises(ValueError, match="kd must be positive"):
+        SpherePID(gains=Gains(16.0, -7.0, 4.0)).validate()

@@ -265,7 +265,7 @@ def cmaes(gains: Gains, objective, box, *, popsize: int, rollouts: int, seed: in
                                 target=target))  # fmt: skip
         # cma minimizes the negated value; +inf (a non-finite run's margin) is the best there is.
         es.tell(list(xs), list(np.clip(-v, -1e30, 1e30)))
-        points.append(xs)
+        points.append(xs.astype(np.float32))  # the points as evaluated (cma's float64 digits vary by version)
         values += list(v)
         best = max(best, float(np.max(v)))
         curve.append((len(values), best))

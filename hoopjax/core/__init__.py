@@ -12,6 +12,7 @@ from hoopjax.core._actuator import AbstractActuator, Drive
 from hoopjax.core._controller import AbstractController
 from hoopjax.core._distribution import AbstractBox, AbstractDistribution, Case
 from hoopjax.core._friction import Friction
+from hoopjax.core._gains import Gains, validate_gains
 from hoopjax.core._integrators import rk4_step
 from hoopjax.core._interface import ControllerInterface, Signal
 from hoopjax.core._loop import (
@@ -97,6 +98,7 @@ __all__ = [
     "Effort",
     "Excursion",
     "Friction",
+    "Gains",
     "Hardware",
     "LoopState",
     "Metrics",
@@ -131,5 +133,6 @@ __all__ = [
     "sinusoidal",
     "step_for_rate",
     "trig",
+    "validate_gains",
     "validate_system",
 ]

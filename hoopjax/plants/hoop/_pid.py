@@ -34,20 +34,9 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
-from hoopjax._validate import require_positive
-from hoopjax.core import AbstractController, trig
+from hoopjax.core import AbstractController, Gains, trig, validate_gains
 from hoopjax.plants.hoop import dynamics
 from hoopjax.plants.hoop._params import PlantParams, pendulum, validate_plant
-from hoopjax.plants.hoop.defaults import PAPER_GAINS
-
-
-@pytree_dataclass
-class Gains:
-    """PID gains k_p, k_d, k_I of eq. (PIDcontroller). Paper: (16, 7, 4)."""
-
-    kp: float = PAPER_GAINS[0]
-    kd: float = PAPER_GAINS[1]
-    ki: float = PAPER_GAINS[2]
 
 
 class PIDState(NamedTuple):
@@ -118,9 +107,3 @@ def pid_torque(controller: GeometricPID, theta_a, o_e, omega_e, o_int):
     """tilde_tau_u of eq. (PIDcontroller), exposed for the regularization identity."""
     p, k = controller.nominal, controller.gains
     return -dynamics.hoop_inertia(p, theta_a) * (k.kp * -o_e + k.kd * omega_e + k.ki * o_int)
-
-
-def validate_gains(gains: Gains, *, name: str = "gains") -> None:
-    """Gains must be finite; k_p, k_d, k_I must be positive for the theorem to apply."""
-    for field in ("kp", "kd", "ki"):
-        require_positive(f"{name}: {field}", getattr(gains, field))

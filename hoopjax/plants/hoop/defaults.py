@@ -7,11 +7,12 @@ incline 20 deg, the true plant's masses and inertias 1.5 x nominal, initial stat
 
 from __future__ import annotations
 
+#: k_p, k_d, k_I of eq. (PIDcontroller), the paper's (one source: hoopjax._paper).
+from hoopjax._paper import PAPER_GAINS as PAPER_GAINS
+
 #: The registry name of this plant (hoopjax.plants.REGISTRY).
 NAME = "hoop"
 
-#: k_p, k_d, k_I of eq. (PIDcontroller), the paper's.
-PAPER_GAINS = (16.0, 7.0, 4.0)
 #: deg, the paper's incline.
 PAPER_BETA_DEG = 20.0
 #: The paper's "50 % different" plant: masses and inertias x 1.5 (r, l, g exact).

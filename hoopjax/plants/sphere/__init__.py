@@ -5,12 +5,13 @@ Madhushani, Maithripala and Berg is its reduction to one plane.
 Its equations of motion (:mod:`.dynamics`, Newton-Euler with the forces eliminated) and an
 independent derivation (:mod:`.lagrangian`, Lagrange-d'Alembert by autodiff) are here, with its
 parameters (:class:`SphereParams`) and the plant the core simulates (:class:`Sphere`: three
-torques, a planar output, unit quaternions kept by retraction); docs/sphere.md derives and checks
-them. It is not yet a registered plant: its controller and its place in the commands come next.
+torques, a planar output, unit quaternions kept by retraction) and its regularized geometric PID
+(:class:`SpherePID`); docs/sphere.md derives and checks them.
 """
 
 from hoopjax.plants.sphere._params import PARAM_FIELDS, SphereParams
+from hoopjax.plants.sphere._pid import SpherePID, SpherePIDState
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere.dynamics import SphereState
 
-__all__ = ["PARAM_FIELDS", "Sphere", "SphereParams", "SphereState"]
+__all__ = ["PARAM_FIELDS", "Sphere", "SphereParams", "SpherePID", "SpherePIDState", "SphereState"]
