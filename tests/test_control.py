@@ -138,23 +138,33 @@ def test_the_differentiable_riccati_gain_equals_scipy_and_its_derivative_finite_
         nominal = hj.pendulum()
         A, B = linearization(nominal)
         K0 = np.asarray(lqi(nominal).K)
-        gain = jax.jit(lambda q, r: lqr_gain(A, B, q, r, K0))
+
+        def k0(q, r):
+            return lqr_gain(A, B, q, r, K0)[0]
+
+        # One program: the gain (aux) and its forward-mode derivative, as the tuner differentiates.
+        gain = jax.jit(
+            jax.jacfwd(lambda q, r: (k0(q, r), lqr_gain(A, B, q, r, K0)), argnums=(0, 1), has_aux=True)
+        )
+        f64 = lambda x: jnp.asarray(x, jnp.float64)  # noqa: E731  (strongly typed: no second compile)
         for scale in (np.exp(-3.0), 1.0, np.exp(3.0)):
             Q, R = np.asarray(DEFAULT_Q) * scale, DEFAULT_R / scale
             P = solve_continuous_are(A, B, np.diag(Q), np.array([[R]]))
             expected = (B.T @ P / R).ravel()
-            K = np.asarray(gain(jnp.asarray(Q), jnp.asarray(R)))
+            K = np.asarray(gain(f64(Q), f64(R))[1])
             np.testing.assert_allclose(K, expected, rtol=1e-10)
 
-        def k0(q, r):  # the compiled gain above: no second compile for the evaluations below
-            return gain(q, r)[0]
+        def value(q, r):
+            return gain(q, r)[1][0]
 
-        q, r = jnp.asarray(DEFAULT_Q), jnp.asarray(DEFAULT_R)
-        grad_q, grad_r = jax.jacfwd(k0, argnums=(0, 1))(q, r)  # forward mode, as the tuner differentiates
+        q, r = f64(DEFAULT_Q), f64(DEFAULT_R)
+        grad_q, grad_r = gain(q, r)[0]
         h = 1e-6
         for i in range(5):
             e = jnp.zeros(5).at[i].set(h)
-            assert float(grad_q[i]) == pytest.approx(float((k0(q + e, r) - k0(q - e, r)) / (2 * h)), rel=1e-6)
+            assert float(grad_q[i]) == pytest.approx(
+                float((value(q + e, r) - value(q - e, r)) / (2 * h)), rel=1e-6
+            )
         assert float(grad_r) == pytest.approx(
-            float((k0(q, r + h * 1e-2) - k0(q, r - h * 1e-2)) / (2e-2 * h)), rel=1e-5
+            float((value(q, r + h * 1e-2) - value(q, r - h * 1e-2)) / (2e-2 * h)), rel=1e-5
         )

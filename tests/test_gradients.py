@@ -51,12 +51,16 @@ def test_forward_and_reverse_gradients_agree_and_match_finite_differences():
         assert float(value_f) == pytest.approx(float(value_r), rel=1e-12)
         np.testing.assert_allclose(grad_f, grad_r, rtol=1e-6)
         assert np.all(np.isfinite(np.asarray(grad_r))) and np.all(np.abs(np.asarray(grad_f)) > 1e-6)
+    diverged_value = value_f  # the loop's last batch is the diverging one
     value_f, grad_f = forward(u, batch)
-    f = jax.jit(lambda v, b: loss(objective, v, b))
+
+    def f(v, b):  # the loss: the forward program's value (equal to the plain loss, tested above)
+        return forward(v, b)[0]
+
     h = 1e-5
     fd = [(float(f(u.at[i].add(h), batch)) - float(f(u.at[i].add(-h), batch))) / (2 * h) for i in range(3)]
     np.testing.assert_allclose(grad_f, fd, rtol=1e-5, atol=1e-9)
-    assert float(f(u, diverging)) > float(value_f) + 10  # the diverged half pays the failure cost
+    assert float(diverged_value) > float(value_f) + 10  # the diverged half pays the failure cost
 
 
 def test_diverging_rollouts_give_finite_gradients():

@@ -2,6 +2,7 @@
 confounded sets, the delay scan, the command and its bad input."""
 
 import json
+import os
 import pathlib
 
 import numpy as np
@@ -256,9 +257,16 @@ def test_a_fit_split_over_two_devices_equals_the_fit_on_one(example_log, tmp_pat
         if devices == 1:
             assert main(args) == 0
         else:
-            subprocess.run(
-                [sys.executable, "-m", "hoopjax", *args], check=True, capture_output=True, timeout=300
+            # Without this process's XLA_FLAGS: a device count set here would win over --cpu-devices.
+            env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+            run = subprocess.run(
+                [sys.executable, "-m", "hoopjax", *args],
+                check=True,
+                capture_output=True,
+                timeout=300,
+                env=env,
             )
+            assert b"is ignored" not in run.stderr  # two devices, as asked
         records.append(json.loads((out / "identify.json").read_text())["parameters"])
     for name, one in records[0].items():
         two = records[1][name]

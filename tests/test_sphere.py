@@ -287,3 +287,73 @@ def test_in_the_e1_e3_plane_the_sphere_pid_is_the_hoop_pid():
     np.testing.assert_allclose(v_int_dot[:, ::2], 0.0, atol=1e-12)
     with pytest.raises(ValueError, match="kd must be positive"):
         SpherePID(gains=Gains(16.0, -7.0, 4.0)).validate()
+
+
+def test_the_nominal_sphere_settles_from_three_metres_on_a_ten_degree_incline_in_any_direction():
+    """The geometric PID with the paper's gains on the nominal sphere, from (-3, 0) m at rest to the
+    origin, the plane rising 10 deg along four directions psi: every rollout ends within 1 cm after
+    50 s (dt = 5 ms; integral action removes the incline's steady error, k_I = 0 leaves one);
+    mirror directions give mirror results; the pendulum swings at most a little above horizontal
+    at bounded speed (status ok) and ends, in the plane (psi = 0), at the tilt from the vertical
+    that holds the shell on the slope, sin(tilt) = (m_s + m_a) r sin(beta) / (m_a l) (the zero
+    dynamics' equilibrium)."""
+    from hoopjax.core import ClosedLoop, Gains, fixed_point, rollout
+    from hoopjax.plants.sphere import Sphere, SpherePID
+
+    beta = np.radians(10.0)
+    psi = jnp.radians(jnp.asarray([0.0, 45.0, 180.0, 315.0]))
+    identity = jnp.asarray([1.0, 0.0, 0.0, 0.0])
+    x0 = dynamics.SphereState(jnp.asarray([-3.0, 0.0]), identity, identity, jnp.zeros(3), jnp.zeros(3))
+
+    def run(psi, ki):
+        system = ClosedLoop(
+            plant=Sphere(params=PLANT, beta=jnp.float64(beta), psi=psi),
+            controller=SpherePID(gains=Gains(jnp.float64(16.0), jnp.float64(7.0), ki), nominal=PLANT),
+            reference=fixed_point(jnp.zeros(2)),
+        )
+        trajectory, metrics = rollout(system, x0, 5e-3, n_steps=10000)
+        return metrics, jax.tree_util.tree_map(lambda v: v[-1], trajectory.states)
+
+    # One program: the four directions with the paper's k_I, and psi = 0 without integral action.
+    metrics, end = jax.jit(jax.vmap(run))(jnp.append(psi, 0.0), jnp.asarray([4.0, 4.0, 4.0, 4.0, 0.0]))
+    assert np.all(np.asarray(metrics.status) == 0)  # |omega_a| stayed below 100 rad/s: bounded
+    error = np.asarray(metrics.final_abs_error)
+    assert np.all(error[:4] < 0.01), error
+    assert error[4] > 10 * error[0]  # without integral action the incline leaves an error
+    np.testing.assert_allclose(error[1], error[3], rtol=1e-6)  # psi and -psi mirror
+    b3 = dynamics.rotation(end.q_a[0])[:, 2]  # psi = 0: the motion stays in the e1-e3 plane
+    down = -np.asarray([np.sin(beta), 0.0, np.cos(beta)])
+    hold = np.arcsin((PLANT.m_s + PLANT.m_a) * PLANT.r * np.sin(beta) / (PLANT.m_a * PLANT.l))
+    np.testing.assert_allclose(np.arccos(np.dot(-np.asarray(b3), down)), hold, atol=5e-3)  # 0.3 deg
+    assert np.all(np.asarray(metrics.max_excursion[:4]) < 0.6)  # at most 6 deg above horizontal (psi = 180)
+
+
+def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
+    """The sphere's constants (the extremes of its rolling metric K_r and of its connection term
+    over every pendulum attitude): delta equals the hoop's closed form for the hoop's pendulum; the
+    connection term of a tilt in the e1-e3 plane under a rate about e2 is the hoop's Gamma; the
+    pendulum's spin inertia J_3 changes nothing; mu is at least the hoop's; the paper's gains hold."""
+    from hoopjax.conditions import default_constants as hoop_constants
+    from hoopjax.core import Gains
+    from hoopjax.core.conditions import bounds
+    from hoopjax.plants.sphere import conditions
+
+    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
+    sphere = PLANT.replace(
+        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_1=hoop.I_a, J_2=hoop.I_a, l=hoop.l
+    )
+    c, expected = conditions.default_constants(sphere), hoop_constants(hoop)
+    np.testing.assert_allclose(c.delta, expected.delta, rtol=1e-12)
+    assert float(c.mu) >= float(expected.mu) and float(c.r) == float(hoop.r)
+    theta = jnp.linspace(0.1, 3.0, 7)
+    e2 = jnp.asarray([[0.0, 1.0, 0.0]])
+    in_plane = jax.jit(
+        jax.vmap(lambda t: conditions._at_attitude(sphere, conditions.attitude(t, 0.0 * t), e2)[1])
+    )
+    norms = in_plane(theta)
+    np.testing.assert_allclose(norms, jnp.abs(hoop_dynamics.christoffel(hoop, theta)), rtol=1e-10)
+    spun = conditions.metric_extremes(sphere.replace(J_3=jnp.float64(0.06)))
+    np.testing.assert_allclose(spun, conditions.metric_extremes(sphere), rtol=1e-12)
+    assert bool(bounds(jax.tree_util.tree_map(jnp.float64, Gains()), c).satisfied)
+    with pytest.raises(ValueError, match=r"delta must be in \[0, 1\)"):
+        conditions.default_constants(sphere, delta=1.0)

@@ -125,8 +125,12 @@ def tune_adversarial(
                    f"and {per_round} tuning iterations on {config.n_train - starts} + {starts} rollouts "
                    "(compiling both, 20-120 s)", file=sys.stderr)  # fmt: skip
     bar = tqdm(total=rounds, disable=not progress, desc="adversarial", unit="round", leave=False)
+
+    def searched(u):  # float32, as falsify searches: one program per search for every round
+        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), param(u))
+
     for r in range(rounds + 1):
-        gains = param(u)
+        gains = searched(u)
         z, cost, _ = search(gains, objective, box, starts=starts, iters=search_iters, step=step,
                             seed=noise_seed + r, target="cost")  # fmt: skip
         found.append(z)
@@ -141,7 +145,7 @@ def tune_adversarial(
         order = np.argsort(-np.where(np.isfinite(scores), scores, -np.inf), kind="stable")[:starts]
         pool_z = points[order]
         batch = with_pool(base, box, pool_z, jax.random.key(noise_seed))
-        start_gains = gains_dict(gains)
+        start_gains = gains_dict(param(u))
         best = best_iterate.init(u)
         for _ in range(per_round):
             u_before = u
@@ -162,7 +166,7 @@ def tune_adversarial(
     bar.close()
     everything = jnp.concatenate(found)
     for entry, u_r in zip(log, results, strict=True):
-        entry["worst_cost_over_all_found"] = float(np.max(costs_at(param(u_r), everything)))
+        entry["worst_cost_over_all_found"] = float(np.max(costs_at(searched(u_r), everything)))
     chosen = min(range(rounds), key=lambda i: log[i]["worst_cost_over_all_found"])
     return AdversarialResult(gains=param(results[chosen]), rounds=log, history=history, chosen_round=chosen)
 

@@ -1,17 +1,6 @@
-r"""The paper's sufficient gain conditions (kICond) and (kpCond), Section II.
-
-.. math::
-
-    0 < k_I < \frac{k_d^3 (1 - \delta^2)}{\mu}, \qquad
-    k_p > \max\{k_1, k_2, 2\kappa k_d^2\},
-
-    k_1 = \frac{k_I}{2k_d}\left(\sqrt{1 + \frac{16 r \kappa^2 k_d^2}{k_I}} - 1\right),
-
-    k_2 = \frac{r k_I^2}{2k_d^4}\left(1 + \sqrt{1 + \frac{4k_d^3\,(k_I^2
-          + 4\kappa k_d^3(1 + \kappa k_d^3))}{r k_I^3}}\right),
-
-exactly as printed. Default constants from the nominal plant (docs/model.md,
-"Gain conditions"):
+r"""The hoop's constants of the paper's sufficient gain conditions (kICond) and (kpCond), Section II
+(the bounds themselves, for any plant: :mod:`hoopjax.core.conditions`). Default constants from
+the nominal plant (docs/model.md, "Gain conditions"):
 
 - ``delta = 1 - I_min / I_max`` with ``I_max = I_h + M r^2`` and
   ``I_min = I_h + M r^2 - (m_a r l)^2 / (I_a + m_a l^2)``, the extreme values
@@ -26,33 +15,22 @@ All functions are pure and jittable (and differentiable in the gains).
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax._pytree import is_concrete
 from hoopjax._validate import describe, require_finite, require_positive
+from hoopjax.core.conditions import (
+    DEFAULT_KX,
+    Constants,
+)
+from hoopjax.core.conditions import Bounds as Bounds
+from hoopjax.core.conditions import bounds as bounds
+from hoopjax.core.conditions import k1_bound as k1_bound
+from hoopjax.core.conditions import k2_bound as k2_bound
+from hoopjax.core.conditions import ki_upper_bound as ki_upper_bound
+from hoopjax.core.conditions import kp_lower_bounds as kp_lower_bounds
 from hoopjax.plants.hoop import dynamics
 from hoopjax.plants.hoop._params import PlantParams, validate_plant
-from hoopjax.plants.hoop._pid import Gains
-
-DEFAULT_KX = 100.0  #: rad/s, the Corollary's bound k_X on the actuator speed
-
-
-class Constants(NamedTuple):
-    delta: jnp.ndarray
-    mu: jnp.ndarray
-    kappa: jnp.ndarray
-    r: jnp.ndarray
-
-
-class Bounds(NamedTuple):
-    k1: jnp.ndarray
-    k2: jnp.ndarray
-    ki_max: jnp.ndarray
-    kp_min: jnp.ndarray
-    satisfied: jnp.ndarray
 
 
 def default_constants(
@@ -85,48 +63,3 @@ def default_constants(
     if r is None:
         r = nominal.r
     return Constants(delta=jnp.asarray(delta), mu=jnp.asarray(mu), kappa=jnp.asarray(kappa), r=jnp.asarray(r))
-
-
-def ki_upper_bound(kd, c: Constants):
-    """k_d^3 (1 - delta^2) / mu, the right side of (kICond)."""
-    return kd**3 * (1.0 - c.delta**2) / c.mu
-
-
-def k1_bound(kd, ki, c: Constants):
-    return ki / (2.0 * kd) * (jnp.sqrt(1.0 + 16.0 * c.r * c.kappa**2 * kd**2 / ki) - 1.0)
-
-
-def k2_bound(kd, ki, c: Constants):
-    r"""k_2 in an algebraically equal form that does not overflow for large gains:
-
-    ``a + sqrt(a^2 + r k_I (k_I^2/k_d^5 + 4 kappa/k_d^2 + 4 kappa^2 k_d))``, ``a = r k_I^2 / (2 k_d^4)``
-    (the printed form's ``k_d^9 / k_I^3`` overflows at k_d = 1e35 in float64; this one does not).
-    """
-    a = c.r * ki**2 / (2.0 * kd**4)
-    return a + jnp.sqrt(a**2 + c.r * ki * (ki**2 / kd**5 + 4.0 * c.kappa / kd**2 + 4.0 * c.kappa**2 * kd))
-
-
-def kp_lower_bounds(kd, ki, c: Constants):
-    """(k_1, k_2, 2 kappa k_d^2): (kpCond) needs k_p above all three."""
-    return k1_bound(kd, ki, c), k2_bound(kd, ki, c), 2.0 * c.kappa * kd**2
-
-
-def bounds(gains: Gains, c: Constants) -> Bounds:
-    """k_1, k_2, the k_I upper bound, the k_p lower bound, and whether both conditions hold.
-
-    Concrete gains must be finite and k_d positive (``ValueError`` otherwise: the bounds are
-    functions of k_d, undefined for k_d <= 0); a k_p or k_I of either sign is judged by the
-    inequalities (``satisfied`` False). Traced gains are not checked.
-    """
-    if is_concrete(gains):
-        for name in ("kp", "kd", "ki"):
-            value = np.asarray(getattr(gains, name), dtype=float)
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"gains: {name} must be finite, got {getattr(gains, name)!r}")
-        if not np.all(np.asarray(gains.kd, dtype=float) > 0):
-            raise ValueError(f"gains: kd must be positive (the bounds are functions of it), got {gains.kd!r}")
-    k1, k2, k3 = kp_lower_bounds(gains.kd, gains.ki, c)
-    kp_min = jnp.maximum(jnp.maximum(k1, k2), k3)
-    ki_max = ki_upper_bound(gains.kd, c)
-    satisfied = (gains.kd > 0) & (gains.ki > 0) & (gains.ki < ki_max) & (gains.kp > kp_min)
-    return Bounds(k1=k1, k2=k2, ki_max=ki_max, kp_min=kp_min, satisfied=satisfied)

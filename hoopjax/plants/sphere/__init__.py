@@ -14,4 +14,4 @@ from hoopjax.plants.sphere._pid import SpherePID, SpherePIDState
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere.dynamics import SphereState
 
-__all__ = ["PARAM_FIELDS", "Sphere", "SphereParams", "SpherePID", "SpherePIDState", "SphereState"]
+__all__ = ["PARAM_FIELDS", "Sphere", "SpherePID", "SpherePIDState", "SphereParams", "SphereState"]
