@@ -332,7 +332,9 @@ def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
     """The sphere's constants (the extremes of its rolling metric K_r and of its connection term
     over every pendulum attitude): delta equals the hoop's closed form for the hoop's pendulum; the
     connection term of a tilt in the e1-e3 plane under a rate about e2 is the hoop's Gamma; the
-    pendulum's spin inertia J_3 changes nothing; mu is at least the hoop's; the paper's gains hold."""
+    pendulum's spin inertia J_3 changes nothing; mu is 1 + k_X max |Gamma| of the hoop, in closed form
+    (the Corollary's printed mu, the hoop's default, differs by a factor sqrt(I_a + m_a l^2) in its
+    second term: docs/model.md); the paper's gains hold."""
     from hoopjax.conditions import default_constants as hoop_constants
     from hoopjax.core import Gains
     from hoopjax.core.conditions import bounds
@@ -344,7 +346,14 @@ def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
     )
     c, expected = conditions.default_constants(sphere), hoop_constants(hoop)
     np.testing.assert_allclose(c.delta, expected.delta, rtol=1e-12)
-    assert float(c.mu) >= float(expected.mu) and float(c.r) == float(hoop.r)
+    # mu: 1 + k_X max |Gamma|, the hoop's largest connection coefficient in closed form (at 37 deg);
+    # the Corollary's printed formula (the hoop's default) is that times sqrt(I_a + m_a l^2).
+    J = hoop.I_a + hoop.m_a * hoop.l**2
+    coupling, inertia = (hoop.m_a * hoop.r * hoop.l) ** 2 / J, hoop.I_h + (hoop.m_h + hoop.m_a) * hoop.r**2
+    gamma_max = coupling / (2 * np.sqrt(inertia * (inertia - coupling)))
+    np.testing.assert_allclose(c.mu, 1 + 100.0 * gamma_max, rtol=1e-12)
+    np.testing.assert_allclose(expected.mu, 1 + 100.0 * gamma_max * np.sqrt(J), rtol=1e-12)
+    assert float(c.r) == float(hoop.r)
     theta = jnp.linspace(0.1, 3.0, 7)
     e2 = jnp.asarray([[0.0, 1.0, 0.0]])
     in_plane = jax.jit(
@@ -357,3 +366,55 @@ def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
     assert bool(bounds(jax.tree_util.tree_map(jnp.float64, Gains()), c).satisfied)
     with pytest.raises(ValueError, match=r"delta must be in \[0, 1\)"):
         conditions.default_constants(sphere, delta=1.0)
+
+
+def test_the_sphere_lqi_is_the_hoop_s_in_the_plane_and_tracks_in_3d():
+    """The LQI designed by autodiff of the sphere's 3-D equations at the hanging equilibrium equals
+    the hoop's LQI on in-plane states (tau_2 = tau, 1e-9: two Riccati solutions); its closed loop is
+    stable; and it brings the nominal sphere from 1 m to the target in 3-D on a 5 deg incline."""
+    from hoopjax.core import ClosedLoop, fixed_point, rollout
+    from hoopjax.plants.hoop import LQIState
+    from hoopjax.plants.hoop import lqi as hoop_lqi
+    from hoopjax.plants.sphere import Sphere, SphereLQIState, lqi
+    from hoopjax.plants.sphere._lqi import linearization
+
+    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
+    sphere = PLANT.replace(
+        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_1=hoop.I_a, J_2=hoop.I_a, l=hoop.l
+    )
+    design, expected = lqi(sphere), hoop_lqi(hoop)
+    A, B = linearization(sphere)
+    assert np.max(np.linalg.eigvals(A - B @ np.asarray(design.K)).real) < 0  # stable
+    rng = np.random.default_rng(5)
+    o, omega, theta_a, omega_a, xi, o_ref, o_ref_dot = (jnp.asarray(v) for v in 0.3 * rng.normal(size=(7, N)))
+
+    def one(o, omega, theta_a, omega_a, xi, o_ref, o_ref_dot):
+        z = jnp.zeros(())
+        x = dynamics.SphereState(
+            p=jnp.stack([o, z]),
+            q_s=jnp.asarray([1.0, 0.0, 0.0, 0.0]),
+            q_a=jnp.stack([jnp.cos(-theta_a / 2), z, jnp.sin(-theta_a / 2), z]),
+            omega_s=jnp.stack([z, -omega, z]),
+            omega_a=jnp.stack([z, -omega_a, z]),
+        )
+        ref = (jnp.stack([o_ref, z]), jnp.stack([o_ref_dot, z]), jnp.zeros(2))
+        tau, _ = design.evaluate(SphereLQIState(xi=jnp.stack([xi, z])), x, ref)
+        hoop_state = hj.State(o, omega, theta_a, omega_a, xi)
+        hoop_tau, _ = expected.evaluate(LQIState(xi=xi), hoop_state, (o_ref, o_ref_dot, z))
+        return tau, hoop_tau
+
+    tau, hoop_tau = jax.jit(jax.vmap(one))(o, omega, theta_a, omega_a, xi, o_ref, o_ref_dot)
+    assert float(jnp.max(jnp.abs(hoop_tau))) > 0.1
+    np.testing.assert_allclose(tau[:, 1], hoop_tau, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(tau[:, ::2], 0.0, atol=1e-9)
+    identity = jnp.asarray([1.0, 0.0, 0.0, 0.0])
+    x0 = dynamics.SphereState(jnp.asarray([-0.6, 0.8]), identity, identity, jnp.zeros(3), jnp.zeros(3))
+    system = ClosedLoop(
+        plant=Sphere(params=PLANT, beta=jnp.float64(np.radians(5.0)), psi=jnp.float64(1.0)),
+        controller=lqi(PLANT),
+        reference=fixed_point(jnp.zeros(2)),
+    )
+    _, metrics = jax.jit(rollout, static_argnames=("n_steps", "record"))(
+        system, x0, 5e-3, n_steps=6000, record=False
+    )
+    assert int(metrics.status) == 0 and float(metrics.final_abs_error) < 0.01

@@ -1,0 +1,131 @@
+r"""The sphere's LQI: linear state feedback with integral action, designed by LQR on the nominal
+model linearized about the hanging equilibrium on level ground (docs/sphere.md).
+
+The error state is
+
+.. math:: z = (e_1, e_2,\ \varphi_1, \varphi_2,\ \omega_{e1}, \omega_{e2}, \omega_{e3},\
+          \omega_{a1}, \omega_{a2},\ \xi_1, \xi_2),\qquad \dot\xi = e,
+
+with ``e = p - p_ref``, ``omega_e = omega_s - omega_ref`` (the rolling reference of the PID),
+``phi`` the pendulum's rotation vector from hanging (:func:`rotation_vector`; ``q_a ~ (1, phi/2)``
+near it) and its rate ``omega_a``. ``A`` and ``B`` come from ``jax.jacfwd`` of
+:func:`.dynamics.accelerations` at rest with both attitudes the identity, ``beta = 0``. The
+pendulum's rotation and rate about ``e3`` are left out: with them the total spin
+``I_s omega_s3 + J_3 omega_a3`` is a conserved, uncontrollable mode at 0 and no LQR exists; the
+law damps the shell's spin through ``omega_e3`` (as the PID does) and leaves the pendulum's yaw
+to the zero dynamics. ``tau = -K z`` (``K``: 3 x 11) with ``K = R^{-1} B^T P`` from the Riccati
+equation (:func:`hoopjax.plants.hoop.solve_care`). In the e1-e3 plane the design is the hoop's
+LQI (tested).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax._pytree import is_concrete, pytree_dataclass
+from hoopjax._validate import require_positive
+from hoopjax.core import AbstractController
+from hoopjax.plants.hoop._lqi import DEFAULT_Q as HOOP_Q
+from hoopjax.plants.hoop._lqi import DEFAULT_R, solve_care
+from hoopjax.plants.sphere import dynamics
+from hoopjax.plants.sphere._params import SphereParams
+from hoopjax.plants.sphere._pid import rolling_velocity
+from hoopjax.plants.sphere._plant import Sphere
+
+#: The weights on z, the hoop's per axis: 80 cm, half a radian, 1 rad/s, 20 rad/s and 1 m s cost
+#: as much as 10 N m on each motor (``DEFAULT_R``).
+DEFAULT_Q = (HOOP_Q[0],) * 2 + (HOOP_Q[2],) * 2 + (HOOP_Q[1],) * 3 + (HOOP_Q[3],) * 2 + (HOOP_Q[4],) * 2
+#: The rows of the linearized state (p, phi, omega_s, omega_a) that z keeps: e, phi_12,
+#: omega_s, omega_a12 (the pendulum's yaw and its rate left out).
+_KEPT = (0, 1, 2, 3, 5, 6, 7, 8, 9)
+STATE_SIZE = 11
+
+
+class SphereLQIState(NamedTuple):
+    """The integral of the position error, xi (m s, 2)."""
+
+    xi: jnp.ndarray
+
+
+@pytree_dataclass
+class SphereLQI(AbstractController):
+    """``tau = -K z`` (module docstring); build with :func:`lqi`. ``K``: 3 x 11 (a pytree leaf),
+    ``r``: the nominal shell radius (for the rolling reference)."""
+
+    K: jnp.ndarray
+    r: float = 0.18
+
+    def init(self, x0) -> SphereLQIState:
+        return SphereLQIState(xi=jnp.zeros(2, jnp.result_type(x0.p)))
+
+    def integral(self, state: SphereLQIState):
+        return state.xi
+
+    def evaluate(self, state: SphereLQIState, y, ref):
+        e = y.p - ref[0]
+        omega_e = y.omega_s - rolling_velocity(self.r, ref[1])
+        z = jnp.concatenate([e, rotation_vector(y.q_a)[:2], omega_e, y.omega_a[:2], state.xi])
+        return -self.K @ z, SphereLQIState(xi=e)
+
+    def validate(self, name: str = "LQI") -> None:
+        if not is_concrete(self):
+            return
+        K = np.asarray(self.K, dtype=float)
+        if K.shape != (3, STATE_SIZE) or not np.all(np.isfinite(K)):
+            raise ValueError(f"{name}: K must be 3 x {STATE_SIZE} finite gains, got shape {K.shape}")
+        require_positive(f"{name}: r", self.r)
+
+
+def rotation_vector(q):
+    """The rotation vector (axis times angle in (-pi, pi], rad) of the unit quaternion ``q``: the
+    pendulum's ``phi`` (``q`` and ``-q`` give the same)."""
+    q = q * jnp.where(q[0] < 0, -1.0, 1.0)
+    v = q[1:]
+    n2 = jnp.sum(v**2)
+    safe = jnp.where(n2 > 0, n2, 1.0)  # no NaN in the derivative at the identity
+    n = jnp.sqrt(safe)
+    scale = jnp.where(n2 > 0, 2.0 * jnp.arctan2(n, q[0]) / n, 2.0 / q[0])
+    return scale * v
+
+
+def linearization(nominal: SphereParams):
+    """(A, B) of the error model (11 x 11 and 11 x 3), as float64 numpy arrays."""
+    with jax.enable_x64(True):
+        p = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float64), nominal)
+        zero3 = jnp.zeros(3)
+
+        def rates(state, tau):  # d(p, phi, omega_s, omega_a)/dt
+            position, phi, omega_s, omega_a = state[:2], state[2:5], state[5:8], state[8:11]
+            q_a = jnp.concatenate([jnp.ones(1), phi / 2.0])
+            q_a = q_a / jnp.linalg.norm(q_a)
+            x = dynamics.SphereState(position, jnp.asarray([1.0, 0.0, 0.0, 0.0]), q_a, omega_s, omega_a)
+            domega_s, domega_a = dynamics.accelerations(p, x, tau, 0.0, 0.0)
+            return jnp.concatenate([dynamics.shell_velocity(p, omega_s), omega_a, domega_s, domega_a])
+
+        A_full, B_full = (np.asarray(j) for j in jax.jacfwd(rates, argnums=(0, 1))(jnp.zeros(11), zero3))
+    kept = list(_KEPT)
+    A = np.zeros((STATE_SIZE, STATE_SIZE))
+    A[:9, :9] = A_full[np.ix_(kept, kept)]
+    A[9:, :2] = np.eye(2)  # xi_dot = e
+    B = np.zeros((STATE_SIZE, 3))
+    B[:9] = B_full[kept]
+    return A, B
+
+
+def lqi(nominal: SphereParams | None = None, Q=DEFAULT_Q, R=DEFAULT_R) -> SphereLQI:
+    """Design the LQI for ``nominal`` (default: the nominal sphere). ``Q``: eleven non-negative
+    weights on z; ``R``: the positive weight on each motor's torque (N m)^-2."""
+    nominal = nominal or SphereParams()
+    Sphere(params=nominal).validate("LQI nominal plant")
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape != (STATE_SIZE,) or not np.all(np.isfinite(Q)) or np.any(Q < 0):
+        raise ValueError(f"LQI: Q must be {STATE_SIZE} finite non-negative weights, got {Q.tolist()}")
+    if not np.isfinite(R) or R <= 0:
+        raise ValueError(f"LQI: R must be positive and finite, got {R!r}")
+    A, B = linearization(nominal)
+    P = solve_care(A, B, np.diag(Q), R * np.eye(3))
+    return SphereLQI(K=B.T @ P / R, r=float(nominal.r))
