@@ -110,6 +110,7 @@ def main() -> None:
         s[jnp.asarray(planar)], b[jnp.asarray(planar)], st[jnp.asarray(planar)]
     )
     hoop_final = dict(zip(planar, np.asarray(hoop.final_abs_error), strict=True))
+    hoop_tau = dict(zip(planar, np.asarray(hoop.max_abs_tau), strict=True))
     hoop_status = dict(zip(planar, np.asarray(hoop.status), strict=True))
     record["mismatch"] = [
         {
@@ -118,8 +119,8 @@ def main() -> None:
             "max_abs_tau_Nm": float(m.max_abs_tau[i]), "max_excursion": float(m.max_excursion[i]),
             "lqi_status": int(m_lqi.status[i]), "lqi_final_error_m": float(m_lqi.final_abs_error[i]),
             "lqi_max_abs_tau_Nm": float(m_lqi.max_abs_tau[i]),
-            **({"hoop_status": int(hoop_status[i]), "hoop_final_error_m": float(hoop_final[i])}
-               if i in hoop_final else {}),
+            **({"hoop_status": int(hoop_status[i]), "hoop_final_error_m": float(hoop_final[i]),
+                "hoop_max_abs_tau_Nm": float(hoop_tau[i])} if i in hoop_final else {}),
         }
         for i, c in enumerate(cases)
     ]  # fmt: skip
@@ -127,7 +128,14 @@ def main() -> None:
     c = sphere_conditions.default_constants(NOMINAL)
     bd = bounds(GAINS, c)
     lam_min, lam_max, sup = sphere_conditions.metric_extremes(NOMINAL)
+    finer = sphere_conditions.metric_extremes(NOMINAL, tilts=361, spins=144, n_directions=2048)
+    hoop64 = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
+    hoop_bounds = bounds(GAINS, hj.conditions.default_constants(hoop64))
     record["conditions"] = {
+        "finer_grid": {"tilts": 361, "spins": 144, "directions": 2048 + 3,
+                       "lambda_min_kg_m2": float(finer[0]), "lambda_max_kg_m2": float(finer[1]),
+                       "sup_connection": float(finer[2])},
+        "hoop_ki_max": float(hoop_bounds.ki_max), "hoop_kp_min": float(hoop_bounds.kp_min),
         "constants": {k: float(v) for k, v in c._asdict().items()},
         "lambda_min_kg_m2": float(lam_min), "lambda_max_kg_m2": float(lam_max), "sup_connection": float(sup),
         "ki_max": float(bd.ki_max), "kp_min": float(bd.kp_min), "satisfied": bool(bd.satisfied),

@@ -54,7 +54,7 @@ def test_forward_and_reverse_gradients_agree_and_match_finite_differences():
     diverged_value = value_f  # the loop's last batch is the diverging one
     value_f, grad_f = forward(u, batch)
 
-    def f(v, b):  # the loss: the forward program's value (equal to the plain loss, tested above)
+    def f(v, b):  # the loss, as the forward program computes it (one program for values and slopes)
         return forward(v, b)[0]
 
     h = 1e-5

@@ -266,7 +266,7 @@ def test_a_fit_split_over_two_devices_equals_the_fit_on_one(example_log, tmp_pat
                 timeout=300,
                 env=env,
             )
-            assert b"is ignored" not in run.stderr  # two devices, as asked
+            assert b"is ignored" not in run.stderr  # the device count was not overridden
         records.append(json.loads((out / "identify.json").read_text())["parameters"])
     for name, one in records[0].items():
         two = records[1][name]

@@ -289,7 +289,7 @@ def test_in_the_e1_e3_plane_the_sphere_pid_is_the_hoop_pid():
         SpherePID(gains=Gains(16.0, -7.0, 4.0)).validate()
 
 
-def test_the_nominal_sphere_settles_from_three_metres_on_a_ten_degree_incline_in_any_direction():
+def test_the_nominal_sphere_settles_from_three_metres_on_a_ten_degree_incline_rising_four_ways():
     """The geometric PID with the paper's gains on the nominal sphere, from (-3, 0) m at rest to the
     origin, the plane rising 10 deg along four directions psi: every rollout ends within 1 cm after
     50 s (dt = 5 ms; integral action removes the incline's steady error, k_I = 0 leaves one);
@@ -325,7 +325,7 @@ def test_the_nominal_sphere_settles_from_three_metres_on_a_ten_degree_incline_in
     down = -np.asarray([np.sin(beta), 0.0, np.cos(beta)])
     hold = np.arcsin((PLANT.m_s + PLANT.m_a) * PLANT.r * np.sin(beta) / (PLANT.m_a * PLANT.l))
     np.testing.assert_allclose(np.arccos(np.dot(-np.asarray(b3), down)), hold, atol=5e-3)  # 0.3 deg
-    assert np.all(np.asarray(metrics.max_excursion[:4]) < 0.6)  # at most 6 deg above horizontal (psi = 180)
+    assert np.all(np.asarray(metrics.max_excursion[:4]) < 0.6)  # at most 11.5 deg above horizontal
 
 
 def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
@@ -334,7 +334,8 @@ def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
     connection term of a tilt in the e1-e3 plane under a rate about e2 is the hoop's Gamma; the
     pendulum's spin inertia J_3 changes nothing; mu is 1 + k_X max |Gamma| of the hoop, in closed form
     (the Corollary's printed mu, the hoop's default, differs by a factor sqrt(I_a + m_a l^2) in its
-    second term: docs/model.md); the paper's gains hold."""
+    second term: docs/model.md); the paper's gains hold; the spin's rows of the shell equation are
+    decoupled."""
     from hoopjax.conditions import default_constants as hoop_constants
     from hoopjax.core import Gains
     from hoopjax.core.conditions import bounds
@@ -366,17 +367,29 @@ def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
     assert bool(bounds(jax.tree_util.tree_map(jnp.float64, Gains()), c).satisfied)
     with pytest.raises(ValueError, match=r"delta must be in \[0, 1\)"):
         conditions.default_constants(sphere, delta=1.0)
+    # The spin is decoupled: K's third row and column are (0, 0, I_s) and B's third row is e3, on
+    # random attitudes and rates.
+    from hoopjax.plants.sphere._shell import shell_equation
+
+    x, _, _, _ = random_states(6)
+    K, B, h = jax.jit(jax.vmap(lambda q, w: shell_equation(PLANT, q, w, 0.3, 1.1)))(x.q_a, x.omega_a)
+    np.testing.assert_allclose(K[:, 2], np.broadcast_to([0.0, 0.0, float(PLANT.I_s)], (N, 3)), atol=1e-15)
+    np.testing.assert_allclose(K[:, :, 2], K[:, 2], atol=1e-15)
+    np.testing.assert_allclose(B[:, 2], np.broadcast_to([0.0, 0.0, 1.0], (N, 3)), atol=1e-15)
+    np.testing.assert_allclose(h[:, 2], 0.0, atol=1e-12)
 
 
 def test_the_sphere_lqi_is_the_hoop_s_in_the_plane_and_tracks_in_3d():
     """The LQI designed by autodiff of the sphere's 3-D equations at the hanging equilibrium equals
     the hoop's LQI on in-plane states (tau_2 = tau, 1e-9: two Riccati solutions); its closed loop is
-    stable; and it brings the nominal sphere from 1 m to the target in 3-D on a 5 deg incline."""
+    stable and its pair controllable, while with the pendulum's yaw rate kept the total spin is an
+    uncontrollable mode; and it brings the nominal sphere from 1 m to the target in 3-D on a 5 deg
+    incline."""
     from hoopjax.core import ClosedLoop, fixed_point, rollout
     from hoopjax.plants.hoop import LQIState
     from hoopjax.plants.hoop import lqi as hoop_lqi
     from hoopjax.plants.sphere import Sphere, SphereLQIState, lqi
-    from hoopjax.plants.sphere._lqi import linearization
+    from hoopjax.plants.sphere._lqi import full_linearization, linearization
 
     hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
     sphere = PLANT.replace(
@@ -385,6 +398,15 @@ def test_the_sphere_lqi_is_the_hoop_s_in_the_plane_and_tracks_in_3d():
     design, expected = lqi(sphere), hoop_lqi(hoop)
     A, B = linearization(sphere)
     assert np.max(np.linalg.eigvals(A - B @ np.asarray(design.K)).real) < 0  # stable
+    controllability = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(A.shape[0])])
+    assert np.linalg.matrix_rank(controllability) == A.shape[0]
+    # Keeping the pendulum's yaw rate, the total spin I_s omega_s3 + J_3 omega_a3 is conserved: a
+    # left null vector of both matrices, an uncontrollable mode at 0, so no stabilizing LQR exists.
+    full_A, full_B = full_linearization(sphere)
+    total_spin = np.zeros(11)
+    total_spin[7], total_spin[10] = float(sphere.I_s), float(sphere.J_3)  # omega_s3, omega_a3
+    np.testing.assert_allclose(total_spin @ full_B, 0.0, atol=1e-12)
+    np.testing.assert_allclose(total_spin @ full_A, 0.0, atol=1e-12)
     rng = np.random.default_rng(5)
     o, omega, theta_a, omega_a, xi, o_ref, o_ref_dot = (jnp.asarray(v) for v in 0.3 * rng.normal(size=(7, N)))
 
@@ -418,3 +440,47 @@ def test_the_sphere_lqi_is_the_hoop_s_in_the_plane_and_tracks_in_3d():
         system, x0, 5e-3, n_steps=6000, record=False
     )
     assert int(metrics.status) == 0 and float(metrics.final_abs_error) < 0.01
+
+
+def test_the_scenarios_start_where_they_say_and_their_figure_draws(tmp_path):
+    """Each scenario's reference and start (the circle through the origin at 2 pi R / period, the
+    line at 0.2 m/s along 30 deg from 0.5 m beside it, the point 3 m away); bad settings refused;
+    a run's figure draws its four panels, the pendulum's tilt from the true vertical (on a made-up
+    trajectory: no rollout here)."""
+    import types
+
+    from hoopjax.plants.sphere import plots, scenarios
+
+    t = jnp.asarray(0.0)
+    point, line, circle = (scenarios.scenario(name) for name in scenarios.SCENARIOS)
+    assert np.linalg.norm(np.asarray(point.x0.p) - np.asarray(point.system.reference(t))) == pytest.approx(
+        3.0
+    )
+    _, line_speed, _ = line.system.reference.derivatives(t)
+    np.testing.assert_allclose(
+        line_speed, 0.2 * np.asarray([np.cos(np.pi / 6), np.sin(np.pi / 6)]), rtol=1e-6
+    )
+    assert np.linalg.norm(np.asarray(line.x0.p) - np.asarray(line.system.reference(t))) == pytest.approx(0.5)
+    position, speed, _ = circle.system.reference.derivatives(t)
+    np.testing.assert_allclose(position, 0.0, atol=1e-7)
+    assert float(jnp.linalg.norm(speed)) == pytest.approx(2 * np.pi / 40.0, rel=1e-6)
+    assert scenarios.scenario("go_to_point", controller="lqi").system.controller.K.shape == (3, 11)
+    for kwargs, message in (
+        ({"name": "loop"}, "scenario must be one of go_to_point, straight_line, circle"),
+        ({"controller": "mpc"}, "controller must be one of pid, lqi"),
+        ({"controller": "lqi", "gains": hj.Gains()}, "the LQI controller has none"),
+        ({"plant_scale": 0.0}, "plant_scale must be positive"),
+        ({"beta_deg": 95.0}, r"\|beta\| must be below 90 degrees"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            scenarios.scenario(**kwargs)
+    n = 5
+    identity = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    fake = types.SimpleNamespace(
+        t=np.linspace(0, 1, n), o_ref=np.zeros((n, 2)), tau=np.ones((n, 3)),
+        states=types.SimpleNamespace(p=np.linspace([-1.0, 0.0], [0.0, 0.0], n), q_a=identity),
+    )  # fmt: skip
+    fig = plots.draw(fake, 0.1, 0.5, "title", torque_limit=2.0)
+    # Hanging along -e3 on a 0.1 rad slope is 0.1 rad from the vertical.
+    assert len(fig.axes) == 4 and fig.axes[3].lines[0].get_ydata()[0] == pytest.approx(np.degrees(0.1))
+    fig.savefig(tmp_path / "run.png")

@@ -23,6 +23,7 @@ from hoopjax.core._loop import (
     plant_response,
     reported_state,
 )
+from hoopjax.core._lqr import solve_care
 from hoopjax.core._monitor import AbstractMonitor, Observation
 from hoopjax.core._monitors import (
     NONFINITE_START_MESSAGE,
@@ -35,7 +36,7 @@ from hoopjax.core._monitors import (
     nonfinite_from_the_start,
     raise_on_failure,
 )
-from hoopjax.core._plant import AbstractPlant
+from hoopjax.core._plant import AbstractPlant, PlantWarning
 from hoopjax.core._references import (
     SCENARIO_REFERENCES,
     Reference,
@@ -103,6 +104,7 @@ __all__ = [
     "LoopState",
     "Metrics",
     "Observation",
+    "PlantWarning",
     "Reference",
     "RolloutError",
     "Signal",
@@ -131,6 +133,7 @@ __all__ = [
     "sampled",
     "simulate",
     "sinusoidal",
+    "solve_care",
     "step_for_rate",
     "trig",
     "validate_gains",

@@ -24,6 +24,10 @@ from typing import Any, ClassVar
 import jax.numpy as jnp
 
 
+class PlantWarning(UserWarning):
+    """A plant that is physically valid but outside the paper's assumptions."""
+
+
 class AbstractPlant(abc.ABC):
     """The true robot and its environment, and its equations of motion.
 

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import is_concrete
+from hoopjax._validate import describe, require_finite, require_positive
 from hoopjax.core._gains import Gains
 from hoopjax.core._rollout import DEFAULT_OMEGA_A_LIMIT
 
@@ -45,6 +46,18 @@ class Bounds(NamedTuple):
     ki_max: jnp.ndarray
     kp_min: jnp.ndarray
     satisfied: jnp.ndarray
+
+
+def check_overrides(*, kx=None, delta=None, mu=None, kappa=None, r=None) -> None:
+    """What a plant's ``default_constants`` checks of the constants a caller gives (ValueError):
+    ``kx``, ``mu``, ``kappa``, ``r`` positive and finite, ``delta`` in [0, 1)."""
+    for name, value in (("kx", kx), ("mu", mu), ("kappa", kappa), ("r", r)):
+        if value is not None:
+            require_positive(name, value)
+    if delta is not None:
+        values = require_finite("delta", delta)
+        if values is not None and not np.all((values >= 0) & (values < 1)):
+            raise ValueError(f"delta must be in [0, 1), got {describe(values)}")
 
 
 def ki_upper_bound(kd, c: Constants):

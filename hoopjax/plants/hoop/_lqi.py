@@ -36,7 +36,7 @@ import numpy as np
 
 from hoopjax._pytree import is_concrete, pytree_dataclass
 from hoopjax._validate import require_positive
-from hoopjax.core import AbstractController
+from hoopjax.core import AbstractController, solve_care
 from hoopjax.plants.hoop import dynamics
 from hoopjax.plants.hoop._params import PlantParams, pendulum, validate_plant
 
@@ -99,19 +99,6 @@ def linearization(nominal: PlantParams):
     A[0, 1], A[1, 2], A[2, 3], A[3, 2], A[4, 0] = -r, a_omega, 1.0, a_a, 1.0
     B = np.array([0.0, b_omega, 0.0, b_a, 0.0])[:, None]
     return A, B
-
-
-def solve_care(A, B, Q, R) -> np.ndarray:
-    """P of the continuous algebraic Riccati equation (Hamiltonian eigenvector method)."""
-    n = A.shape[0]
-    R_inv = np.linalg.inv(np.atleast_2d(R))
-    H = np.block([[A, -B @ R_inv @ B.T], [-Q, -A.T]])
-    values, vectors = np.linalg.eig(H)
-    stable = vectors[:, values.real < 0]
-    if stable.shape[1] != n:
-        raise ValueError("LQR design failed: the linearized model is not stabilizable with these weights")
-    P = np.real(stable[n:] @ np.linalg.inv(stable[:n]))
-    return 0.5 * (P + P.T)
 
 
 #: Newton-Kleinman iterations of :func:`lqr_gain`: quadratic convergence from the default

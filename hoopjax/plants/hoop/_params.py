@@ -17,16 +17,13 @@ import numpy as np
 
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
 from hoopjax._validate import describe, require_positive
+from hoopjax.core._plant import PlantWarning as PlantWarning
 from hoopjax.plants.hoop.defaults import ACTUATORS
 
 #: Parameters that a model-error scale multiplies (masses and inertias).
 SCALED_FIELDS = ("m_h", "I_h", "m_a", "I_a")
 #: All numeric plant parameters, in a fixed order.
 PARAM_FIELDS = ("m_h", "I_h", "r", "m_a", "I_a", "l", "g")
-
-
-class PlantWarning(UserWarning):
-    """A plant that is physically valid but outside the paper's assumptions."""
 
 
 @pytree_dataclass

@@ -16,12 +16,11 @@ All functions are pure and jittable (and differentiable in the gains).
 from __future__ import annotations
 
 import jax.numpy as jnp
-import numpy as np
 
-from hoopjax._validate import describe, require_finite, require_positive
 from hoopjax.core.conditions import (
     DEFAULT_KX,
     Constants,
+    check_overrides,
 )
 from hoopjax.core.conditions import Bounds as Bounds
 from hoopjax.core.conditions import bounds as bounds
@@ -43,13 +42,7 @@ def default_constants(
     positive and finite, ``delta`` in [0, 1) (ValueError).
     """
     validate_plant(nominal, name="nominal", warn=False)
-    for name, value in (("kx", kx), ("mu", mu), ("kappa", kappa), ("r", r)):
-        if value is not None:
-            require_positive(name, value)
-    if delta is not None:
-        values = require_finite("delta", delta)
-        if values is not None and not np.all((values >= 0) & (values < 1)):
-            raise ValueError(f"delta must be in [0, 1), got {describe(values)}")
+    check_overrides(kx=kx, delta=delta, mu=mu, kappa=kappa, r=r)
     i_max = nominal.I_h + dynamics.total_mass(nominal) * nominal.r**2
     coupling_sq = dynamics.coupling(nominal) ** 2
     J = dynamics.actuator_inertia(nominal)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
+
 import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import pytree_dataclass
 from hoopjax._validate import describe, require_finite, require_positive
-from hoopjax.core import AbstractPlant
+from hoopjax.core import AbstractPlant, PlantWarning
 from hoopjax.plants.sphere import dynamics
 from hoopjax.plants.sphere._friction import joint_friction_torque, rolling_resistance_torque
 from hoopjax.plants.sphere._params import PARAM_FIELDS, SphereParams
@@ -112,6 +114,16 @@ class Sphere(AbstractPlant):
                         f"{name}: the pendulum's inertias violate the triangle inequality: "
                         f"J_{i + 1} = {describe(J[i])} exceeds the sum of the other two"
                     )
+        if all(values[k] is not None for k in ("J_1", "J_2", "m_a", "l", "r")):
+            joint = np.minimum(values["J_1"], values["J_2"]) + values["m_a"] * values["l"] ** 2
+            if np.any(joint <= values["m_a"] * values["r"] * values["l"]):
+                warnings.warn(
+                    f"{name}: min(J_1, J_2) + m_a l^2 <= m_a r l, so the motor torque's effect on the "
+                    "shell's rolling (B of its equation, the hoop's input map) passes through zero at "
+                    "some pendulum tilt",
+                    PlantWarning,
+                    stacklevel=2,
+                )
         beta = require_finite(f"{name}: beta", self.beta)
         if beta is not None and np.any(np.abs(beta) >= np.pi / 2):
             raise ValueError(

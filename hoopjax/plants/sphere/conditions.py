@@ -29,17 +29,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax._validate import describe, require_finite, require_positive
-from hoopjax.core.conditions import (
-    DEFAULT_KX,
-    Constants,
-)
+from hoopjax.core.conditions import DEFAULT_KX, Constants, check_overrides
 from hoopjax.core.conditions import Bounds as Bounds
 from hoopjax.core.conditions import bounds as bounds
-from hoopjax.plants.sphere import dynamics
 from hoopjax.plants.sphere._params import SphereParams
-from hoopjax.plants.sphere._pid import shell_equation
 from hoopjax.plants.sphere._plant import Sphere
+from hoopjax.plants.sphere._shell import shell_equation, shell_equation_rate
 
 #: Grid of the attitudes: tilts in [0, pi] and spins in [0, pi) (both ends of the tilt included).
 TILTS, SPINS = 91, 36
@@ -79,8 +74,8 @@ def _at_attitude(p: SphereParams, q_a, ws):
     lam, V = jnp.linalg.eigh(K)
     inv_sqrt = V @ jnp.diag(lam**-0.5) @ V.T
 
-    def along(axis):
-        return jax.jvp(lambda q: rolling_inertia(p, q), (q_a,), (dynamics.quaternion_rate(q_a, axis),))[1]
+    def along(axis):  # dK_r along the pendulum turning about ``axis``
+        return shell_equation_rate(p, q_a, jnp.zeros(3, q_a.dtype), rate=axis)[1][0][:2, :2]
 
     A_axes = 0.5 * inv_sqrt @ jax.vmap(along)(jnp.eye(3, dtype=q_a.dtype)) @ inv_sqrt
     A = jnp.einsum("dj,jkl->dkl", ws, A_axes)
@@ -112,13 +107,7 @@ def default_constants(
     ``delta`` in [0, 1) (ValueError).
     """
     Sphere(params=nominal).validate("nominal")
-    for name, value in (("kx", kx), ("mu", mu), ("kappa", kappa), ("r", r)):
-        if value is not None:
-            require_positive(name, value)
-    if delta is not None:
-        values = require_finite("delta", delta)
-        if values is not None and not np.all((values >= 0) & (values < 1)):
-            raise ValueError(f"delta must be in [0, 1), got {describe(values)}")
+    check_overrides(kx=kx, delta=delta, mu=mu, kappa=kappa, r=r)
     if delta is None or mu is None:
         lam_min, lam_max, connection = metric_extremes(nominal)
         if delta is None:
