@@ -51,6 +51,29 @@ def both_derivations(x, tau, beta, psi):
     return closed, derived, dE - jnp.dot(tau, x.omega_a - x.omega_s), dynamics.mass_matrix(PLANT, x.q_a)
 
 
+def hoop_and_its_sphere():
+    """The nominal hoop and the sphere made of its parts (m_s = m_h, I_s = I_h, J_1 = J_2 = I_a, the
+    same m_a, l, r, g), in float64."""
+    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
+    return hoop, PLANT.replace(
+        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_1=hoop.I_a, J_2=hoop.I_a, l=hoop.l, g=hoop.g
+    )
+
+
+def in_plane(o, omega, theta_a, omega_a, o_ref, o_ref_dot):
+    """The sphere's state and reference for the hoop's (o, omega, theta_a, omega_a) and
+    (o_ref, o_ref_dot): o = x, omega = -omega_s2, theta_a about -e2, omega_a = -omega_a2."""
+    z = jnp.zeros(())
+    x = dynamics.SphereState(
+        p=jnp.stack([o, z]),
+        q_s=jnp.asarray([1.0, 0.0, 0.0, 0.0]),
+        q_a=jnp.stack([jnp.cos(-theta_a / 2), z, jnp.sin(-theta_a / 2), z]),
+        omega_s=jnp.stack([z, -omega, z]),
+        omega_a=jnp.stack([z, -omega_a, z]),
+    )
+    return x, (jnp.stack([o_ref, z]), jnp.stack([o_ref_dot, z]), jnp.zeros(2))
+
+
 def test_newton_euler_equals_lagrange_d_alembert_and_the_power_balance_holds():
     """The two derivations agree to 1e-12 rad/s^2; dE/dt = tau . (omega_a - omega_s) to 1e-12 W; the
     mass matrix is symmetric positive definite."""
@@ -117,10 +140,7 @@ def test_in_the_e1_e3_plane_the_sphere_is_the_hoop():
     e2 only, the sphere's accelerations are the hoop's (o = x, omega = -omega_s2, theta_a about -e2,
     omega_a = -omega_a2, the hoop's torque tau on the hoop = the sphere's tau_2) to 1e-12, and none
     leaves the plane."""
-    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
-    sphere = PLANT.replace(
-        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_2=hoop.I_a, l=hoop.l, g=hoop.g
-    )
+    hoop, sphere = hoop_and_its_sphere()
     rng = np.random.default_rng(1)
     o, omega, theta_a, omega_a, tau = (jnp.asarray(v) for v in rng.normal(size=(5, N)))
     beta = jnp.asarray(rng.uniform(-0.5, 0.5, N))
@@ -255,24 +275,14 @@ def test_in_the_e1_e3_plane_the_sphere_pid_is_the_hoop_pid():
     from hoopjax.plants.hoop import GeometricPID, control
     from hoopjax.plants.sphere._pid import SpherePID, SpherePIDState
 
-    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
-    sphere = PLANT.replace(
-        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_2=hoop.I_a, l=hoop.l, g=hoop.g
-    )
+    hoop, sphere = hoop_and_its_sphere()
     gains = jax.tree_util.tree_map(jnp.float64, Gains(16.0, 7.0, 4.0))
     rng = np.random.default_rng(4)
     o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot = (jnp.asarray(v) for v in rng.normal(size=(7, N)))
 
     def one(o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot):
         z = jnp.zeros(())
-        x = dynamics.SphereState(
-            p=jnp.stack([o, z]),
-            q_s=jnp.asarray([1.0, 0.0, 0.0, 0.0]),
-            q_a=jnp.stack([jnp.cos(-theta_a / 2), z, jnp.sin(-theta_a / 2), z]),
-            omega_s=jnp.stack([z, -omega, z]),
-            omega_a=jnp.stack([z, -omega_a, z]),
-        )
-        ref = (jnp.stack([o_ref, z]), jnp.stack([o_ref_dot, z]), jnp.zeros(2))
+        x, ref = in_plane(o, omega, theta_a, omega_a, o_ref, o_ref_dot)
         state = SpherePIDState(v_int=jnp.stack([z, -o_int, z]))
         tau, dstate = SpherePID(gains=gains, nominal=sphere).evaluate(state, x, ref)
         expected = control(GeometricPID(gains, hoop), o, omega, theta_a, omega_a, o_int, o_ref, o_ref_dot)
@@ -341,10 +351,7 @@ def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
     from hoopjax.core.conditions import bounds
     from hoopjax.plants.sphere import conditions
 
-    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
-    sphere = PLANT.replace(
-        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_1=hoop.I_a, J_2=hoop.I_a, l=hoop.l
-    )
+    hoop, sphere = hoop_and_its_sphere()
     c, expected = conditions.default_constants(sphere), hoop_constants(hoop)
     np.testing.assert_allclose(c.delta, expected.delta, rtol=1e-12)
     # mu: 1 + k_X max |Gamma|, the hoop's largest connection coefficient in closed form (at 37 deg);
@@ -391,10 +398,7 @@ def test_the_sphere_lqi_is_the_hoop_s_in_the_plane_and_tracks_in_3d():
     from hoopjax.plants.sphere import Sphere, SphereLQIState, lqi
     from hoopjax.plants.sphere._lqi import full_linearization, linearization
 
-    hoop = jax.tree_util.tree_map(jnp.float64, hj.pendulum())
-    sphere = PLANT.replace(
-        m_s=hoop.m_h, I_s=hoop.I_h, r=hoop.r, m_a=hoop.m_a, J_1=hoop.I_a, J_2=hoop.I_a, l=hoop.l
-    )
+    hoop, sphere = hoop_and_its_sphere()
     design, expected = lqi(sphere), hoop_lqi(hoop)
     A, B = linearization(sphere)
     assert np.max(np.linalg.eigvals(A - B @ np.asarray(design.K)).real) < 0  # stable
@@ -412,14 +416,7 @@ def test_the_sphere_lqi_is_the_hoop_s_in_the_plane_and_tracks_in_3d():
 
     def one(o, omega, theta_a, omega_a, xi, o_ref, o_ref_dot):
         z = jnp.zeros(())
-        x = dynamics.SphereState(
-            p=jnp.stack([o, z]),
-            q_s=jnp.asarray([1.0, 0.0, 0.0, 0.0]),
-            q_a=jnp.stack([jnp.cos(-theta_a / 2), z, jnp.sin(-theta_a / 2), z]),
-            omega_s=jnp.stack([z, -omega, z]),
-            omega_a=jnp.stack([z, -omega_a, z]),
-        )
-        ref = (jnp.stack([o_ref, z]), jnp.stack([o_ref_dot, z]), jnp.zeros(2))
+        x, ref = in_plane(o, omega, theta_a, omega_a, o_ref, o_ref_dot)
         tau, _ = design.evaluate(SphereLQIState(xi=jnp.stack([xi, z])), x, ref)
         hoop_state = hj.State(o, omega, theta_a, omega_a, xi)
         hoop_tau, _ = expected.evaluate(LQIState(xi=xi), hoop_state, (o_ref, o_ref_dot, z))
