@@ -33,12 +33,14 @@ def draw(trajectory: Trajectory, beta: float, psi: float, title: str = "", torqu
     fig, axes = plt.subplots(2, 2, figsize=(11, 8), layout="constrained")
     ax = axes[0, 0]
     ax.plot(ref[:, 0], ref[:, 1], "b--", label="reference")
+    ax.plot(ref[-1, 0], ref[-1, 1], "b*", ms=10, label="reference at the end")
     ax.plot(p[:, 0], p[:, 1], "r", label="shell centre")
     ax.plot(p[0, 0], p[0, 1], "ko", label="start")
     uphill = np.asarray([np.cos(psi), np.sin(psi)])
     ax.annotate("", xy=p[0] + 0.5 * uphill, xytext=p[0], arrowprops={"arrowstyle": "->", "color": "0.4"})
     ax.text(*(p[0] + 0.55 * uphill), "uphill", color="0.4")
-    ax.set(xlabel="x (m)", ylabel="y (m)", title="path in the plane", aspect="equal")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title="path in the plane")
+    ax.set_aspect("equal", adjustable="datalim")  # a flat path widens the limits, not the panel
     ax.legend(loc="best")
     ax = axes[0, 1]
     ax.semilogy(t, np.maximum(error, 1e-9), "r", label="|p - p_ref|")
@@ -52,7 +54,7 @@ def draw(trajectory: Trajectory, beta: float, psi: float, title: str = "", torqu
         ax.axhline(torque_limit, color="k", ls="--", lw=0.8, label=f"limit +-{torque_limit:g} N m")
         ax.axhline(-torque_limit, color="k", ls="--", lw=0.8)
     ax.set(xlabel="t (s)", ylabel="motor torque (N m)", title="torques (plane frame, on the pendulum)")
-    ax.legend(loc="upper right")
+    ax.legend(loc="best")
     ax = axes[1, 1]
     ax.plot(t, tilt_deg(trajectory.states.q_a, beta, psi), "C3")
     ax.axhline(90.0, color="0.5", ls=":", label="horizontal")
