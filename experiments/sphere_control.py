@@ -40,15 +40,10 @@ OUT = pathlib.Path(__file__).resolve().parent.parent / "docs" / "results" / "sph
 DT = 2.5e-3
 NOMINAL = jax.tree_util.tree_map(jnp.float64, SphereParams())
 GAINS = jax.tree_util.tree_map(jnp.float64, Gains())
-SCALED = ("m_s", "I_s", "m_a", "J_1", "J_2", "J_3")
-
-
-def scaled(p: SphereParams, s):
-    return p.replace(**{k: getattr(p, k) * s for k in SCALED})
 
 
 def sphere_run(scale, beta, psi, start, n_steps, controller=None):
-    plant = Sphere(params=scaled(NOMINAL, scale), beta=beta, psi=psi)
+    plant = Sphere(params=NOMINAL.scaled(scale), beta=beta, psi=psi)
     controller = SpherePID(GAINS, NOMINAL) if controller is None else controller
     system = ClosedLoop(plant=plant, controller=controller, reference=fixed_point(jnp.zeros(2)))
     one = jnp.asarray([1.0, 0.0, 0.0, 0.0])

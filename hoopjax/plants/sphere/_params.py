@@ -8,6 +8,8 @@ from hoopjax._pytree import pytree_dataclass
 
 #: Every numeric parameter, in a fixed order.
 PARAM_FIELDS = ("m_s", "I_s", "r", "m_a", "J_1", "J_2", "J_3", "l", "g")
+#: The masses and inertias a model error scales (r, l and g stay exact, as for the hoop).
+SCALED_FIELDS = ("m_s", "I_s", "m_a", "J_1", "J_2", "J_3")
 
 
 @pytree_dataclass
@@ -34,3 +36,7 @@ class SphereParams:
 
     def replace(self, **changes) -> SphereParams:
         return dataclasses.replace(self, **changes)
+
+    def scaled(self, scale) -> SphereParams:
+        """Masses and inertias multiplied by ``scale`` (:data:`SCALED_FIELDS`; r, l and g exact)."""
+        return self.replace(**{name: getattr(self, name) * scale for name in SCALED_FIELDS})

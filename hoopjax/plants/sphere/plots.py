@@ -3,17 +3,20 @@ with its settling band, the three torques, and the pendulum's tilt from the vert
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 
 from hoopjax.core import SETTLE_FLOOR, SETTLE_FRACTION, Trajectory
-from hoopjax.plants.sphere import dynamics
+from hoopjax.plants.sphere._plant import Sphere
 
 
 def tilt_deg(q_a, beta: float, psi: float) -> np.ndarray:
-    """The pendulum's angle from hanging straight down (deg), at every sample."""
-    b3 = np.asarray(dynamics.rotation(np.asarray(q_a)))[..., :, 2]
-    down = -np.asarray([np.sin(beta) * np.cos(psi), np.sin(beta) * np.sin(psi), np.cos(beta)])
-    return np.degrees(np.arccos(np.clip(np.sum(-b3 * down, axis=-1), -1.0, 1.0)))
+    """The pendulum's angle from hanging straight down (deg), at every sample: from the plant's
+    :meth:`~hoopjax.plants.sphere.Sphere.excursion`, ``(1 - cos tilt) / 2``."""
+    q_a = np.asarray(q_a)
+    excursion = np.asarray(Sphere(beta=beta, psi=psi).excursion(types.SimpleNamespace(q_a=q_a)))
+    return np.degrees(np.arccos(np.clip(1.0 - 2.0 * excursion, -1.0, 1.0)))
 
 
 def draw(trajectory: Trajectory, beta: float, psi: float, title: str = "", torque_limit: float | None = None):

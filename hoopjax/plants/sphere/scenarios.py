@@ -33,8 +33,6 @@ CONTROLLERS = ("pid", "lqi")
 BETA_DEG, PSI_DEG = 10.0, 30.0
 #: s: the default horizon and step.
 T, DT = 60.0, 2.5e-3
-#: The masses and inertias a mismatch scales.
-SCALED_FIELDS = ("m_s", "I_s", "m_a", "J_1", "J_2", "J_3")
 
 _LINE_SPEED, _LINE_HEADING = 0.2, math.radians(30.0)
 _RADIUS, _PERIOD = 1.0, 40.0
@@ -101,8 +99,7 @@ def scenario(
     if not (math.isfinite(plant_scale) and plant_scale > 0):
         raise ValueError(f"plant_scale must be positive, got {plant_scale!r}")
     ref, start = reference(name)
-    true = nominal.replace(**{k: getattr(nominal, k) * plant_scale for k in SCALED_FIELDS})
-    plant = Sphere(params=true, beta=math.radians(beta_deg), psi=math.radians(psi_deg))
+    plant = Sphere(params=nominal.scaled(plant_scale), beta=math.radians(beta_deg), psi=math.radians(psi_deg))
     plant.validate("plant")
     law = SpherePID(gains=gains or Gains(), nominal=nominal) if controller == "pid" else lqi(nominal)
     identity = jnp.asarray([1.0, 0.0, 0.0, 0.0])
