@@ -40,9 +40,7 @@ def main() -> None:
             "max_abs_tau_Nm": float(m.max_abs_tau),
             "max_tilt_deg": float(np.max(tilt)),
         }
-        title = (f"sphere, {name.replace('_', ' ')}, {controller.upper()}: nominal robot, "
-                 f"{scenarios.BETA_DEG:g} deg rising along {scenarios.PSI_DEG:g} deg")  # fmt: skip
-        fig = plots.draw(trajectory, sc.system.plant.beta, sc.system.plant.psi, title)
+        fig = plots.draw_trajectory(trajectory, name=name, **sc.describe())
         fig.savefig(ROOT / "docs" / "figures" / f"sphere_{key}.png", dpi=90)
         print(key, record[key])
     RESULTS.write_text(json.dumps(record, indent=1) + "\n")

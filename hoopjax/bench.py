@@ -5,6 +5,11 @@ I_h, m_a, I_a), beta ~ U[-0.1, 0.1] rad, the paper's gains and initial state,
 fixed-point reference, 4,000 RK4 steps of dt = 0.01 s, float32, every visible
 device. Compile time is measured apart from the timed runs.
 
+Another registered plant (``model``) runs the same: its own box at +-10 % of its nominal masses and
+inertias, slopes up to 0.1 rad, its nominal PID and its sweep's reference (the sphere's: from 3 m
+to the origin, slopes rising in any direction); :func:`run_model_comparison` times it and the hoop
+in one run.
+
 ``hardware`` times the same workload with a robot's hardware in the loop;
 :func:`run_comparison` times the ideal loop and a realistic one in one run
 (default :data:`REALISTIC`: 10 N m torque limit, 50 Hz sampled control (two
@@ -14,6 +19,8 @@ encoders) and reports the ratio of their rollout-steps/s (plant RK4 steps).
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import platform
 import statistics
 import time
@@ -21,6 +28,7 @@ import time
 import jax
 import numpy as np
 
+from hoopjax import plants
 from hoopjax._pytree import resolve_dtype
 from hoopjax.control import Controller, Gains, fixed_point
 from hoopjax.model import SCALED_FIELDS, pendulum
@@ -60,6 +68,22 @@ def standard_distribution(spread: float = 0.1, beta: float = 0.1) -> Box:
     return Box(factors=tuple((name, (1 - spread, 1 + spread)) for name in SCALED_FIELDS), beta=(-beta, beta))
 
 
+def workload(model: str = plants.DEFAULT_PLANT):
+    """(distribution, controller, reference) of plant ``model``'s benchmark (module docstring)."""
+    if model == plants.DEFAULT_PLANT:
+        return standard_distribution(), Controller(Gains(), pendulum()), fixed_point()
+    box = plants.load(model).distributions.box(STANDARD["spread"], math.degrees(STANDARD["beta"]))
+    return box, box.nominal_controller(), box.reference()
+
+
+def realistic(model: str = plants.DEFAULT_PLANT) -> RobotSettings:
+    """:data:`REALISTIC` for plant ``model``: without its sensors where the plant has no sensor model."""
+    settings = dataclasses.replace(REALISTIC, model=model)
+    if not plants.load(model).PLANT.has_sensor_channels:
+        settings = dataclasses.replace(settings, noise=None, encoder_counts=None)
+    return settings
+
+
 def run_benchmark(
     *,
     n: int = 10_000,
@@ -70,8 +94,10 @@ def run_benchmark(
     dtype=None,
     hardware: Hardware | None = None,
     progress=None,
+    model: str = plants.DEFAULT_PLANT,
 ) -> dict:
-    """Time the standard workload (float32 unless ``dtype`` says otherwise); returns a JSON-ready dict.
+    """Time the standard workload of plant ``model`` (float32 unless ``dtype`` says otherwise);
+    returns a JSON-ready dict.
 
     ``progress``: a callable given a one-line description of each of its ``repeats + 2`` phases
     (compile, warm-up, timed runs).
@@ -81,11 +107,11 @@ def run_benchmark(
     dtype = resolve_dtype(dtype)
     devices = jax.devices()
     n_pad = len(devices) * -(-n // len(devices))
-    nominal = pendulum()
+    distribution, controller, reference = workload(model)
     criteria = Criteria()
     inputs = chunk_inputs(
-        Controller(Gains(), nominal),
-        fixed_point(),
+        controller,
+        reference,
         seed=seed,
         dt=dt,
         n_steps=steps,
@@ -98,7 +124,7 @@ def run_benchmark(
     say(f"compiling the benchmark program for {n_pad} rollouts x {steps} steps (5-30 s)")
     t0 = time.perf_counter()
     runner = ShardRunner(
-        standard_distribution(),
+        distribution,
         inputs,
         n_steps=steps,
         criteria=criteria,
@@ -118,6 +144,7 @@ def run_benchmark(
     best = min(times)
     success = runner.gather(out)[1][0][:n]
     return {
+        "model": model,
         "rollout_steps_per_s": n * steps / best,
         "rollouts_per_s": n / best,
         "run_time_s": best,
@@ -145,4 +172,16 @@ def run_comparison(hardware: Hardware, *, repeats: int = 3, **kwargs) -> dict:
         "ideal": ideal,
         "realistic": realistic,
         "realistic_over_ideal": realistic["rollout_steps_per_s"] / ideal["rollout_steps_per_s"],
+    }
+
+
+def run_model_comparison(model: str, *, repeats: int = 3, hardware: Hardware | None = None, **kwargs) -> dict:
+    """Plant ``model``'s workload and the hoop's timed in one run (each with ``hardware``), with
+    the ratio of their rollout-steps/s."""
+    other = run_benchmark(repeats=repeats, hardware=hardware, model=model, **kwargs)
+    hoop = run_benchmark(repeats=repeats, hardware=hardware, **kwargs)
+    return {
+        model: other,
+        plants.DEFAULT_PLANT: hoop,
+        f"{model}_over_{plants.DEFAULT_PLANT}": other["rollout_steps_per_s"] / hoop["rollout_steps_per_s"],
     }

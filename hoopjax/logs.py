@@ -19,7 +19,7 @@ import numpy as np
 
 #: The time column.
 TIME = "t"
-#: The command columns hoopjax can replay, with their units.
+#: The hoop's command column, with its unit (a plant's ``defaults.COMMAND_COLUMNS`` names its own).
 COMMANDS = {"tau": "N m"}
 
 
@@ -95,25 +95,26 @@ def read_log(path) -> Log:
     return Log(t=t, columns=columns, source=str(path))
 
 
-def check_columns(log: Log, channels) -> str:
-    """The command column of ``log`` (ValueError unless it has exactly one that hoopjax can
-    replay and every other column is one of the plant's measured ``channels``)."""
-    commands = [name for name in log.columns if name in COMMANDS]
+def check_columns(log: Log, channels, commands=tuple(COMMANDS)) -> tuple[str, ...]:
+    """The command columns of ``log``, in the order of ``commands`` (the plant's: the hoop's
+    ``tau``, the sphere's ``tau_1, tau_2, tau_3``); ValueError unless it has every one of them and
+    every other column is one of the plant's measured ``channels``."""
     if "voltage" in log.columns:
         raise ValueError(
             f"log {log.source!r}: a voltage column needs a voltage-driven motor model, which hoopjax does "
             "not have (its DC motor is torque-commanded): log the torque command as tau (N m)"
         )
-    if len(commands) != 1:
-        raise ValueError(f"log {log.source!r} needs one command column ({', '.join(COMMANDS)}), got "
-                         f"{len(commands)}")  # fmt: skip
-    unknown = [name for name in log.columns if name not in COMMANDS and name not in channels]
+    missing = [name for name in commands if name not in log.columns]
+    if missing:
+        raise ValueError(f"log {log.source!r} needs the command column{'s' * (len(commands) > 1)} "
+                         f"{', '.join(commands)}; {', '.join(missing)} missing")  # fmt: skip
+    unknown = [name for name in log.columns if name not in commands and name not in channels]
     if unknown:
         raise ValueError(
-            f"log {log.source!r}: unknown column {unknown[0]!r}; known: {TIME}, {', '.join(COMMANDS)}, "
-            f"{', '.join(channels)}"
+            f"log {log.source!r}: unknown column {unknown[0]!r}; known: {TIME}, {', '.join(commands)}"
+            + "".join(f", {c}" for c in channels)
         )
-    return commands[0]
+    return tuple(commands)
 
 
 def check_ranges(log: Log, limits: dict) -> None:

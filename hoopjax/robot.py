@@ -43,7 +43,7 @@ import warnings
 
 from hoopjax import plants
 from hoopjax.actuators import MOTOR_FIELDS, DCMotor, TorqueSource
-from hoopjax.core import ClosedLoop, Hardware, Timing, fixed_point, sampled, validate_system
+from hoopjax.core import ClosedLoop, Hardware, Timing, sampled, validate_system
 from hoopjax.sensors import VELOCITY_MODES, Sensors
 
 SCALAR_KEYS = {
@@ -306,7 +306,7 @@ def resolve(settings: RobotSettings, dt: float) -> Hardware:
     distribution = plant.distributions.box()
     centre = distribution.nominal_case()
     system = ClosedLoop(
-        plant=centre.plant, controller=distribution.nominal_controller(), reference=fixed_point()
+        plant=centre.plant, controller=distribution.nominal_controller(), reference=distribution.reference()
     )
     validate_system(system.with_hardware(hardware), dt)
     return hardware

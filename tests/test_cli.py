@@ -198,13 +198,15 @@ def test_animate_draws_a_run_and_refuses_what_is_not_one(tmp_path, capsys):
     assert not (tmp_path / "x.gif").exists() and not list(tmp_path.glob(".x*"))
 
 
-def test_every_option_states_its_default():
-    """--help tells a user what they get without the flag: each option's text names its default."""
+@pytest.mark.parametrize("model", ["hoop", "sphere"])
+def test_every_option_states_its_default(model):
+    """--help tells a user what they get without the flag: each option's text names its default
+    (the flags of the plant the command line names)."""
     import argparse
 
     from hoopjax.cli import build_parser
 
-    parser = build_parser()
+    parser = build_parser(["--model", model])
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     missing = []
     for name, sub in subparsers.choices.items():
@@ -251,7 +253,8 @@ BAD = [
     (["--plant-scale", "1e30"], "not finite from its first step"),
     (["--gains", "1e300,7,4"], "not finite from its first step"),
     (["--friction", "rolling=1e30"], "not finite from its first step"),
-    (["--model", "sphere"], "invalid choice: 'sphere'"),
+    (["--model", "wheel"], "invalid choice: 'wheel'"),
+    (["--psi-deg", "30"], "unrecognized arguments: --psi-deg"),  # the sphere's, not the hoop's
     (["--see", "5"], "unrecognized arguments: --see"),  # nor of --seed
 ]
 
@@ -312,11 +315,12 @@ raise SystemExit(main(sys.argv[1:]))
 
 @pytest.mark.parametrize(
     "command",
-    ["", "simulate", "reproduce", "animate", "sweep", "bench", "conditions", "export", "tune", "falsify"],
-)
+    ["", "simulate", "reproduce", "animate", "sweep", "bench", "conditions", "export", "tune", "falsify",
+     "simulate --model sphere", "sweep --model sphere"],
+)  # fmt: skip
 def test_help_needs_no_jax(command):
-    """--help answers at once: nothing imports JAX until a command runs."""
-    args = [command, "--help"] if command else ["--help"]
+    """--help answers at once: nothing imports JAX until a command runs (the sphere's flags too)."""
+    args = [*command.split(), "--help"]
     proc = subprocess.run([sys.executable, "-c", NO_JAX, *args], capture_output=True, text=True)
     assert proc.returncode == 0 and "usage: hoopjax" in proc.stdout, proc.stderr
 
@@ -512,8 +516,8 @@ def test_model_flag_and_robot_file_model(tmp_path, capsys):
     assert main([*args, "--model", "hoop", "--robot", str(robot)]) == 0
     assert json.loads(str(np.load(out)["config"]))["model"] == "hoop"
     capsys.readouterr()
-    assert main([*args, "--model", "sphere"]) == 2
-    assert "argument --model: invalid choice: 'sphere'" in capsys.readouterr().err
+    assert main([*args, "--model", "sphere", "--robot", str(robot)]) == 2
+    assert "--model sphere contradicts the robot file's model = 'hoop'" in capsys.readouterr().err
 
 
 def test_a_reproduce_non_finite_from_the_first_step_writes_nothing(tmp_path, capsys):

@@ -35,10 +35,17 @@ ACTUATORS = {"torque_source": hj.TorqueSource(tau_max=30.0), "dc_motor": hj.DCMo
 TIMINGS = ("continuous", "sampled", "sampled_delay_sensors_friction")
 
 
+def actuators(example) -> tuple:
+    """The core's actuators a plant takes (its example's ``actuators``; default every one)."""
+    return tuple(example.get("actuators", ACTUATORS))
+
+
 def cases():
     for name in plants.names():
         example = plants.load(name).examples.conformance()
-        for controller, actuator, timing in itertools.product(example["controllers"], ACTUATORS, TIMINGS):
+        for controller, actuator, timing in itertools.product(
+            example["controllers"], actuators(example), TIMINGS
+        ):
             yield pytest.param(
                 name, controller, actuator, timing, id=f"{name}-{controller}-{actuator}-{timing}"
             )
@@ -56,7 +63,7 @@ def closed_loop(name, controller, actuator, timing):
         hardware = hj.Hardware(
             actuator=ACTUATORS[actuator], timing=hj.sampled(100.0, DT, delay=int(timing != "sampled"))
         )
-        if timing == "sampled_delay_sensors_friction":
+        if timing == "sampled_delay_sensors_friction":  # the sensors a plant has (None: none)
             hardware = hj.Hardware(
                 actuator=hardware.actuator,
                 sensors=example["sensors"],
@@ -79,7 +86,7 @@ def test_every_plant_is_registered_with_its_folder_and_components():
         assert package.defaults.NOISE_CHANNELS == package.Noise._fields
         assert package.defaults.FRICTION_FIELDS == tuple(f.name for f in dataclasses.fields(package.Friction))
     assert all(isinstance(a, AbstractActuator) for a in ACTUATORS.values())
-    with pytest.raises(ValueError, match="unknown model 'wheel'; known: hoop"):
+    with pytest.raises(ValueError, match="unknown model 'wheel'; known: hoop, sphere"):
         plants.load("wheel")
 
 
@@ -145,32 +152,35 @@ def test_every_combination_traces_under_jit_vmap_and_derivatives_and_keeps_its_t
         assert a.shape == b.shape and a.dtype == b.dtype
 
 
-def covering(controllers) -> list[tuple[str, str, str]]:
+def covering(example) -> list[tuple[str, str, str]]:
     """One case per (timing, actuator) pair, the controllers in turn: with two controllers every
-    pair of (controller, actuator, timing) values is in some case."""
-    names = tuple(controllers)
+    pair of (controller, actuator, timing) values is in some case (with one actuator, every
+    controller with every timing)."""
+    names = tuple(example["controllers"])
+    kinds = actuators(example)
+    if len(kinds) == 1:
+        return list(itertools.product(names, kinds, TIMINGS))
     return [
         (names[(i + j) % len(names)], actuator, timing)
         for i, timing in enumerate(TIMINGS)
-        for j, actuator in enumerate(ACTUATORS)
+        for j, actuator in enumerate(kinds)
     ]
 
 
 COVERING = [
-    (name, *case)
-    for name in plants.names()
-    for case in covering(plants.load(name).examples.conformance()["controllers"])
+    (name, *case) for name in plants.names() for case in covering(plants.load(name).examples.conformance())
 ]
 
 
 @pytest.mark.parametrize("name", plants.names())
 def test_the_covering_set_covers_every_pair(name):
-    controllers = tuple(plants.load(name).examples.conformance()["controllers"])
+    example = plants.load(name).examples.conformance()
+    controllers = tuple(example["controllers"])
     cases = [case[1:] for case in COVERING if case[0] == name]
     if len(controllers) > 2:
         pytest.skip("with more than two controllers the turns cover only some pairs")
     for first, second in itertools.combinations(range(3), 2):
-        axes = (controllers, tuple(ACTUATORS), TIMINGS)
+        axes = (controllers, actuators(example), TIMINGS)
         wanted = set(itertools.product(axes[first], axes[second]))
         assert wanted == {(case[first], case[second]) for case in cases}
 
@@ -191,7 +201,8 @@ def test_a_sixty_four_rollout_sweep_runs_with_the_full_hardware(name):
     tests/test_goldens.py)."""
     from hoopjax.sweeps import sweep
 
-    system, _ = closed_loop(name, "pid", "dc_motor", "sampled_delay_sensors_friction")
+    example = plants.load(name).examples.conformance()
+    system, _ = closed_loop(name, "pid", actuators(example)[-1], "sampled_delay_sensors_friction")
     distribution = plants.load(name).distributions.box()
     result = sweep(
         distribution,
@@ -219,6 +230,8 @@ def test_every_plant_s_identification_hooks_fit_its_own_loop(name):
     from hoopjax.identify import resolve_parameters
 
     package = plants.load(name)
+    if not plants.provides(name, "identification"):
+        pytest.skip(f"the {name} has no identification")
     hooks = package.identification
     system, example = closed_loop(name, "pid", "dc_motor", "sampled_delay_sensors_friction")
     parameters, system = resolve_parameters(package, list(hooks.PARAMETERS), system)
@@ -264,6 +277,8 @@ def test_every_controller_of_every_plant_exports_to_c_equal_to_its_program(tmp_p
     from hoopjax.export import CLibrary, ControllerProgram, compile_library, generate, relative_difference
 
     package = plants.load(name)
+    if not plants.provides(name, "export"):
+        pytest.skip(f"the {name} has no C export")
     example = package.examples.conformance()
     like = example["plant"].initial_state(example["x0"])
     rng = np.random.default_rng(0)

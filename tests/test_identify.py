@@ -310,7 +310,7 @@ def test_bad_input_is_one_line_and_writes_nothing(example_log, tmp_path, capsys,
         ("t,tau,o\n0,0,0\n1,1,2000\n", "column 'o' is 2000 at row 2, beyond the 1000"),
         ("t,tau,theta_a\n0,5e4,0\n1,1,0\n", "column 'tau' is 50000 at row 1"),
         ("t,tau,o\n", "at least 2 rows"),
-        ("t,o\n0,0\n1,0\n", "needs one command column"),
+        ("t,o\n0,0\n1,0\n", "needs the command column tau"),
     ],
 )
 def test_a_bad_log_is_one_line_and_writes_nothing(tmp_path, capsys, text, message):

@@ -444,7 +444,6 @@ def test_the_scenarios_start_where_they_say_and_their_figure_draws(tmp_path):
     line at 0.2 m/s along 30 deg from 0.5 m beside it, the point 3 m away); bad settings refused;
     a run's figure draws its four panels, the pendulum's tilt from the true vertical (on a made-up
     trajectory: no rollout here)."""
-    import types
 
     from hoopjax.plants.sphere import plots, scenarios
 
@@ -466,18 +465,57 @@ def test_the_scenarios_start_where_they_say_and_their_figure_draws(tmp_path):
         ({"name": "loop"}, "scenario must be one of go_to_point, straight_line, circle"),
         ({"controller": "mpc"}, "controller must be one of pid, lqi"),
         ({"controller": "lqi", "gains": hj.Gains()}, "the LQI controller has none"),
-        ({"plant_scale": 0.0}, "plant_scale must be positive"),
+        ({"plant_scale": 0.0}, "plant scale must be positive"),
         ({"beta_deg": 95.0}, r"\|beta\| must be below 90 degrees"),
     ):
         with pytest.raises(ValueError, match=message):
             scenarios.scenario(**kwargs)
     n = 5
     identity = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-    fake = types.SimpleNamespace(
-        t=np.linspace(0, 1, n), o_ref=np.zeros((n, 2)), tau=np.ones((n, 3)),
-        states=types.SimpleNamespace(p=np.linspace([-1.0, 0.0], [0.0, 0.0], n), q_a=identity),
-    )  # fmt: skip
-    fig = plots.draw(fake, 0.1, 0.5, "title", torque_limit=2.0)
+    arrays = {"t": np.linspace(0, 1, n), "x": np.linspace(-1.0, 0.0, n), "y": np.zeros(n),
+              "x_ref": np.zeros(n), "y_ref": np.zeros(n), "tau": np.ones((n, 3)),
+              "q_a": identity}  # fmt: skip
+    config = {
+        "beta_deg": np.degrees(0.1),
+        "psi_deg": np.degrees(0.5),
+        "hardware": {"actuator": {"torque_limit": 2.0}},
+    }
+    fig = plots.draw(arrays, config)
+    assert "limit +-2 N m" in fig.axes[2].get_legend().get_texts()[-1].get_text()
     # Hanging along -e3 on a 0.1 rad slope is 0.1 rad from the vertical.
     assert len(fig.axes) == 4 and fig.axes[3].lines[0].get_ydata()[0] == pytest.approx(np.degrees(0.1))
     fig.savefig(tmp_path / "run.png")
+
+
+def test_derivatives_through_the_sphere_s_loop_equal_central_differences():
+    """d(ISE)/d(gains) along a direction, by forward-mode autodiff through 1.5 s of the closed loop
+    (the PID on a 1.2 x sphere, 10 deg rising along 200 deg, sampled at 100 Hz with a torque limit
+    and friction), equals the central difference of the rollouts in float64."""
+    import dataclasses
+
+    from hoopjax.core import Friction, Hardware, rollout, sampled
+    from hoopjax.plants.sphere import scenarios
+
+    dt, steps = 0.005, 300
+    hardware = Hardware(
+        actuator=hj.TorqueSource(tau_max=40.0),
+        friction=Friction(viscous=0.01, coulomb=0.02, rolling=0.005),
+        timing=sampled(100.0, dt),
+    )
+    sc = scenarios.scenario("go_to_point", psi_deg=200.0, plant_scale=1.2, hardware=hardware)
+    system = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float64), sc.system)
+    x0 = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float64), sc.x0)
+    direction = jnp.asarray([1.0, -0.5, 0.25])
+
+    def ise(k):
+        gains = hj.Gains(*(k[i] for i in range(3)))
+        s = dataclasses.replace(system, controller=dataclasses.replace(system.controller, gains=gains))
+        return rollout(s, x0, dt, steps, record=False)[1].ise
+
+    k = jnp.asarray([16.0, 7.0, 4.0])
+    value, derivative = jax.jit(lambda k: jax.jvp(ise, (k,), (direction,)))(k)
+    h = 1e-5
+    f = jax.jit(ise)
+    central = (f(k + h * direction) - f(k - h * direction)) / (2 * h)
+    assert np.isfinite(float(value)) and abs(float(derivative)) > 1e-3
+    assert float(derivative) == pytest.approx(float(central), rel=1e-6)

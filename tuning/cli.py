@@ -281,6 +281,10 @@ def _config(args, **fields):
     return config
 
 
+#: The plant the tuner's problems are built for.
+TUNED_PLANT = "hoop"
+
+
 def build_problem(args, helpers, dt_default: float, make_config):
     """(the run's :class:`~tuning.problem.TuningProblem`, the merged robot settings, the plant step):
     built once here, at the command's entry, and handed to every engine the command runs.
@@ -289,6 +293,9 @@ def build_problem(args, helpers, dt_default: float, make_config):
     from tuning.problem import TuningProblem
 
     settings, hardware, dt = helpers.resolve_hardware(args, dt_default)
+    model = settings.model or TUNED_PLANT
+    if model != TUNED_PLANT:  # its reports and scenarios speak the hoop's parameters
+        raise helpers.UsageError(f"hoopjax {args.command} takes the {TUNED_PLANT} only, not the {model}")
     nominal = helpers.nominal(settings)
     config = make_config(dt)
     box = helpers.box_from(args, settings, nominal, config.beta_deg)

@@ -6,10 +6,12 @@ import pathlib
 import sys
 
 from hoopjax.cli._devices import add_device_options, configure_devices
+from hoopjax.cli._errors import UsageError
 from hoopjax.cli._hardware import add_hardware_options, hardware_settings
 from hoopjax.cli._outputs import atomic_write, output_file
 from hoopjax.cli._parse import count_value
 from hoopjax.cli._problem import add_progress_option
+from hoopjax.plants import DEFAULT_PLANT, names
 
 
 def register(sub, helpers) -> None:
@@ -25,6 +27,10 @@ def register(sub, helpers) -> None:
         "--compare", action="store_true",
         help="time the ideal loop and the hardware flags' loop (default: the realistic preset) in one run",
     )  # fmt: skip
+    p.add_argument(
+        "--model", choices=names(), default=None,
+        help=f"the robot (default {DEFAULT_PLANT}); another is timed beside the {DEFAULT_PLANT} in one run",
+    )  # fmt: skip
     add_device_options(p)
     add_hardware_options(p)
     p.set_defaults(run=run, dt=None)
@@ -37,19 +43,30 @@ def run(args) -> int:
         output_file(args.json, "--json")
     configure_devices(args)
     from hoopjax import robot
-    from hoopjax.bench import BENCH_DT, REALISTIC, check_memory, run_benchmark, run_comparison
+    from hoopjax.bench import (
+        BENCH_DT,
+        check_memory,
+        realistic,
+        run_benchmark,
+        run_comparison,
+        run_model_comparison,
+    )
     from hoopjax.simulation import step_for_rate
 
     settings = hardware_settings(args)
-    if args.compare and settings == type(settings)():
-        settings = REALISTIC
+    model = settings.model or DEFAULT_PLANT
+    if args.compare and settings == type(settings)(model=settings.model):
+        settings = realistic(model)
+    if args.compare and model != DEFAULT_PLANT:
+        raise UsageError(f"--compare times the {DEFAULT_PLANT}'s loops; --model {model} is timed beside the "
+                         f"{DEFAULT_PLANT} without it")  # fmt: skip
     # The standard 0.01 s step, or the largest below it that divides the control period.
     dt = BENCH_DT if settings.control_rate is None else step_for_rate(settings.control_rate, BENCH_DT)
     hardware = robot.resolve(settings, dt)
     check_memory(args.n)
     from tqdm.auto import tqdm
 
-    phases = (args.repeats + 2) * (2 if args.compare else 1)
+    phases = (args.repeats + 2) * (2 if args.compare or model != DEFAULT_PLANT else 1)
     with tqdm(total=phases, desc="bench", disable=args.no_progress, leave=False, unit="phase") as bar:
 
         def progress(message):
@@ -61,6 +78,8 @@ def run(args) -> int:
         options = dict(n=args.n, steps=args.steps, repeats=args.repeats, dt=dt, progress=progress)
         if args.compare:
             result = run_comparison(hardware, **options)
+        elif model != DEFAULT_PLANT:
+            result = run_model_comparison(model, hardware=hardware, **options)
         else:
             result = run_benchmark(hardware=hardware, **options)
     result["hardware"] = robot.describe(settings, hardware, dt)

@@ -6,7 +6,13 @@ import math
 
 from hoopjax.cli._errors import UsageError, warn
 from hoopjax.cli._parse import parse_gains
-from hoopjax.cli._problem import add_actuator_option, add_gains_option, add_model_option, nominal_model
+from hoopjax.cli._problem import (
+    add_actuator_option,
+    add_gains_option,
+    add_model_option,
+    nominal_model,
+    plant_package,
+)
 
 
 def register(sub, helpers) -> None:
@@ -16,7 +22,7 @@ def register(sub, helpers) -> None:
     )
     add_model_option(p)
     add_gains_option(p, required=True)
-    add_actuator_option(p)
+    add_actuator_option(p, helpers.defaults)
     p.add_argument(
         "--robot", default=None, metavar="FILE.toml",
         help="judge the gains on this robot's model (its [plant] and actuator; default: the paper's)",
@@ -24,7 +30,9 @@ def register(sub, helpers) -> None:
     p.add_argument("--delta", type=float, default=None, help="override delta (default 1 - I_min/I_max)")
     p.add_argument("--mu", type=float, default=None, help="override mu (default from the Corollary)")
     p.add_argument("--kappa", type=float, default=None, help="override kappa (default 1.5/mu)")
-    p.add_argument("--r", type=float, default=None, help="override the r in k1, k2 (default hoop radius)")
+    p.add_argument(
+        "--r", type=float, default=None, help="override the r in k1, k2 (default the robot's radius)"
+    )
     p.add_argument("--kx", type=float, default=100.0, help="actuator speed bound k_X in mu (default 100)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
@@ -34,12 +42,15 @@ def run(args) -> int:
     import json
 
     from hoopjax import robot
-    from hoopjax.conditions import bounds, default_constants
+    from hoopjax.core.conditions import bounds
 
     gains = parse_gains(args.gains)
-    settings = robot.load_robot(args.robot) if args.robot else robot.RobotSettings()
-    if args.actuator is not None:
-        settings = settings.merged(robot.RobotSettings(actuator=args.actuator))
+    settings = robot.load_robot(args.robot, args.model) if args.robot else robot.RobotSettings()
+    if args.model is not None and settings.model not in (None, args.model):
+        raise UsageError(f"--model {args.model} contradicts the robot file's model = {settings.model!r}")
+    settings = settings.merged(robot.RobotSettings(model=args.model, actuator=args.actuator))
+    plant = plant_package(settings)
+    default_constants = plant.conditions.default_constants
     nominal = nominal_model(settings)
     for name in ("kp", "kd", "ki"):
         if getattr(gains, name) <= 0:
@@ -64,7 +75,12 @@ def run(args) -> int:
         b = jax.tree_util.tree_map(float, bounds(as_f64, c))
         c = jax.tree_util.tree_map(float, c)
     result = {
-        "model": {**nominal.as_dict(), "actuator": nominal.actuator, "robot_file": settings.robot_file},
+        "model": {
+            **nominal.as_dict(),
+            "actuator": settings.actuator or plant.defaults.ACTUATORS[0],
+            "robot_file": settings.robot_file,
+            "name": plant.NAME,
+        },
         "constants": {k: float(v) for k, v in c._asdict().items()},
         "k1": float(b.k1),
         "k2": float(b.k2),

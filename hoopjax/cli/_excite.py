@@ -63,7 +63,7 @@ def register(sub, helpers) -> None:
     p.add_argument("--iters", type=count_value, default=150, help="Adam iterations (default 150)")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the start and the PRBS (default 0)")
     add_model_option(p)
-    add_actuator_option(p)
+    add_actuator_option(p, helpers.defaults)
     p.add_argument("--beta-deg", type=float, default=0.0, help="the floor's incline in degrees (default 0)")
     add_progress_option(p)
     add_hardware_options(p, timing=False)
@@ -102,7 +102,7 @@ def run(args) -> int:
             f"--rate {rate:g} Hz is too slow for the multisine's {HIGHEST_FREQUENCY:g} Hz: "
             f"give at least {4 * HIGHEST_FREQUENCY:g} Hz"
         )
-    plant = plant_package(settings)
+    plant = plant_package(settings, "identification", "excite")
     table = robot.tables(settings.model)
     names = [n.strip() for n in args.params.split(",") if n.strip()]
     if not names:

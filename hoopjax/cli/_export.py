@@ -5,7 +5,6 @@ from __future__ import annotations
 from hoopjax.cli._errors import UsageError, warn
 from hoopjax.cli._outputs import output_dir
 from hoopjax.cli._problem import add_scenario_options, add_seed_option, plant_package, scenario_kwargs
-from hoopjax.plants.hoop.defaults import SCENARIOS
 
 #: Largest difference from hoopjax's commands the check accepts, relative to the largest command.
 TOLERANCE = {"float64": 1e-12, "float32": 1e-5}
@@ -38,13 +37,14 @@ def register(sub, helpers) -> None:
         help="the C's arithmetic: double, or float for a microcontroller without a double-precision unit "
         "(default float64)",
     )
+    scenarios = helpers.defaults.SCENARIOS
     p.add_argument(
         "--scenario",
-        choices=SCENARIOS,
-        default=SCENARIOS[0],
-        help=f"the closed-loop run the test vectors and the check come from (default {SCENARIOS[0]})",
+        choices=scenarios,
+        default=scenarios[0],
+        help=f"the closed-loop run the test vectors and the check come from (default {scenarios[0]})",
     )
-    add_scenario_options(p, precision=False)
+    add_scenario_options(p, helpers.defaults, precision=False)
     add_seed_option(p, "seed of the sensor noise of the checked run")
     p.add_argument("--no-check", action="store_true", help="do not compile and check the C here")
     p.add_argument("--out", required=True, help="output directory")
@@ -120,12 +120,12 @@ def run(args) -> int:
 
         jax.config.update("jax_enable_x64", True)
     kwargs, settings = scenario_kwargs(args)
+    plant = plant_package(settings, "export", "export")
     if settings.control_rate is None:
         raise UsageError(
             "export writes a sampled controller: give its rate (--control-rate HZ, or control_rate "
             "in the robot file)"
         )
-    plant = plant_package(settings)
     scenario = plant.scenarios.paper_scenario(args.scenario, **kwargs)
     system = scenario.system
     if report is not None:

@@ -133,12 +133,13 @@ def hardware_settings(args):
     return settings.merged(flags)
 
 
-def resolve_hardware(args, dt_default: float):
-    """(settings, Hardware, dt) for the command line; dt divides the control period when a rate is set."""
+def resolve_hardware(args, dt_default: float, settings=None):
+    """(settings, Hardware, dt) for the command line (``settings``: its merged settings, if read
+    already); dt divides the control period when a rate is set."""
     from hoopjax import robot
     from hoopjax.simulation import step_for_rate
 
-    settings = hardware_settings(args)
+    settings = settings or hardware_settings(args)
     dt = args.dt
     if dt is None:
         dt = dt_default if settings.control_rate is None else step_for_rate(settings.control_rate, dt_default)

@@ -44,7 +44,7 @@ def register(sub, helpers) -> None:
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     add_model_option(p)
-    add_actuator_option(p)
+    add_actuator_option(p, helpers.defaults)
     p.add_argument(
         "--beta-deg",
         type=float,
@@ -112,7 +112,7 @@ def robot_system(settings, plant, beta_deg: float, plant_text: str | None = None
         for name in ("control_rate", "delay", "noise", "encoder_counts", "velocity", "velocity_filter")
     }
     hardware = robot.resolve(dataclasses.replace(settings, **loop_only), plant.defaults.PAPER_DT)
-    overrides = {**(settings.plant or {}), **parse_plant(plant_text)}
+    overrides = {**(settings.plant or {}), **parse_plant(plant_text, plant.defaults)}
     scenario = plant.scenarios.paper_scenario(
         "fixed_point",
         beta_deg=beta_deg,
@@ -179,7 +179,7 @@ def run(args) -> int:
         raise UsageError(f"--beta-deg must lie within (-90, 90), got {args.beta_deg:g}")
     jax.config.update("jax_enable_x64", True)  # the normal equations square the condition number
     settings = hardware_settings(args)
-    plant = plant_package(settings)
+    plant = plant_package(settings, "identification", "identify")
     table = robot.tables(settings.model)
     channels = None if args.channels is None else tuple(c.strip() for c in args.channels.split(","))
     fit_logs = [logs.read_log(path) for path in args.logs]

@@ -18,22 +18,25 @@ from hoopjax.cli._cache import add_cache_option, enable_compile_cache
 from hoopjax.cli._devices import SUPERVISED, distributed_options, supervise
 from hoopjax.cli._errors import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError, warn
 from hoopjax.cli._outputs import refuse_outputs_that_are_inputs
+from hoopjax.cli._problem import chosen_model
 from hoopjax.cli._registry import register_commands
 
 DESCRIPTION = "The hoopjax command line: thin wrappers around the library."
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The parser of the command line ``argv`` (default ``sys.argv[1:]``): its flags and defaults
+    are those of the plant it names (``--model``, or its robot file's ``model``)."""
     parser = Parser(prog="hoopjax", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    register_commands(sub)
+    register_commands(sub, chosen_model(sys.argv[1:] if argv is None else argv))
     for command in sub.choices.values():
         add_cache_option(command)
     return parser
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    parser = build_parser(argv)
     command = "hoopjax"
     try:
         args, unknown = parser.parse_known_args(argv)

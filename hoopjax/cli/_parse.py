@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from hoopjax._paper import PAPER_GAINS
 from hoopjax.cli._errors import UsageError
-from hoopjax.plants.hoop.defaults import PAPER_GAINS
 
 #: The paper's gains as the command line writes them.
 GAINS_TEXT = ",".join(f"{k:g}" for k in PAPER_GAINS)
@@ -55,10 +55,9 @@ def parse_pairs(text: str | None, flag: str, known) -> dict:
     return values
 
 
-def parse_plant(text: str | None) -> dict:
-    from hoopjax.model import PARAM_FIELDS
-
-    return parse_pairs(text, "--plant", PARAM_FIELDS)
+def parse_plant(text: str | None, defaults) -> dict:
+    """``--plant``'s ``name=value`` list, the names from the plant's ``defaults.PARAMETER_UNITS``."""
+    return parse_pairs(text, "--plant", tuple(defaults.PARAMETER_UNITS))
 
 
 #: Seeds are 64-bit (JAX's keys) and counts index int32 arrays.

@@ -1,6 +1,10 @@
 """The problem argument group of every command that runs the loop: the model, the true
 plant, the controller and its gains, the horizon and step, the precision; and their
-resolution (one place for each default, read from the plant's JAX-free defaults)."""
+resolution (one place for each default, read from the plant's JAX-free defaults).
+
+The flags and their defaults are those of the plant the command line names (``--model``, or the
+robot file's ``model``; :func:`chosen_model`, the parser's first pass): each function takes that
+plant's ``defaults`` module (:func:`hoopjax.plants.defaults`)."""
 
 from __future__ import annotations
 
@@ -8,18 +12,29 @@ import argparse
 import math
 
 from hoopjax.cli._errors import UsageError
-from hoopjax.cli._hardware import add_hardware_options, resolve_hardware
+from hoopjax.cli._hardware import add_hardware_options, hardware_settings, resolve_hardware
 from hoopjax.cli._parse import GAINS_TEXT, parse_gains, parse_plant, seed_value
 from hoopjax.plants import DEFAULT_PLANT, names
-from hoopjax.plants.hoop.defaults import (
-    ACTUATORS,
-    BOX_STANDARD_ERRORS,
-    CONTROLLERS,
-    PAPER_BETA_DEG,
-    PAPER_DT,
-    PAPER_PLANT_SCALE,
-    PAPER_T,
-)
+
+
+def chosen_model(argv) -> str:
+    """The plant a command line names: ``--model``'s value, else its robot file's ``model``, else
+    the default (unreadable or unknown ones fall back to the default, and the full parse then
+    says what is wrong with them)."""
+    pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    pre.add_argument("--model")
+    pre.add_argument("--robot")
+    known, _ = pre.parse_known_args([a for a in argv if a not in ("-h", "--help")])
+    model = known.model
+    if model is None and known.robot:
+        import tomllib
+
+        try:
+            with open(known.robot, "rb") as f:
+                model = tomllib.load(f).get("model")
+        except (OSError, ValueError):
+            model = None
+    return model if isinstance(model, str) and model in names() else DEFAULT_PLANT
 
 
 def add_model_option(p: argparse.ArgumentParser) -> None:
@@ -29,9 +44,9 @@ def add_model_option(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def add_controller_option(p: argparse.ArgumentParser) -> None:
+def add_controller_option(p: argparse.ArgumentParser, defaults) -> None:
     p.add_argument(
-        "--controller", choices=CONTROLLERS, default=CONTROLLERS[0],
+        "--controller", choices=defaults.CONTROLLERS, default=defaults.CONTROLLERS[0],
         help="geometric PID (with --gains) or LQI designed for the same model (default pid)",
     )  # fmt: skip
 
@@ -43,8 +58,10 @@ def add_gains_option(p: argparse.ArgumentParser, required: bool = False) -> None
     )  # fmt: skip
 
 
-def add_actuator_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--actuator", choices=ACTUATORS, default=None, help=f"(default {ACTUATORS[0]})")
+def add_actuator_option(p: argparse.ArgumentParser, defaults) -> None:
+    actuators = defaults.ACTUATORS
+    p.add_argument("--actuator", choices=actuators, default=None, help=f"the {defaults.NAME}'s actuator "
+                   f"(default {actuators[0]})")  # fmt: skip
 
 
 def add_seed_option(p: argparse.ArgumentParser, what: str) -> None:
@@ -67,44 +84,57 @@ def add_step_option(p: argparse.ArgumentParser, default: float) -> None:
     )  # fmt: skip
 
 
-def add_scenario_options(p: argparse.ArgumentParser, precision: bool = True) -> None:
+def add_incline_options(p: argparse.ArgumentParser, defaults) -> None:
+    """``--beta-deg`` (and the sphere's ``--psi-deg``): the scenario's incline, unknown to the controller."""
+    what = {"beta": "incline angle", "psi": "direction in the plane along which the incline rises"}
+    for name, value in defaults.INCLINE_DEG.items():
+        p.add_argument(f"--{name}-deg", type=float, default=value,
+                       help=f"{what.get(name, name)} in degrees (default {value:g})")  # fmt: skip
+
+
+def add_scenario_options(p: argparse.ArgumentParser, defaults, precision: bool = True) -> None:
     """Model, incline, true plant, actuator, controller, horizon, step, precision (``--x64``,
-    unless the command has its own) and hardware."""
+    unless the command has its own) and hardware, with ``defaults``' values."""
     add_model_option(p)
-    p.add_argument("--beta-deg", type=float, default=PAPER_BETA_DEG,
-                   help=f"incline angle in degrees (default {PAPER_BETA_DEG:g})")  # fmt: skip
+    add_incline_options(p, defaults)
+    units = ",".join(f"{name}={unit.upper().replace(' ', '*').replace('/', '/')}"
+                     for name, unit in defaults.PARAMETER_UNITS.items())  # fmt: skip
     p.add_argument(
         "--plant", default=None, metavar="NAME=VALUE,...",
-        help="true-plant parameters in SI units: m_h=KG,I_h=KG*M^2,r=M,m_a=KG,I_a=KG*M^2,l=M,g=M/S^2 "
-        "(default: the nominal model, masses and inertias x --plant-scale)",
+        help=f"true-plant parameters in SI units: {units} (default: the nominal model, masses and inertias x "
+        "--plant-scale)",
     )  # fmt: skip
+    scale = defaults.SCENARIO_PLANT_SCALE
+    why = ", the paper's model error" if scale != 1 else ""
     p.add_argument(
         "--plant-scale", type=float, default=None,
-        help=f"multiply the m_h, I_h, m_a, I_a not given with --plant (default {PAPER_PLANT_SCALE:g}, the "
-        "paper's model error; 1 with --robot: a robot file is that robot)",
+        help=f"multiply the {', '.join(defaults.SCALED_FIELDS)} not given with --plant (default "
+        f"{scale:g}{why}; 1 with --robot: a robot file is that robot)",
     )  # fmt: skip
-    add_actuator_option(p)
+    add_actuator_option(p, defaults)
     add_gains_option(p)
-    add_controller_option(p)
+    add_controller_option(p, defaults)
     p.add_argument(
-        "--T", type=float, default=PAPER_T, help=f"horizon in seconds (default {PAPER_T:g}, the paper's)"
-    )
-    add_step_option(p, PAPER_DT)
+        "--T", type=float, default=defaults.SCENARIO_T,
+        help=f"horizon in seconds (default {defaults.SCENARIO_T:g})",
+    )  # fmt: skip
+    add_step_option(p, defaults.SCENARIO_DT)
     if precision:
         add_x64_option(p)
     add_hardware_options(p)
 
 
-def add_box_from_options(p: argparse.ArgumentParser) -> None:
+def add_box_from_options(p: argparse.ArgumentParser, defaults) -> None:
     """``--box-from``: the box of an identification instead of +-spread of nominal."""
     p.add_argument(
         "--box-from", default=None, metavar="DIR/identify.json",
         help="the box of what an identification left uncertain: each identified plant parameter "
         "within --box-k standard errors, the others at the robot's values (default: +-spread)",
     )  # fmt: skip
+    k = getattr(defaults, "BOX_STANDARD_ERRORS", 3.0)
     p.add_argument(
-        "--box-k", type=float, default=BOX_STANDARD_ERRORS, metavar="K",
-        help=f"standard errors on either side of an identified value (default {BOX_STANDARD_ERRORS:g})",
+        "--box-k", type=float, default=k, metavar="K",
+        help=f"standard errors on either side of an identified value (default {k:g})",
     )  # fmt: skip
 
 
@@ -128,13 +158,20 @@ def box_from(args, settings, nominal, beta_deg: float):
     return plant_package(settings).distributions.box_from(record, args.box_k, beta_deg, nominal=nominal)
 
 
-def plant_package(settings):
+def plant_package(settings, needs: str | None = None, command: str = ""):
     """The registered plant's package that the merged settings name (``--model``, the robot
     file's ``model``, else the default): its ``scenarios``, ``plots``, ``animation``,
-    ``reproduce`` and ``conditions`` modules are what the commands call."""
+    ``reproduce`` and ``conditions`` modules are what the commands call. ``needs``: an optional
+    module of the folder (``identification``, ``export``) that ``hoopjax COMMAND`` needs,
+    refused in one line where the plant has none."""
     from hoopjax import plants
 
-    return plants.load(settings.model or DEFAULT_PLANT)
+    name = settings.model or DEFAULT_PLANT
+    if needs is not None and not plants.provides(name, needs):
+        takes = ", ".join(n for n in names() if plants.provides(n, needs))
+        raise UsageError(f"the {name} has no {needs} module, so hoopjax {command} does not take it "
+                         f"(it takes: {takes})")  # fmt: skip
+    return plants.load(name)
 
 
 def load_any_run(path: str):
@@ -169,21 +206,27 @@ def loop_gains(args):
     return parse_gains(args.gains or GAINS_TEXT)
 
 
-def plant_scale(args) -> float:
-    """The scale of the true plant's masses and inertias: as given, else the paper's model error,
-    or none for a robot file (which describes the robot as it is)."""
+def plant_scale(args, defaults) -> float:
+    """The scale of the true plant's masses and inertias: as given, else the plant's scenario
+    default (the hoop's: the paper's model error), or none for a robot file (which describes the
+    robot as it is)."""
     if args.plant_scale is not None:
         return args.plant_scale
-    return 1.0 if args.robot else PAPER_PLANT_SCALE
+    return 1.0 if args.robot else defaults.SCENARIO_PLANT_SCALE
 
 
 def scenario_kwargs(args) -> dict:
-    settings, hardware, dt = resolve_hardware(args, PAPER_DT)
+    """The keyword arguments of the plant's ``scenarios.paper_scenario``, and the merged settings."""
+    from hoopjax import plants
+
+    settings = hardware_settings(args)
+    defaults = plants.defaults(settings.model or DEFAULT_PLANT)
+    settings, hardware, dt = resolve_hardware(args, defaults.SCENARIO_DT, settings)
     return dict(
-        beta_deg=args.beta_deg,
-        plant_overrides=parse_plant(args.plant),
-        plant_scale=plant_scale(args),
-        actuator=settings.actuator or ACTUATORS[0],
+        **{f"{name}_deg": getattr(args, f"{name}_deg") for name in defaults.INCLINE_DEG},
+        plant_overrides=parse_plant(args.plant, defaults),
+        plant_scale=plant_scale(args, defaults),
+        actuator=settings.actuator or defaults.ACTUATORS[0],
         nominal_overrides=settings.plant,
         gains=loop_gains(args),
         T=args.T,

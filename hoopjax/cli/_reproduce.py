@@ -13,8 +13,9 @@ from hoopjax.cli._problem import (
 
 
 def register(sub, helpers) -> None:
-    p = sub.add_parser("reproduce", help="the paper's three scenarios: figures and summary.json")
-    add_scenario_options(p)
+    p = sub.add_parser("reproduce", help="the plant's scenarios (the hoop's: the paper's three): figures and "
+                       "summary.json")  # fmt: skip
+    add_scenario_options(p, helpers.defaults)
     p.add_argument("--no-animation", action="store_true", help="skip the GIF of each scenario (10 s each)")
     add_progress_option(p)
     p.add_argument("--out", required=True, help="output directory (figures, GIFs, summary.json, config.json)")

@@ -13,18 +13,18 @@ from hoopjax.cli._problem import (
     plant_package,
     scenario_kwargs,
 )
-from hoopjax.plants.hoop.defaults import PAPER_T, SCENARIOS
 
 
 def register(sub, helpers) -> None:
+    d = helpers.defaults
     p = sub.add_parser("simulate", help="simulate one closed-loop scenario and save it as .npz")
     p.add_argument(
         "--scenario",
-        choices=SCENARIOS,
-        default=SCENARIOS[0],
-        help=f"the reference: a set point, a ramp or a sinusoid (default {SCENARIOS[0]})",
+        choices=d.SCENARIOS,
+        default=d.SCENARIOS[0],
+        help=f"the {d.NAME}'s reference: {', '.join(d.SCENARIOS)} (default {d.SCENARIOS[0]})",
     )
-    add_scenario_options(p)
+    add_scenario_options(p, d)
     # None: not given (the paper's horizon, or a replayed log's span); resolved in run().
     p.set_defaults(T=None)
     add_seed_option(p, "seed of the sensor noise")
@@ -38,11 +38,13 @@ def register(sub, helpers) -> None:
     )  # fmt: skip
     p.add_argument(
         "--x0", default=None, metavar="NAME=VALUE,...",
-        help="initial state components, SI units (default: the paper's; from rest with --commands)",
+        help=f"initial state components, SI units: {', '.join(d.INITIAL_STATE)} (default: the scenario's; "
+        "from rest with --commands)",
     )  # fmt: skip
     p.add_argument(
         "--commands", default=None, metavar="LOG.csv",
-        help="replay the log's command column open loop, each command held to the next row, over "
+        help=f"replay the log's command column{'s' * (len(d.COMMAND_COLUMNS) > 1)} "
+        f"({', '.join(d.COMMAND_COLUMNS)}, N m) open loop, each command held to the next row, over "
         "the log's span or the first --T s of it (docs/identification.md); no controller, sensors or "
         "delay (default: the closed loop)",
     )  # fmt: skip
@@ -50,11 +52,12 @@ def register(sub, helpers) -> None:
     p.set_defaults(run=run)
 
 
-def initial_state(text, like, default):
-    """The initial state ``default`` with the ``--x0`` components set (names from ``like``)."""
+def initial_state(plant, text, default):
+    """The initial state ``default`` with the ``--x0`` components set (the plant's
+    ``defaults.INITIAL_STATE`` names, through its ``scenarios.with_initial``)."""
     from hoopjax.cli._parse import parse_pairs
 
-    return default._replace(**parse_pairs(text, "--x0", like._fields))
+    return plant.scenarios.with_initial(default, parse_pairs(text, "--x0", plant.defaults.INITIAL_STATE))
 
 
 def replay_scenario(scenario, log_path: str, x0_text, settings, T=None):
@@ -68,25 +71,27 @@ def replay_scenario(scenario, log_path: str, x0_text, settings, T=None):
     from hoopjax import logs, robot
     from hoopjax.core import CommandReplay, sampled
 
+    plant = plant_package(settings)
     log = logs.read_log(log_path)
-    column = logs.check_columns(log, robot.tables(settings.model)["noise"])
-    logs.check_ranges(log, plant_package(settings).defaults.LOG_LIMITS)
+    columns = logs.check_columns(log, robot.tables(settings.model)["noise"], plant.defaults.COMMAND_COLUMNS)
+    logs.check_ranges(log, plant.defaults.LOG_LIMITS)
+    commands = (
+        np.stack([log.columns[c] for c in columns], axis=-1) if len(columns) > 1 else log.columns[columns[0]]
+    )
     hardware = scenario.hardware
     if hardware.timing.sampled or hardware.sensors is not None:
         warn("--commands replays the log open loop: the control rate, delay and sensors are left out")
     dt = scenario.dt
     t = log.t - log.t[0]
-    controller = CommandReplay(times=t, commands=log.columns[column], half_step=0.5 * dt)
+    controller = CommandReplay(times=t, commands=commands, half_step=0.5 * dt)
     system = dataclasses.replace(scenario.system, controller=controller).with_hardware(
         dataclasses.replace(hardware, timing=sampled(1.0 / dt, dt), sensors=None)
     )
     span = float(t[-1])
     if T is not None and T > span:
         raise UsageError(f"--T {T:g} s is longer than the log, which covers {span:g} s")
-    rest = type(scenario.x0)(*np.zeros(len(scenario.x0)))
-    return dataclasses.replace(
-        scenario, system=system, x0=initial_state(x0_text, scenario.x0, rest), T=span if T is None else T
-    )
+    x0 = initial_state(plant, x0_text, plant.scenarios.at_rest())
+    return dataclasses.replace(scenario, system=system, x0=x0, T=span if T is None else T)
 
 
 def run(args) -> int:
@@ -102,10 +107,10 @@ def run(args) -> int:
     out = output_file(args.out, "--out", suffix=".npz")
     dtype = dtype_of(args)
     given_T = args.T
-    if args.T is None:
-        args.T = PAPER_T
     kwargs, settings = scenario_kwargs(args)
     plant = plant_package(settings)
+    if args.T is None:
+        args.T = kwargs["T"] = plant.defaults.SCENARIO_T
     scenario = plant.scenarios.paper_scenario(args.scenario, **kwargs)
     if args.commands is not None:
         if args.gains is not None or args.controller != "pid":
@@ -114,7 +119,7 @@ def run(args) -> int:
     elif args.x0 is not None:
         import dataclasses
 
-        scenario = dataclasses.replace(scenario, x0=initial_state(args.x0, scenario.x0, scenario.x0))
+        scenario = dataclasses.replace(scenario, x0=initial_state(plant, args.x0, scenario.x0))
     if math.isnan(args.omega_a_limit) or args.omega_a_limit <= 0:
         raise UsageError(f"--omega-a-limit must be positive, got {args.omega_a_limit:g}")
     trajectory = scenario.run(dtype=dtype, seed=args.seed, omega_a_limit=args.omega_a_limit)

@@ -6,7 +6,7 @@ import math
 
 from hoopjax.cli._devices import add_device_options, configure_devices
 from hoopjax.cli._errors import UsageError, warn
-from hoopjax.cli._hardware import add_hardware_options, resolve_hardware
+from hoopjax.cli._hardware import add_hardware_options, hardware_settings, resolve_hardware
 from hoopjax.cli._outputs import output_dir
 from hoopjax.cli._parse import count_value
 from hoopjax.cli._problem import (
@@ -25,10 +25,10 @@ from hoopjax.cli._problem import (
     nominal_model,
     plant_package,
 )
-from hoopjax.plants.hoop.defaults import SWEEP_BETA_DEG, SWEEP_DT, SWEEP_SPREAD, SWEEP_T
 
 
 def register(sub, helpers) -> None:
+    d = helpers.defaults
     p = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over the parameter/incline box")
     add_model_option(p)
     add_gains_option(p)
@@ -37,16 +37,16 @@ def register(sub, helpers) -> None:
     p.add_argument(
         "--spread",
         type=float,
-        default=SWEEP_SPREAD,
-        help=f"m_h, I_h, m_a, I_a x U[1-s, 1+s] (default {SWEEP_SPREAD:g})",
+        default=d.SWEEP_SPREAD,
+        help=f"{', '.join(d.SCALED_FIELDS)} x U[1-s, 1+s] (default {d.SWEEP_SPREAD:g})",
     )
-    p.add_argument("--beta-deg", type=float, default=SWEEP_BETA_DEG,
-                   help=f"beta ~ U[-B, B] degrees (default {SWEEP_BETA_DEG:g})")  # fmt: skip
-    add_box_from_options(p)
-    add_actuator_option(p)
-    add_controller_option(p)
-    p.add_argument("--T", type=float, default=SWEEP_T, help=f"horizon in seconds (default {SWEEP_T:g})")
-    add_step_option(p, SWEEP_DT)
+    p.add_argument("--beta-deg", type=float, default=d.SWEEP_BETA_DEG,
+                   help=f"{d.SWEEP_INCLINE} (default {d.SWEEP_BETA_DEG:g})")  # fmt: skip
+    add_box_from_options(p, d)
+    add_actuator_option(p, d)
+    add_controller_option(p, d)
+    p.add_argument("--T", type=float, default=d.SWEEP_T, help=f"horizon in seconds (default {d.SWEEP_T:g})")
+    add_step_option(p, d.SWEEP_DT)
     p.add_argument(
         "--chunk", type=count_value, default=None, help="rollouts per chunk (default 8192 per device)"
     )
@@ -76,10 +76,11 @@ def run(args) -> int:
     if math.isfinite(args.T) and 0 < args.T < 4 * window:
         warn(f"--T {args.T:g} s is short: success needs |o_e| <= {Criteria().tolerance:g} m over the final "
              f"{window:g} s, and the paper's loop settles in about 23 s")  # fmt: skip
-    settings, hardware, dt = resolve_hardware(args, SWEEP_DT)
+    settings = hardware_settings(args)
+    plant = plant_package(settings)
+    settings, hardware, dt = resolve_hardware(args, plant.defaults.SWEEP_DT, settings)
     dtype = dtype_of(args)
     nominal = nominal_model(settings)
-    plant = plant_package(settings)
     distribution = box_from(args, settings, nominal, args.beta_deg) or plant.distributions.box(
         args.spread, args.beta_deg, nominal=nominal
     )
@@ -113,7 +114,7 @@ def run(args) -> int:
         else {"file": args.box_from, "standard_errors": args.box_k, "factors": dict(distribution.factors)},
         beta_deg=args.beta_deg,
         nominal=nominal.as_dict(),
-        actuator_preset=nominal.actuator,
+        actuator_preset=settings.actuator or plant.defaults.ACTUATORS[0],
         hardware=robot.describe(settings, hardware, dt),
         hoopjax_version=__version__,
     )

@@ -13,6 +13,8 @@ from __future__ import annotations
 import abc
 from typing import Any, ClassVar, NamedTuple
 
+from hoopjax.core._references import fixed_point
+
 
 class Case(NamedTuple):
     """One rollout's true plant (an :class:`~hoopjax.core.AbstractPlant`, environment included)
@@ -58,6 +60,11 @@ class AbstractDistribution(abc.ABC):
     def nominal_controller(self, gains=None) -> Any:
         """The controller a sweep runs when given none: ``gains`` (None: the default ones) on the
         nominal model."""
+
+    def reference(self) -> Any:
+        """The reference a sweep follows when given none (default: the set point 1 m of a plant
+        with a scalar output; a plant with another output's distribution overrides it)."""
+        return fixed_point()
 
 
 class AbstractBox(AbstractDistribution):

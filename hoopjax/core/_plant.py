@@ -42,6 +42,10 @@ class AbstractPlant(abc.ABC):
     command_shape: ClassVar[tuple] = ()
     #: The shape of the reference the output follows (a position on a line: ``()``).
     reference_shape: ClassVar[tuple] = ()
+    #: Whether sensors can read it (it implements :meth:`sensor_channels` and the two after it).
+    has_sensor_channels: ClassVar[bool] = False
+    #: Whether its joint takes an actuator's reflected inertia (a geared DC motor's rotor).
+    takes_reflected_inertia: ClassVar[bool] = True
 
     # The state --------------------------------------------------------------------------
 

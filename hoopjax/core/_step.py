@@ -98,6 +98,12 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
             f"the first command would arrive after the run: {timing.delay + 1} control period(s) of "
             f"{timing.period_steps} steps exceed its {n_steps} steps"
         )
+    plant = system.plant.name or type(system.plant).__name__
+    if system.sensors is not None and not system.plant.has_sensor_channels:
+        raise ValueError(f"the {plant} has no sensor model: it takes no sensor noise, encoders or estimated "
+                         "velocities")  # fmt: skip
+    if not system.plant.takes_reflected_inertia and system.actuator.reflected_inertia() is not None:
+        raise ValueError(f"the {plant}'s motors are torque sources: a geared DC motor is not modelled for it")
     if system.sensors is not None:
         if not timing.sampled:
             raise ValueError(

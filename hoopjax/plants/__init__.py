@@ -19,12 +19,14 @@ the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclas
 - ``scenarios`` (``SCENARIOS``, ``paper_scenario``, ``to_npz_dict``), ``plots``,
   ``animation`` and ``reproduce``: what ``simulate``, ``plot``, ``animate`` and
   ``reproduce`` call for the plant that ``--model NAME`` (or a robot file's ``model``) names;
-- ``export``: ``interface(controller)`` (a :class:`hoopjax.core.ControllerInterface`: the C
+- optional, for the commands that need them (a plant without them refuses ``identify`` and
+  ``excite``, or ``export``, in one line): ``identification`` (what ``identify`` fits) and
+  ``export``: ``interface(controller)`` (a :class:`hoopjax.core.ControllerInterface`: the C
   names and units) and ``controller_from_report`` (a tuning result's controller), for ``export``.
 
-The core imports nothing of any folder (tested); the sweep engine and the robot file reach a
-plant only through these names. (The tuner's reports and the command line's scenario flags
-still speak the hoop's parameters.)
+The core imports nothing of any folder (tested); the sweep engine, the robot file and the command
+line reach a plant only through these names (the command line's flags and defaults are those of
+the plant it names). The tuner's problems are the hoop's only.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import importlib
 #: name -> the package of its folder.
 REGISTRY = {
     "hoop": "hoopjax.plants.hoop",
+    "sphere": "hoopjax.plants.sphere",
 }
 
 #: The plant every command uses.
@@ -50,3 +53,18 @@ def load(name: str):
     if name not in REGISTRY:
         raise ValueError(f"unknown model {name!r}; known: {', '.join(REGISTRY)}")
     return importlib.import_module(REGISTRY[name])
+
+
+def defaults(name: str):
+    """The JAX-free defaults module of plant ``name`` (ValueError naming the known ones otherwise)."""
+    if name not in REGISTRY:
+        raise ValueError(f"unknown model {name!r}; known: {', '.join(REGISTRY)}")
+    return importlib.import_module(f"{REGISTRY[name]}.defaults")
+
+
+def provides(name: str, module: str) -> bool:
+    """Whether plant ``name``'s folder has the optional ``module`` (``identification``, ``export``)."""
+    import importlib.util
+
+    load(name)
+    return importlib.util.find_spec(f"{REGISTRY[name]}.{module}") is not None

@@ -38,7 +38,6 @@ from hoopjax.core import (
     Hardware,
     Metrics,
     Reference,
-    fixed_point,
     num_steps,
     rollout,
     validate_system,
@@ -503,7 +502,7 @@ def sweep(
     require_positive("criteria.tail_window", criteria.tail_window)
     if controller is None:
         controller = distribution.nominal_controller(gains)
-    reference = reference or fixed_point()
+    reference = reference or distribution.reference()
     hardware = hardware or Hardware()
     centre = distribution.nominal_case()
     validate_system(

@@ -18,12 +18,11 @@ import numpy as np
 from hoopjax._pytree import is_concrete, pytree_dataclass, static_field
 from hoopjax._validate import describe, require_positive
 from hoopjax.core._plant import PlantWarning as PlantWarning
-from hoopjax.plants.hoop.defaults import ACTUATORS
+from hoopjax.plants.hoop.defaults import ACTUATORS, PARAMETER_UNITS
+from hoopjax.plants.hoop.defaults import SCALED_FIELDS as SCALED_FIELDS
 
-#: Parameters that a model-error scale multiplies (masses and inertias).
-SCALED_FIELDS = ("m_h", "I_h", "m_a", "I_a")
-#: All numeric plant parameters, in a fixed order.
-PARAM_FIELDS = ("m_h", "I_h", "r", "m_a", "I_a", "l", "g")
+#: All numeric plant parameters, in a fixed order (the defaults' units table's).
+PARAM_FIELDS = tuple(PARAMETER_UNITS)
 
 
 @pytree_dataclass

@@ -97,6 +97,7 @@ class Hoop(AbstractPlant):
     beta: float = 0.0
 
     name = NAME
+    has_sensor_channels = True
 
     def initial_state(self, x0) -> PlantState:
         return PlantState(x0.o, x0.omega, x0.theta_a, x0.omega_a)

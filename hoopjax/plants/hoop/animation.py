@@ -13,11 +13,12 @@ import math
 
 import numpy as np
 
-#: Frames per second of the GIF; runs longer than ``MAX_FRAMES / fps`` seconds are sped up
-#: (the GIF's time readout and the command's report say by how much).
-FPS = 10
-MAX_FRAMES = 200
-DPI = 72
+from hoopjax._figures import DPI as DPI
+from hoopjax._figures import FPS as FPS
+from hoopjax._figures import MAX_FRAMES as MAX_FRAMES
+from hoopjax._figures import frame_count as frame_count
+from hoopjax._figures import saver as saver
+from hoopjax._figures import write_gif
 
 
 def load_run(path) -> tuple[dict, dict]:
@@ -46,13 +47,6 @@ def load_run(path) -> tuple[dict, dict]:
     except (ValueError, KeyError, TypeError):
         raise ValueError(f"{path}: its configuration is unreadable") from None
     return arrays, config
-
-
-def frame_count(duration: float, fps: int = FPS) -> tuple[int, float]:
-    """(frames, speed-up over real time) of a run of ``duration`` s: ``fps`` frames a second of
-    the run, at most :data:`MAX_FRAMES` (then the GIF plays faster than real time)."""
-    frames = max(2, min(MAX_FRAMES, int(duration * fps) + 1))
-    return frames, duration / max(frames / fps, 1e-9)
 
 
 def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS) -> int:
@@ -137,12 +131,4 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
 
 def save_gif(arrays: dict, config: dict, path, **kwargs) -> int:
     """Render the run to the GIF ``path`` (written to a temporary name, then renamed)."""
-    from hoopjax._io import atomic_path
-
-    with atomic_path(path) as tmp:
-        return render(arrays, config, saver(tmp), **kwargs)
-
-
-def saver(path):
-    """``write`` for :func:`render`: save the animation to ``path`` with the given writer."""
-    return lambda animation, writer: animation.save(str(path), writer=writer, dpi=DPI)
+    return write_gif(render, arrays, config, path, **kwargs)

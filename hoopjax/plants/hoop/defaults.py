@@ -17,11 +17,19 @@ NAME = "hoop"
 PAPER_BETA_DEG = 20.0
 #: The paper's "50 % different" plant: masses and inertias x 1.5 (r, l, g exact).
 PAPER_PLANT_SCALE = 1.5
+#: The initial state's components (``simulate --x0``): State's fields.
+INITIAL_STATE = ("o", "omega", "theta_a", "omega_a", "o_int")
 #: (o, omega, theta_a, omega_a, o_int) at t = 0, the paper's.
 PAPER_INITIAL_STATE = (-2.0, -0.1, 0.0, 0.1, 0.0)
 #: s, the paper's horizon, and the step of simulate and reproduce.
 PAPER_T = 30.0
 PAPER_DT = 1e-3
+#: deg: a scenario's incline, the paper's (the command line's ``--beta-deg``).
+INCLINE_DEG = {"beta": PAPER_BETA_DEG}
+#: A scenario's true plant, its horizon and step: the paper's.
+SCENARIO_PLANT_SCALE = PAPER_PLANT_SCALE
+SCENARIO_T = PAPER_T
+SCENARIO_DT = PAPER_DT
 #: The paper's three references (the keys of hoopjax.core.SCENARIO_REFERENCES, equal by test).
 SCENARIOS = ("fixed_point", "linear_velocity", "sinusoidal")
 #: The controllers a scenario, sweep or tune can run (the first is the default).
@@ -35,9 +43,13 @@ SWEEP_DT = 0.0025
 #: The sweep's box: m_h, I_h, m_a, I_a x U[1 - s, 1 + s], beta ~ U[-B, B] deg.
 SWEEP_SPREAD = 0.5
 SWEEP_BETA_DEG = 20.0
+#: The sweep's incline, as ``--beta-deg`` B draws it.
+SWEEP_INCLINE = "beta ~ U[-B, B] degrees"
 #: Standard errors on either side of an identified value that a box from an identification spans.
 BOX_STANDARD_ERRORS = 3.0
 
+#: The masses and inertias a model error scales (r, l and g exact; PlantParams.scaled).
+SCALED_FIELDS = ("m_h", "I_h", "m_a", "I_a")
 #: SI units of the plant parameters (robot files, summaries, exported C).
 PARAMETER_UNITS = {
     "m_h": "kg",
@@ -50,6 +62,8 @@ PARAMETER_UNITS = {
 }
 #: The measured channels (a log's columns, a robot file's [noise]), with their SI units.
 CHANNEL_UNITS = {"o": "m", "omega": "rad/s", "theta_a": "rad", "omega_a": "rad/s"}
+#: A command log's command column (N m), for ``simulate --commands`` and ``identify``.
+COMMAND_COLUMNS = ("tau",)
 #: Magnitudes beyond which a log's column is refused (SI units, with the command tau): a kilometre,
 #: a thousand turns, a hundred turns a second, 10 kN m; nothing a hoop robot logs.
 LOG_LIMITS = {"o": 1e3, "omega": 600.0, "theta_a": 6e3, "omega_a": 600.0, "tau": 1e4}

@@ -15,35 +15,9 @@ import pathlib
 
 import numpy as np
 
+from hoopjax._figures import hardware_caption as hardware_caption
+from hoopjax._figures import metrics_of as metrics_of
 from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG
-
-
-def hardware_caption(hardware: dict | None, replay: bool = False) -> str:
-    """One line on the hardware a run was made with (from its recorded configuration); a
-    ``replay`` holds logged commands, so it has no control rate of its own."""
-    if not hardware:
-        return "ideal loop"
-    a = hardware.get("actuator") or {}
-    parts = ["DC gear motor" if a.get("type") == "dc_motor" else "ideal torque source"]
-    if a.get("torque_limit") is not None:
-        parts.append(f"{'smooth ' if a.get('smooth_limit') else ''}limit {a['torque_limit']:g} N m")
-    rate = hardware.get("control_rate_hz")
-    if replay:
-        parts.append("each logged command held to the next row")
-    else:
-        parts.append("continuous control" if rate is None else f"{rate:g} Hz control")
-    if hardware.get("delay_periods"):
-        parts.append(f"delay {hardware['delay_periods']} period(s)")
-    sensors = hardware.get("sensors")
-    if sensors:
-        if sensors.get("encoder_counts"):
-            parts.append(f"{sensors['encoder_counts']:g}-count encoders")
-        if sensors.get("noise"):
-            parts.append("sensor noise")
-        parts.append(f"{sensors.get('velocity', 'measured')} velocities")
-    if hardware.get("friction"):
-        parts.append("friction")
-    return ", ".join(parts)
 
 
 def title(config: dict) -> str:
@@ -192,8 +166,3 @@ def save(arrays: dict, config: dict, metrics: dict | None, path) -> None:
         atomic_savefig(fig, path, dpi=110)
     finally:
         plt.close(fig)
-
-
-def metrics_of(arrays: dict) -> dict:
-    """The ``metric_*`` values a simulate file stores, by name."""
-    return {k[len("metric_") :]: float(np.asarray(v)) for k, v in arrays.items() if k.startswith("metric_")}

@@ -129,6 +129,16 @@ def paper_scenario(
     return Scenario(name=name, system=system, x0=x0, T=T, dt=dt, nominal=nominal)
 
 
+def at_rest() -> State:
+    """The hoop at rest at o = 0, the pendulum hanging, no integral (a replay's start)."""
+    return State(*(0.0,) * len(State._fields))
+
+
+def with_initial(x0: State, values: dict) -> State:
+    """``x0`` with the named components (:data:`~hoopjax.plants.hoop.defaults.INITIAL_STATE`) set."""
+    return x0._replace(**values)
+
+
 def omega_error(scenario: Scenario, trajectory: Trajectory):
     """omega_e(t) = omega - omega_ref with omega_ref = -o_ref_dot / r_nominal."""
     _, o_ref_dot, _ = jax.vmap(scenario.system.reference.derivatives)(trajectory.t)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 
 from hoopjax._pytree import pytree_dataclass
+from hoopjax.plants.sphere.defaults import ACTUATORS, PARAMETER_UNITS
+from hoopjax.plants.sphere.defaults import SCALED_FIELDS as SCALED_FIELDS
 
-#: Every numeric parameter, in a fixed order.
-PARAM_FIELDS = ("m_s", "I_s", "r", "m_a", "J_1", "J_2", "J_3", "l", "g")
-#: The masses and inertias a model error scales (r, l and g stay exact, as for the hoop).
-SCALED_FIELDS = ("m_s", "I_s", "m_a", "J_1", "J_2", "J_3")
+#: Every numeric parameter, in a fixed order (the defaults' units table's).
+PARAM_FIELDS = tuple(PARAMETER_UNITS)
 
 
 @pytree_dataclass
@@ -37,6 +37,21 @@ class SphereParams:
     def replace(self, **changes) -> SphereParams:
         return dataclasses.replace(self, **changes)
 
+    def as_dict(self) -> dict:
+        """Every parameter as a float (JSON-ready)."""
+        return {name: float(getattr(self, name)) for name in PARAM_FIELDS}
+
     def scaled(self, scale) -> SphereParams:
         """Masses and inertias multiplied by ``scale`` (:data:`SCALED_FIELDS`; r, l and g exact)."""
         return self.replace(**{name: getattr(self, name) * scale for name in SCALED_FIELDS})
+
+
+def nominal_model(actuator: str | None = None, overrides: dict | None = None) -> SphereParams:
+    """The controller's model a robot file describes: the nominal sphere with its ``[plant]``
+    values (``actuator``: its one preset, ``"pendulum"``, or None)."""
+    if actuator not in (None, *ACTUATORS):
+        raise ValueError(f"the sphere's actuator is one of {', '.join(ACTUATORS)}, got {actuator!r}")
+    unknown = sorted(set(overrides or {}) - set(PARAM_FIELDS))
+    if unknown:
+        raise ValueError(f"unknown sphere parameter {unknown[0]!r}; known: {', '.join(PARAM_FIELDS)}")
+    return SphereParams().replace(**(overrides or {}))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
@@ -13,7 +14,14 @@ from hoopjax.core import AbstractPlant, PlantWarning
 from hoopjax.plants.sphere import dynamics
 from hoopjax.plants.sphere._friction import joint_friction_torque, rolling_resistance_torque
 from hoopjax.plants.sphere._params import PARAM_FIELDS, SphereParams
+from hoopjax.plants.sphere.defaults import NAME
 from hoopjax.plants.sphere.dynamics import SphereState
+
+
+class Noise(NamedTuple):
+    """The sphere's sensor noise: it has no sensor model, so no channel (a robot file's [noise]
+    takes none; ``defaults.NOISE_CHANNELS``)."""
+
 
 #: How far from 1 an initial quaternion's norm may be (a unit quaternion written to 9 digits).
 UNIT_TOLERANCE = 1e-6
@@ -42,9 +50,10 @@ class Sphere(AbstractPlant):
     beta: float = 0.0
     psi: float = 0.0
 
-    name = "sphere"
+    name = NAME
     command_shape = (3,)
     reference_shape = (2,)
+    takes_reflected_inertia = False
 
     def initial_state(self, x0) -> SphereState:
         if not isinstance(x0, SphereState):

@@ -1,14 +1,24 @@
-"""The sphere's run as a figure: its path in the plane against the reference, the position error
-with its settling band, the three torques, and the pendulum's tilt from the vertical."""
+"""The figure of one sphere run: what ``hoopjax simulate --model sphere`` draws beside its npz,
+``hoopjax plot`` redraws and ``hoopjax reproduce --model sphere`` writes for each scenario.
+
+Four panels: the shell centre's path in the plane against the reference (with the uphill
+direction); the position error with the settling band; the three torques with every active limit;
+the pendulum's tilt from hanging straight down. The title names the scenario, controller, gains,
+plant, incline and hardware.
+"""
 
 from __future__ import annotations
 
+import math
 import types
 
 import numpy as np
 
+from hoopjax._figures import hardware_caption
+from hoopjax._figures import metrics_of as metrics_of
 from hoopjax.core import SETTLE_FLOOR, SETTLE_FRACTION, Trajectory
 from hoopjax.plants.sphere._plant import Sphere
+from hoopjax.plants.sphere.defaults import INCLINE_DEG
 
 
 def tilt_deg(q_a, beta: float, psi: float) -> np.ndarray:
@@ -19,29 +29,53 @@ def tilt_deg(q_a, beta: float, psi: float) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(1.0 - 2.0 * excursion, -1.0, 1.0)))
 
 
-def draw(trajectory: Trajectory, beta: float, psi: float, title: str = "", torque_limit: float | None = None):
-    """A matplotlib figure of the run (``beta``, ``psi``: the incline, rad; ``torque_limit``: N m,
-    drawn on the torque panel when given)."""
+def title(config: dict) -> str:
+    """Scenario, controller, gains, plant and incline of a run, and its hardware, on two lines."""
+    plant, nominal = config.get("plant", {}), config.get("nominal", {})
+    scale = plant.get("m_s", 1.0) / nominal["m_s"] if nominal.get("m_s") else None
+    gains = config.get("gains") or {}
+    controller = config.get("controller", "pid")
+    replay = controller == "replay"
+    if controller == "pid" and gains:
+        law = f"geometric PID (k_p, k_d, k_I) = ({gains['kp']:g}, {gains['kd']:g}, {gains['ki']:g})"
+    elif replay:
+        law = "open-loop replay of logged commands"
+    else:
+        law = str(controller).upper()
+    scenario = "commands" if replay else str(config.get("scenario", "run")).replace("_", " ")
+    plant_text = f"sphere {scale:.3g}x nominal masses" if scale is not None else "sphere"
+    incline = (f"beta = {config.get('beta_deg', INCLINE_DEG['beta']):g} deg rising along "
+               f"psi = {config.get('psi_deg', INCLINE_DEG['psi']):g} deg")  # fmt: skip
+    return f"{scenario}: {law}; {plant_text}, {incline}\n{hardware_caption(config.get('hardware'), replay)}"
+
+
+def draw(arrays: dict, config: dict, metrics: dict | None = None):
+    """A matplotlib figure of the run from the arrays ``simulate`` writes
+    (:func:`hoopjax.plants.sphere.scenarios.to_npz_dict`) and its configuration."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = np.asarray(trajectory.t)
-    p = np.asarray(trajectory.states.p)
-    ref = np.broadcast_to(np.asarray(trajectory.o_ref), p.shape)
+    del metrics
+    beta = math.radians(config.get("beta_deg", INCLINE_DEG["beta"]))
+    psi = math.radians(config.get("psi_deg", INCLINE_DEG["psi"]))
+    t = np.asarray(arrays["t"])
+    p = np.stack([arrays["x"], arrays["y"]], axis=-1)
+    ref = np.stack([arrays["x_ref"], arrays["y_ref"]], axis=-1)
     error = np.linalg.norm(p - ref, axis=-1)
     band = max(SETTLE_FRACTION * error[0], SETTLE_FLOOR)
-    tau = np.asarray(trajectory.tau)
+    tau = np.asarray(arrays["tau"])
     fig, axes = plt.subplots(2, 2, figsize=(11, 8), layout="constrained")
     ax = axes[0, 0]
     ax.plot(ref[:, 0], ref[:, 1], "b--", label="reference")
     ax.plot(ref[-1, 0], ref[-1, 1], "b*", ms=10, label="reference at the end")
     ax.plot(p[:, 0], p[:, 1], "r", label="shell centre")
     ax.plot(p[0, 0], p[0, 1], "ko", label="start")
-    uphill = np.asarray([np.cos(psi), np.sin(psi)])
-    ax.annotate("", xy=p[0] + 0.5 * uphill, xytext=p[0], arrowprops={"arrowstyle": "->", "color": "0.4"})
-    ax.text(*(p[0] + 0.55 * uphill), "uphill", color="0.4")
+    if beta:
+        uphill = np.asarray([np.cos(psi), np.sin(psi)])
+        ax.annotate("", xy=p[0] + 0.5 * uphill, xytext=p[0], arrowprops={"arrowstyle": "->", "color": "0.4"})
+        ax.text(*(p[0] + 0.55 * uphill), "uphill", color="0.4")
     ax.set(xlabel="x (m)", ylabel="y (m)", title="path in the plane")
     ax.set_aspect("equal", adjustable="datalim")  # a flat path widens the limits, not the panel
     ax.legend(loc="best")
@@ -53,16 +87,38 @@ def draw(trajectory: Trajectory, beta: float, psi: float, title: str = "", torqu
     ax = axes[1, 0]
     for i, color in enumerate(("C0", "C1", "C2")):
         ax.plot(t, tau[:, i], color, label=f"tau_{i + 1}")
-    if torque_limit is not None:
-        ax.axhline(torque_limit, color="k", ls="--", lw=0.8, label=f"limit +-{torque_limit:g} N m")
-        ax.axhline(-torque_limit, color="k", ls="--", lw=0.8)
+    limit = ((config.get("hardware") or {}).get("actuator") or {}).get("torque_limit")
+    if limit is not None:
+        ax.axhline(limit, color="k", ls="--", lw=0.8, label=f"torque limit +-{limit:g} N m (each motor)")
+        ax.axhline(-limit, color="k", ls="--", lw=0.8)
     ax.set(xlabel="t (s)", ylabel="motor torque (N m)", title="torques (plane frame, on the pendulum)")
     ax.legend(loc="best")
     ax = axes[1, 1]
-    ax.plot(t, tilt_deg(trajectory.states.q_a, beta, psi), "C3")
+    ax.plot(t, tilt_deg(arrays["q_a"], beta, psi), "C3")
     ax.axhline(90.0, color="0.5", ls=":", label="horizontal")
     ax.set(xlabel="t (s)", ylabel="tilt from hanging (deg)", title="pendulum")
     ax.legend(loc="upper right")
-    if title:
-        fig.suptitle(title)
+    fig.suptitle(title(config))
     return fig
+
+
+def draw_trajectory(trajectory: Trajectory, name: str = "run", **config):
+    """The figure of a :class:`~hoopjax.core.Trajectory` of the sphere; ``config``: what the title
+    and panels read (a scenario's ``describe()``: ``beta_deg``, ``psi_deg``, ``controller``,
+    ``gains``, ``plant``, ``nominal``; ``hardware``)."""
+    from hoopjax.plants.sphere.scenarios import to_npz_dict
+
+    return draw(to_npz_dict(trajectory), {"scenario": name, **config})
+
+
+def save(arrays: dict, config: dict, metrics: dict | None, path) -> None:
+    """Draw the run and write it to ``path`` (PNG or PDF by its suffix), atomically."""
+    import matplotlib.pyplot as plt
+
+    from hoopjax._io import atomic_savefig
+
+    fig = draw(arrays, config, metrics)
+    try:
+        atomic_savefig(fig, path, dpi=110)
+    finally:
+        plt.close(fig)

@@ -1,0 +1,157 @@
+"""The sphere's distributions of plants, inclines and initial states for Monte-Carlo sweeps.
+
+:class:`Box` draws each listed parameter as a factor of its nominal value, the slope ``beta`` and
+the direction ``psi`` along which the plane rises, independently and uniformly; a rollout's draw
+folds its index into the seed key (so it does not depend on chunking, device or process count).
+It implements :class:`~hoopjax.core.AbstractBox`: ``at(z)`` maps the unit cube onto it,
+differentiably. The sweep's reference is the origin, from rest at ``x0_position`` (default 3 m
+away: the ``go_to_point`` scenario).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hoopjax._pytree import cast_floats
+from hoopjax.core import AbstractBox, Case, Gains, fixed_point
+from hoopjax.plants.sphere._params import PARAM_FIELDS, SCALED_FIELDS, SphereParams
+from hoopjax.plants.sphere._plant import Sphere
+from hoopjax.plants.sphere.controllers import controller
+from hoopjax.plants.sphere.defaults import NAME, SWEEP_BETA_DEG, SWEEP_SPREAD
+from hoopjax.plants.sphere.dynamics import SphereState
+
+
+class SphereSample(NamedTuple):
+    """One rollout's true plant, slope and its direction (rad), and start position (m)."""
+
+    plant: SphereParams
+    beta: jnp.ndarray
+    psi: jnp.ndarray
+    position: jnp.ndarray
+
+
+def _range(name: str, bounds, *, positive: bool = False) -> tuple[float, float]:
+    lo, hi = (float(b) for b in bounds)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise ValueError(f"{name}: a range needs finite low <= high, got ({lo:g}, {hi:g})")
+    if positive and lo <= 0:
+        raise ValueError(f"{name}: factors must be positive, got ({lo:g}, {hi:g})")
+    return lo, hi
+
+
+@dataclasses.dataclass(frozen=True)
+class Box(AbstractBox):
+    """Independent uniform draws: ``factors`` name -> (low, high) multiplying the nominal value
+    of a parameter (the others stay exact); ``beta`` and ``psi`` (low, high) in rad; the start
+    ``x0_position`` (m), at rest with both attitudes the identity."""
+
+    nominal: SphereParams = SphereParams()
+    factors: tuple = tuple((name, (1 - SWEEP_SPREAD, 1 + SWEEP_SPREAD)) for name in SCALED_FIELDS)
+    beta: tuple = (0.0, math.radians(SWEEP_BETA_DEG))
+    psi: tuple = (0.0, 2 * math.pi)
+    x0_position: tuple = (-3.0, 0.0)
+
+    model = NAME
+    size = None
+
+    def __post_init__(self):
+        factors = tuple(sorted(dict(self.factors).items()))
+        for name, bounds in factors:
+            if name not in PARAM_FIELDS:
+                raise ValueError(f"unknown sphere parameter {name!r}; known: {', '.join(PARAM_FIELDS)}")
+            _range(name, bounds, positive=True)
+        object.__setattr__(self, "factors", factors)
+        lo, hi = _range("beta", self.beta)
+        if max(abs(lo), abs(hi)) >= math.pi / 2:
+            raise ValueError(f"|beta| must be below 90 degrees, got range ({lo:g}, {hi:g}) rad")
+        _range("psi", self.psi)
+        position = tuple(float(v) for v in self.x0_position)
+        if len(position) != 2 or not all(math.isfinite(v) for v in position):
+            raise ValueError(f"x0_position must be two finite numbers (m), got {self.x0_position!r}")
+        object.__setattr__(self, "x0_position", position)
+
+    @property
+    def coordinates(self) -> tuple:
+        """Each factor (a multiple of the nominal value), then beta and psi (rad)."""
+        return (*self.factors, ("beta", tuple(self.beta)), ("psi", tuple(self.psi)))
+
+    def at(self, z, dtype=jnp.float32) -> SphereSample:
+        z = jnp.asarray(z, dtype)
+        lo_hi = [bounds for _, bounds in self.coordinates]
+        value = [lo + (hi - lo) * z[i] for i, (lo, hi) in enumerate(lo_hi)]
+        n = len(self.factors)
+        changes = {name: jnp.asarray(getattr(self.nominal, name), dtype) * value[i]
+                   for i, (name, _) in enumerate(self.factors)}  # fmt: skip
+        plant = cast_floats(self.nominal, dtype).replace(**changes)
+        return SphereSample(plant, value[n], value[n + 1], jnp.asarray(self.x0_position, dtype))
+
+    def draw(self, key, index, dtype=jnp.float32) -> SphereSample:
+        z = jax.random.uniform(jax.random.fold_in(key, index), (self.dimension,), dtype)
+        return self.at(z, dtype)
+
+    def case(self, sample: SphereSample) -> Case:
+        """The sphere on its incline, at rest at the start."""
+        identity = jnp.asarray([1.0, 0.0, 0.0, 0.0], jnp.result_type(sample.position))
+        zero = jnp.zeros(3, identity.dtype)
+        x0 = SphereState(sample.position, identity, identity, zero, zero)
+        return Case(plant=Sphere(params=sample.plant, beta=sample.beta, psi=sample.psi), x0=x0)
+
+    def nominal_case(self) -> Case:
+        """The nominal sphere on level ground from the start."""
+        position = jnp.asarray(self.x0_position)
+        return self.case(SphereSample(self.nominal, jnp.asarray(0.0), jnp.asarray(0.0), position))
+
+    def columns(self, sample: SphereSample) -> dict:
+        """Every plant parameter, ``beta`` and ``psi`` (rad) and the start ``x0_x``, ``x0_y`` (m)."""
+        out = {name: np.asarray(getattr(sample.plant, name)) for name in PARAM_FIELDS}
+        out.update(beta=np.asarray(sample.beta), psi=np.asarray(sample.psi))
+        position = np.asarray(sample.position)
+        out.update(x0_x=position[..., 0], x0_y=position[..., 1])
+        return out
+
+    def nominal_controller(self, gains: Gains | None = None):
+        """The geometric PID with ``gains`` (default: the paper's) on the nominal model."""
+        return controller("pid", self.nominal, gains)
+
+    def reference(self):
+        """The origin of the plane."""
+        return fixed_point(jnp.zeros(2))
+
+
+def box(
+    spread: float = SWEEP_SPREAD,
+    beta_deg: float = SWEEP_BETA_DEG,
+    *,
+    nominal: SphereParams | None = None,
+    l_spread: float = 0.0,
+    x0_position=(-3.0, 0.0),
+) -> Box:
+    """m_s, I_s, m_a, J_1, J_2, J_3 each x U[1 - spread, 1 + spread] (and l x U[1 -+ l_spread]);
+    the slope ~ U[0, beta_deg] deg rising along psi ~ U[0, 360) deg; from rest at ``x0_position``."""
+    if not math.isfinite(spread) or not 0 <= spread < 1:
+        raise ValueError(f"spread must be in [0, 1), got {spread:g}")
+    if not math.isfinite(beta_deg) or not 0 <= beta_deg < 90:
+        raise ValueError(f"beta range must be in [0, 90) degrees, got {beta_deg:g}")
+    factors = {name: (1 - spread, 1 + spread) for name in SCALED_FIELDS}
+    if l_spread:
+        if not 0 < l_spread < 1:
+            raise ValueError(f"l_spread must be in [0, 1), got {l_spread:g}")
+        factors["l"] = (1 - l_spread, 1 + l_spread)
+    return Box(
+        nominal=nominal or SphereParams(),
+        factors=tuple(factors.items()),
+        beta=(0.0, math.radians(beta_deg)),
+        x0_position=tuple(x0_position),
+    )
+
+
+def box_from(identification, standard_errors, beta_deg, *, nominal=None) -> Box:
+    """Refused: the sphere has no identification (``hoopjax identify`` is the hoop's)."""
+    del identification, standard_errors, beta_deg, nominal
+    raise ValueError("the sphere has no identification, so no box from one: give --spread")

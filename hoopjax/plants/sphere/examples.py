@@ -1,0 +1,34 @@
+"""The sphere's example components: what the conformance suite runs for this plant.
+
+``actuators`` names the core's actuators it takes (torque sources: a geared DC motor's rotor
+would spin in a gimbal that is not modelled) and ``sensors`` is None (it has no sensor model), so
+its sampled timing with delay runs with friction only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+
+from hoopjax.core import Friction, Gains, fixed_point
+from hoopjax.plants.sphere._lqi import lqi
+from hoopjax.plants.sphere._params import SphereParams
+from hoopjax.plants.sphere._pid import SpherePID
+from hoopjax.plants.sphere._plant import Sphere
+from hoopjax.plants.sphere.scenarios import at_rest
+
+
+def conformance() -> dict:
+    """Example components of the sphere (float leaves throughout, so every leaf differentiates)."""
+    nominal = SphereParams()
+    return {
+        "plant": Sphere(params=nominal.scaled(1.2), beta=math.radians(10.0), psi=math.radians(30.0)),
+        "controllers": {"pid": SpherePID(Gains(16.0, 7.0, 4.0), nominal), "lqi": lqi(nominal)},
+        "x0": at_rest((-1.0, 0.5)),
+        "reference": fixed_point(jnp.zeros(2)),
+        "friction": Friction(viscous=0.01, coulomb=0.05, rolling=0.005),
+        "sensors": None,
+        "actuators": ("torque_source",),
+        "batch": {"plant.psi": [0.0, math.radians(90.0), math.radians(200.0)]},
+    }
