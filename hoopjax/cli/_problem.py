@@ -97,7 +97,7 @@ def add_scenario_options(p: argparse.ArgumentParser, defaults, precision: bool =
     unless the command has its own) and hardware, with ``defaults``' values."""
     add_model_option(p)
     add_incline_options(p, defaults)
-    units = ",".join(f"{name}={unit.upper().replace(' ', '*').replace('/', '/')}"
+    units = ",".join(f"{name}={unit.upper().replace(' ', '*')}"
                      for name, unit in defaults.PARAMETER_UNITS.items())  # fmt: skip
     p.add_argument(
         "--plant", default=None, metavar="NAME=VALUE,...",
@@ -125,13 +125,18 @@ def add_scenario_options(p: argparse.ArgumentParser, defaults, precision: bool =
 
 
 def add_box_from_options(p: argparse.ArgumentParser, defaults) -> None:
-    """``--box-from``: the box of an identification instead of +-spread of nominal."""
+    """``--box-from``: the box of an identification instead of +-spread of nominal (for a plant
+    whose folder has an identification; another plant's command line has no such flag)."""
+    from hoopjax import plants
+
+    if not plants.provides(defaults.NAME, "identification"):
+        return
     p.add_argument(
         "--box-from", default=None, metavar="DIR/identify.json",
         help="the box of what an identification left uncertain: each identified plant parameter "
         "within --box-k standard errors, the others at the robot's values (default: +-spread)",
     )  # fmt: skip
-    k = getattr(defaults, "BOX_STANDARD_ERRORS", 3.0)
+    k = defaults.BOX_STANDARD_ERRORS
     p.add_argument(
         "--box-k", type=float, default=k, metavar="K",
         help=f"standard errors on either side of an identified value (default {k:g})",

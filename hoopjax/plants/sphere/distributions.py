@@ -150,8 +150,3 @@ def box(
         x0_position=tuple(x0_position),
     )
 
-
-def box_from(identification, standard_errors, beta_deg, *, nominal=None) -> Box:
-    """Refused: the sphere has no identification (``hoopjax identify`` is the hoop's)."""
-    del identification, standard_errors, beta_deg, nominal
-    raise ValueError("the sphere has no identification, so no box from one: give --spread")
