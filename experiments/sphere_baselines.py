@@ -26,7 +26,7 @@ N_STATE = 19
 
 
 def _make():
-    jit = numba.njit(inline="always", cache=False)
+    jit = numba.njit  # not inline="always": numba then compiles for about 10 minutes
 
     @jit
     def rotation(q, R):

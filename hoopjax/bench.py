@@ -19,7 +19,6 @@ encoders) and reports the ratio of their rollout-steps/s (plant RK4 steps).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import platform
 import statistics
@@ -74,14 +73,6 @@ def workload(model: str = plants.DEFAULT_PLANT):
         return standard_distribution(), Controller(Gains(), pendulum()), fixed_point()
     box = plants.load(model).distributions.box(STANDARD["spread"], math.degrees(STANDARD["beta"]))
     return box, box.nominal_controller(), box.reference()
-
-
-def realistic(model: str = plants.DEFAULT_PLANT) -> RobotSettings:
-    """:data:`REALISTIC` for plant ``model``: without its sensors where the plant has no sensor model."""
-    settings = dataclasses.replace(REALISTIC, model=model)
-    if not plants.load(model).PLANT.has_sensor_channels:
-        settings = dataclasses.replace(settings, noise=None, encoder_counts=None)
-    return settings
 
 
 def run_benchmark(

@@ -81,8 +81,8 @@ BAD = [
     (["--x0", "q_a_0=0.9"], "x0.q_a must be a unit quaternion"),
     (["--x0", "q_a_7=1"], "unknown parameter 'q_a_7'"),
     (["--psi-deg", "nan"], "psi_deg must be finite"),
-    (["--noise", "o=0.1"], "--noise: unknown parameter 'o'; known: "),
-    (["--control-rate", "100", "--encoder-counts", "4096"], "the sphere has no sensor model"),
+    (["--noise", "o=0.1"], "--noise: unknown parameter 'o'; known: p, attitude, omega_s, omega_a"),
+    (["--control-rate", "100", "--velocity", "estimated"], "give it measured velocities (gyros)"),
     (["--motor", "MOTOR"], "a geared DC motor is not modelled"),
     (["--commands", "t,tau\n0,1\n1,2\n"], "needs the command columns tau_1, tau_2, tau_3"),
     (["--commands", "t,tau_1,tau_2,tau_3\n0,0,0,0\nnan,1,1,1\n"], "column 't' is not finite at row 2"),
@@ -126,7 +126,8 @@ def test_commands_the_sphere_does_not_take_refuse_it_in_one_line(tmp_path, capsy
 
 def test_a_sphere_sweep_is_the_same_on_two_devices_as_on_one(tmp_path):
     """Bit for bit, with the hardware the sphere takes (a torque limit, 50 Hz sampled control with a
-    period of delay, friction): 10 rollouts on this process's one device and on two."""
+    period of delay, sensor noise on every channel, encoders, friction): 10 rollouts on this
+    process's one device and on two."""
     import subprocess
     import sys
 
@@ -135,10 +136,12 @@ def test_a_sphere_sweep_is_the_same_on_two_devices_as_on_one(tmp_path):
     from hoopjax.sweeps import sweep
 
     flags = ["--torque-limit", "30", "--control-rate", "50", "--delay", "1",
-             "--friction", "viscous=0.01,coulomb=0.02,rolling=0.005"]  # fmt: skip
+             "--friction", "viscous=0.01,coulomb=0.02,rolling=0.005", "--encoder-counts", "4096",
+             "--noise", "p=0.001,attitude=0.002,omega_s=0.01,omega_a=0.02"]  # fmt: skip
     settings = robot.RobotSettings(
-        model="sphere", torque_limit=30.0, control_rate=50.0, delay=1,
+        model="sphere", torque_limit=30.0, control_rate=50.0, delay=1, encoder_counts=4096,
         friction={"viscous": 0.01, "coulomb": 0.02, "rolling": 0.005},
+        noise={"p": 0.001, "attitude": 0.002, "omega_s": 0.01, "omega_a": 0.02},
     )  # fmt: skip
     box = distributions.box()
     here = sweep(box, n=10, seed=2, T=1.0, dt=0.01, progress=False, hardware=robot.resolve(settings, 0.01))

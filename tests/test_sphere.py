@@ -519,3 +519,39 @@ def test_derivatives_through_the_sphere_s_loop_equal_central_differences():
     central = (f(k + h * direction) - f(k - h * direction)) / (2 * h)
     assert np.isfinite(float(value)) and abs(float(derivative)) > 1e-3
     assert float(derivative) == pytest.approx(float(central), rel=1e-6)
+
+
+def test_the_sphere_s_sensor_channels_give_back_its_state_and_its_noise_is_its_own():
+    """Reading the channels and rebuilding the state is the identity (the attitude through its
+    rotation vector, up to the quaternion's sign, differentiable at the hanging attitude); each
+    channel's noise is that channel's standard deviation; estimated velocities are refused."""
+    from hoopjax.core import ClosedLoop, fixed_point, sampled, validate_system
+    from hoopjax.plants.sphere import Noise, Sphere, SpherePID
+    from hoopjax.plants.sphere._plant import from_rotation_vector, rotation_vector
+    from hoopjax.sensors import Sensors
+
+    plant = jax.tree_util.tree_map(jnp.float64, Sphere(params=SphereParams()))
+    x, _, _, _ = random_states(5, n=1)
+    x = jax.tree_util.tree_map(lambda v: v[0], x)._replace(
+        q_a=from_rotation_vector(jnp.asarray([0.5, -0.3, 0.2]))
+    )
+    y = plant.from_channels(*plant.sensor_channels(x), x)
+    for name in ("p", "omega_s", "omega_a"):
+        np.testing.assert_allclose(getattr(y, name), getattr(x, name), atol=1e-15)
+    assert min(np.abs(y.q_a - x.q_a).max(), np.abs(y.q_a + x.q_a).max()) < 1e-15
+    identity = jnp.asarray([1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(jax.jacfwd(rotation_vector)(identity)[:, 1:], 2 * np.eye(3))
+    np.testing.assert_allclose(jax.jacfwd(from_rotation_vector)(jnp.zeros(3))[1:], 0.5 * np.eye(3))
+    sensors = Sensors(noise=Noise(p=0.01, attitude=0.02, omega_s=0.03, omega_a=0.04))
+    keys = jax.random.split(jax.random.key(0), 4000)
+    state = sensors.init(plant, x)
+    measured = jax.vmap(lambda k: sensors.measure(state, plant, x, k, 0.01)[0])(keys)
+    assert np.std(measured.p - x.p) == pytest.approx(0.01, rel=0.05)
+    assert np.std(measured.omega_s - x.omega_s) == pytest.approx(0.03, rel=0.05)
+    assert np.std(measured.omega_a - x.omega_a) == pytest.approx(0.04, rel=0.05)
+    turned = jax.vmap(lambda q: rotation_vector(q))(measured.q_a) - rotation_vector(x.q_a)
+    assert np.std(turned) == pytest.approx(0.02, rel=0.05)
+    system = ClosedLoop(plant=Sphere(), controller=SpherePID(), reference=fixed_point(jnp.zeros(2)))
+    estimated = Sensors(velocity="estimated")
+    with pytest.raises(ValueError, match="give it measured velocities"):
+        validate_system(system.with_hardware(hj.Hardware(sensors=estimated, timing=sampled(100.0, 0.01))))

@@ -45,8 +45,8 @@ def run(args) -> int:
     from hoopjax import robot
     from hoopjax.bench import (
         BENCH_DT,
+        REALISTIC,
         check_memory,
-        realistic,
         run_benchmark,
         run_comparison,
         run_model_comparison,
@@ -55,11 +55,11 @@ def run(args) -> int:
 
     settings = hardware_settings(args)
     model = settings.model or DEFAULT_PLANT
-    if args.compare and settings == type(settings)(model=settings.model):
-        settings = realistic(model)
     if args.compare and model != DEFAULT_PLANT:
         raise UsageError(f"--compare times the {DEFAULT_PLANT}'s loops; --model {model} is timed beside the "
                          f"{DEFAULT_PLANT} without it")  # fmt: skip
+    if args.compare and settings == type(settings)():
+        settings = REALISTIC
     # The standard 0.01 s step, or the largest below it that divides the control period.
     dt = BENCH_DT if settings.control_rate is None else step_for_rate(settings.control_rate, BENCH_DT)
     hardware = robot.resolve(settings, dt)

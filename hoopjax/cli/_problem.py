@@ -130,6 +130,7 @@ def add_box_from_options(p: argparse.ArgumentParser, defaults) -> None:
     from hoopjax import plants
 
     if not plants.provides(defaults.NAME, "identification"):
+        p.set_defaults(box_from=None, box_k=None)
         return
     p.add_argument(
         "--box-from", default=None, metavar="DIR/identify.json",

@@ -44,6 +44,9 @@ class AbstractPlant(abc.ABC):
     reference_shape: ClassVar[tuple] = ()
     #: Whether sensors can read it (it implements :meth:`sensor_channels` and the two after it).
     has_sensor_channels: ClassVar[bool] = False
+    #: Whether each rate channel is the derivative of the angle channel of its index, so that a
+    #: velocity estimator may difference the angles (the hoop's; not the sphere's attitude).
+    velocities_from_angles: ClassVar[bool] = True
     #: Whether its joint takes an actuator's reflected inertia (a geared DC motor's rotor).
     takes_reflected_inertia: ClassVar[bool] = True
 
@@ -115,7 +118,8 @@ class AbstractPlant(abc.ABC):
 
     def sensor_channels(self, x) -> tuple[tuple, tuple]:
         """``(angles, rates)``: what encoders and rate sensors read (rad, rad/s), each a tuple
-        of scalars. Sensors need it; a plant without it cannot be given sensors."""
+        of scalars (there may be more rates than angles). Sensors need it; a plant without it
+        cannot be given sensors."""
         raise NotImplementedError(f"plant {self.name or type(self).__name__} has no sensor channels")
 
     def from_channels(self, angles, rates, like) -> Any:

@@ -29,3 +29,7 @@ class AbstractSensors(abc.ABC):
     def validate(self, name: str = "sensors") -> None:
         """ValueError for impossible concrete parameters (default: none)."""
         del name
+
+    def validate_plant(self, plant) -> None:
+        """ValueError where the sensors cannot read ``plant`` as asked (default: none)."""
+        del plant

@@ -105,6 +105,7 @@ def validate_system(system: ClosedLoop, dt=None, n_steps: int | None = None) -> 
     if not system.plant.takes_reflected_inertia and system.actuator.reflected_inertia() is not None:
         raise ValueError(f"the {plant}'s motors are torque sources: a geared DC motor is not modelled for it")
     if system.sensors is not None:
+        system.sensors.validate_plant(system.plant)
         if not timing.sampled:
             raise ValueError(
                 "sensor noise, encoders and velocity estimation need a sampled controller: "

@@ -83,13 +83,14 @@ class Sensors(AbstractSensors):
     def measure(self, state: SensorState, plant, x, key, period):
         """(measured plant state, new estimator state) at one control instant.
 
-        Channel i's angle takes standard normal ``n[2i]``, its rate ``n[2i + 1]``.
+        Channel i's angle takes standard normal ``n[2i]``, its rate ``n[2i + 1]`` (a plant may
+        have more rates than angles).
         """
         angles, rates = plant.sensor_channels(x)
         angles, rates = list(angles), list(rates)
         if self.noise is not None:
             angle_sigma, rate_sigma = plant.channel_noise(self.noise)
-            n = jax.random.normal(key, (2 * len(angles),), jnp.result_type(angles[0]))
+            n = jax.random.normal(key, (2 * max(len(angles), len(rates)),), jnp.result_type(angles[0]))
             angles = [
                 a + sigma * n[2 * i] for i, (a, sigma) in enumerate(zip(angles, angle_sigma, strict=True))
             ]
@@ -107,6 +108,15 @@ class Sensors(AbstractSensors):
                 v + sigma * n[2 * i + 1] for i, (v, sigma) in enumerate(zip(rates, rate_sigma, strict=True))
             ]
         return plant.from_channels(tuple(angles), tuple(rates), x), new_state
+
+    def validate_plant(self, plant) -> None:
+        """Estimated velocities need rates that are the angles' derivatives
+        (:attr:`hoopjax.core.AbstractPlant.velocities_from_angles`)."""
+        if self.velocity == "estimated" and not plant.velocities_from_angles:
+            raise ValueError(
+                f"the {plant.name or type(plant).__name__}'s rates are not its angles' derivatives (its "
+                "attitude is a rotation vector): give it measured velocities (gyros), not estimated ones"
+            )
 
     def validate(self, name: str = "sensors") -> None:
         if self.velocity not in VELOCITY_MODES:

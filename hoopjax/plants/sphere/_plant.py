@@ -19,8 +19,36 @@ from hoopjax.plants.sphere.dynamics import SphereState
 
 
 class Noise(NamedTuple):
-    """The sphere's sensor noise: it has no sensor model, so no channel (a robot file's [noise]
-    takes none; ``defaults.NOISE_CHANNELS``)."""
+    """The sphere's sensor noise: standard deviations of the additive Gaussian noise per measured
+    channel (SI units; a robot file's [noise], ``defaults.NOISE_CHANNELS``)."""
+
+    p: float = 0.0  #: m, on each coordinate of the centre (odometry: the rolled angle's noise times r)
+    attitude: float = 0.0  #: rad, on each component of the pendulum's attitude (its rotation vector)
+    omega_s: float = 0.0  #: rad/s, on each component of the shell's rate (a gyro)
+    omega_a: float = 0.0  #: rad/s, on each component of the pendulum's rate (a gyro)
+
+
+def rotation_vector(q):
+    """The rotation vector ``angle * axis`` of the unit quaternion ``q`` (its angle in [0, pi]: ``q``
+    and ``-q`` give the same); differentiable at the identity, where it is ``2 v / w``."""
+    q = q * jnp.where(q[..., :1] < 0, -1.0, 1.0)
+    w, v = q[..., 0], q[..., 1:]
+    s2 = jnp.sum(v * v, axis=-1)
+    small = s2 < 1e-12
+    s = jnp.sqrt(jnp.where(small, 1.0, s2))
+    factor = jnp.where(small, 2.0 / w, 2.0 * jnp.arctan2(s, w) / s)
+    return factor[..., None] * v
+
+
+def from_rotation_vector(phi):
+    """The unit quaternion (scalar first) of the rotation vector ``phi``."""
+    t2 = jnp.sum(phi * phi, axis=-1)
+    small = t2 < 1e-12
+    t = jnp.sqrt(jnp.where(small, 1.0, t2))
+    half = jnp.where(small, 0.5 - t2 / 48.0, jnp.sin(0.5 * t) / t)
+    return jnp.concatenate(
+        [jnp.where(small, 1.0 - t2 / 8.0, jnp.cos(0.5 * t))[..., None], half[..., None] * phi], -1
+    )
 
 
 #: How far from 1 an initial quaternion's norm may be (a unit quaternion written to 9 digits).
@@ -54,6 +82,8 @@ class Sphere(AbstractPlant):
     command_shape = (3,)
     reference_shape = (2,)
     takes_reflected_inertia = False
+    has_sensor_channels = True
+    velocities_from_angles = False
 
     def initial_state(self, x0) -> SphereState:
         if not isinstance(x0, SphereState):
@@ -111,6 +141,33 @@ class Sphere(AbstractPlant):
         b3 = dynamics.rotation(x.q_a)[..., :, 2]
         down = dynamics.gravity(self.params, self.beta, self.psi) / self.params.g
         return 0.5 * (1.0 + jnp.sum(b3 * down, axis=-1))
+
+    def sensor_channels(self, x):
+        """Angles: the rolled angles ``x / r`` and ``-y / r`` (odometry; their rates are ``omega_s2``
+        and ``omega_s1``) and the pendulum's attitude as its rotation vector (an IMU's estimate);
+        rates: ``omega_s`` and ``omega_a`` (gyros, plane frame). The shell's attitude is not
+        measured (no controller uses it)."""
+        phi = rotation_vector(x.q_a)
+        r = self.params.r
+        angles = (x.p[..., 0] / r, -x.p[..., 1] / r, phi[..., 0], phi[..., 1], phi[..., 2])
+        rates = tuple(x.omega_s[..., i] for i in range(3)) + tuple(x.omega_a[..., i] for i in range(3))
+        return angles, rates
+
+    def from_channels(self, angles, rates, like):
+        r = self.params.r
+        return like._replace(
+            p=jnp.stack([r * angles[0], -r * angles[1]], -1),
+            q_a=from_rotation_vector(jnp.stack(angles[2:], -1)),
+            omega_s=jnp.stack(rates[:3], -1),
+            omega_a=jnp.stack(rates[3:], -1),
+        )
+
+    def channel_noise(self, noise):
+        """The position noise (m) is the rolled angles' noise times r."""
+        p = noise.p / self.params.r
+        return (p, p, noise.attitude, noise.attitude, noise.attitude), (noise.omega_s,) * 3 + (
+            noise.omega_a,
+        ) * 3
 
     def validate(self, name: str = "plant") -> None:
         p = self.params

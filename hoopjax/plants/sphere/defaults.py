@@ -58,8 +58,11 @@ PARAMETER_UNITS = {
 }
 #: The masses and inertias a model error scales (r, l and g stay exact, as for the hoop).
 SCALED_FIELDS = ("m_s", "I_s", "m_a", "J_1", "J_2", "J_3")
-#: The sphere has no sensor model: a robot file's [noise] takes no channel.
-NOISE_CHANNELS: tuple = ()
+#: The measured channels' noise a robot file's [noise] takes (hoopjax.plants.sphere.Noise), with
+#: their SI units: the centre's position (odometry), the pendulum's attitude (an IMU's, as a
+#: rotation vector) and the two angular velocities (gyros).
+CHANNEL_UNITS = {"p": "m", "attitude": "rad", "omega_s": "rad/s", "omega_a": "rad/s"}
+NOISE_CHANNELS = tuple(CHANNEL_UNITS)
 #: The fields of a robot file's [friction] (hoopjax.core.Friction).
 FRICTION_FIELDS = ("viscous", "coulomb", "rolling", "smoothing_speed")
 #: A command log's columns after t (N m, plane frame), for ``simulate --commands``.

@@ -149,4 +149,3 @@ def box(
         beta=(0.0, math.radians(beta_deg)),
         x0_position=tuple(x0_position),
     )
-

@@ -1,8 +1,8 @@
 """The sphere's example components: what the conformance suite runs for this plant.
 
 ``actuators`` names the core's actuators it takes (torque sources: a geared DC motor's rotor
-would spin in a gimbal that is not modelled) and ``sensors`` is None (it has no sensor model), so
-its sampled timing with delay runs with friction only.
+would spin in a gimbal that is not modelled); its sensors measure velocities (gyros: its attitude's
+rates are not its angles' derivatives, so it takes no velocity estimator).
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ from hoopjax.core import Friction, Gains, fixed_point
 from hoopjax.plants.sphere._lqi import lqi
 from hoopjax.plants.sphere._params import SphereParams
 from hoopjax.plants.sphere._pid import SpherePID
-from hoopjax.plants.sphere._plant import Sphere
+from hoopjax.plants.sphere._plant import Noise, Sphere
 from hoopjax.plants.sphere.scenarios import at_rest
+from hoopjax.sensors import Sensors
 
 
 def conformance() -> dict:
@@ -28,7 +29,7 @@ def conformance() -> dict:
         "x0": at_rest((-1.0, 0.5)),
         "reference": fixed_point(jnp.zeros(2)),
         "friction": Friction(viscous=0.01, coulomb=0.05, rolling=0.005),
-        "sensors": None,
+        "sensors": Sensors(noise=Noise(p=5e-4, attitude=0.002, omega_a=0.01), encoder_counts=4096.0),
         "actuators": ("torque_source",),
         "batch": {"plant.psi": [0.0, math.radians(90.0), math.radians(200.0)]},
     }
