@@ -10,8 +10,12 @@ sweep's (within 1 cm over the final 5 s, never past 100 rad/s or 10 m):
 - at s = 0.1: the PID and the LQI sampled at 200, 100, 50 and 25 Hz (zero-order hold, no delay),
   and with a torque limit of 40, 20 and 10 N m on each motor.
 
+and where the PID fails (``--breakdown``, into the same file): the nominal sphere (s = 0) and s = 0.1,
+success by the slope (0-2, 2-5, 5-10 deg), by the model error of the pendulum's mass (lighter or
+heavier than the model) and by the direction the start lies in (uphill or downhill of the target).
+
 Writes ``docs/results/sphere_robustness.json`` and ``docs/figures/sphere_robustness.png``.
-About ten minutes on two CPU cores (``--n`` sets N, default 256).
+About 25 minutes on two CPU cores (``--n`` sets N, default 256), the breakdown 5 more.
 """
 
 from __future__ import annotations
@@ -55,10 +59,48 @@ def run(box, law: str, n: int, hardware: Hardware | None = None) -> dict:
     return row
 
 
+def rate(success, mask) -> dict:
+    return {"n": int(mask.sum()), "success_rate": float(success[mask].mean()) if mask.any() else None}
+
+
+def breakdown(n: int) -> dict:
+    """Where the PID fails: success rates by slope, by the pendulum mass's model error and by where
+    the start lies (the target is 3 m along +e1: the start is downhill of it when cos psi > 0)."""
+    out = {}
+    for s in (0.0, 0.1):
+        box = distributions.box(s)
+        result = sweep(box, n=n, controller=controllers.controller("pid", box.nominal), T=SWEEP_T,
+                       dt=SWEEP_DT, progress=False)  # fmt: skip
+        success = np.asarray(result.metrics["success"], bool)
+        beta = np.degrees(result.samples["beta"])
+        heavier = result.samples["m_a"] > float(box.nominal.m_a)
+        below = np.cos(result.samples["psi"]) > 0  # rising along +e1: the start is below the target
+        out[str(s)] = {
+            "all": rate(success, np.ones_like(success)),
+            "slope_0_2_deg": rate(success, beta < 2),
+            "slope_2_5_deg": rate(success, (beta >= 2) & (beta < 5)),
+            "slope_5_10_deg": rate(success, beta >= 5),
+            "pendulum_heavier_than_model": rate(success, heavier),
+            "pendulum_lighter_than_model": rate(success, ~heavier),
+            "start_below_target": rate(success, below),
+            "start_above_target": rate(success, ~below),
+        }
+        print("breakdown", s, out[str(s)], flush=True)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=256)
-    n = parser.parse_args().n
+    parser.add_argument("--breakdown", action="store_true", help="only the breakdown, added to the results")
+    args = parser.parse_args()
+    n = args.n
+    if args.breakdown:
+        record = json.loads(RESULTS.read_text())
+        record["breakdown"] = breakdown(2 * n)
+        RESULTS.write_text(json.dumps(record, indent=1) + "\n")
+        print(f"wrote {RESULTS}")
+        return
     record = {"n": n, "T": SWEEP_T, "dt": SWEEP_DT, "spread": {}, "control_rate": {}, "torque_limit": {}}
     for s in SPREADS:
         box = distributions.box(s)

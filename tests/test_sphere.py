@@ -555,3 +555,23 @@ def test_the_sphere_s_sensor_channels_give_back_its_state_and_its_noise_is_its_o
     estimated = Sensors(velocity="estimated")
     with pytest.raises(ValueError, match="give it measured velocities"):
         validate_system(system.with_hardware(hj.Hardware(sensors=estimated, timing=sampled(100.0, 0.01))))
+
+
+def test_the_sphere_s_lqi_stays_stable_when_sampled():
+    """Every pole of the LQI's linearized loop is slow (the shell's spin at the PID's 7 rad/s),
+    so the loop held by a zero-order hold at 50 and 100 Hz stays stable (spectral radius < 1)."""
+    from scipy.linalg import expm
+
+    from hoopjax.plants.sphere import lqi
+    from hoopjax.plants.sphere._lqi import linearization
+
+    A, B = linearization(SphereParams())
+    K = np.asarray(lqi().K)
+    assert np.max(np.abs(np.linalg.eigvals(A - B @ K))) < 30.0
+    n, m = B.shape
+    for rate in (50.0, 100.0):
+        block = np.zeros((n + m, n + m))
+        block[:n, :n], block[:n, n:] = A, B
+        held = expm(block / rate)  # [[Ad, Bd], [0, I]]
+        Ad, Bd = held[:n, :n], held[:n, n:]
+        assert np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K))) < 1.0, rate

@@ -34,10 +34,14 @@ from hoopjax.plants.sphere._params import SphereParams
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere._shell import rolling_velocity
 
-#: The weights on z: per axis 80 cm of error, half a radian of tilt, 1 rad/s of shell rate, 20 rad/s
+#: The weights on z: per axis 80 cm of error, half a radian of tilt, 1 rad/s of rolling rate, 20 rad/s
 #: of pendulum rate and 1 m s of integral cost as much as 10 N m on a motor (``DEFAULT_R``), the
-#: hoop's LQI weights (in the plane the two designs are equal: tested).
-DEFAULT_Q = (1 / 0.8**2,) * 2 + (1 / 0.5**2,) * 2 + (1.0,) * 3 + (1 / 20.0**2,) * 2 + (1.0,) * 2
+#: hoop's LQI weights (in the plane the two designs are equal: tested); the shell's spin (decoupled
+#: at hanging) as much at 68 rad/s, which puts its pole at 7 rad/s, where the PID's k_d puts it
+#: (weighted as a rolling rate, its pole was at 476 rad/s: unstable under any control below 240 Hz).
+DEFAULT_Q = (
+    (1 / 0.8**2,) * 2 + (1 / 0.5**2,) * 2 + (1.0,) * 2 + (1 / 68.0**2,) + (1 / 20.0**2,) * 2 + (1.0,) * 2
+)
 DEFAULT_R = 1 / 10.0**2
 #: The rows of the linearized state (p, phi, omega_s, omega_a) that z keeps: e, phi_12,
 #: omega_s, omega_a12 (the pendulum's yaw and its rate left out).

@@ -33,6 +33,7 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
 from hoopjax.core import AbstractController, Gains, validate_gains
+from hoopjax.plants.sphere._linalg import solve3
 from hoopjax.plants.sphere._params import SphereParams
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere._shell import pullback, rolling_velocity, shell_equation_rate
@@ -72,8 +73,8 @@ class SpherePID(AbstractController):
         omega_e = y.omega_s - rolling_velocity(p.r, ref[1])
         v_int = state.v_int
         pid = -K @ (k.kp * eta + k.kd * omega_e + k.ki * v_int)
-        tau = jnp.linalg.solve(B, h + 0.5 * K_dot @ omega_e - pid)
-        v_int_dot = eta - 0.5 * jnp.linalg.solve(K, K_dot @ v_int)
+        tau = solve3(B, h + 0.5 * K_dot @ omega_e - pid)
+        v_int_dot = eta - 0.5 * solve3(K, K_dot @ v_int)
         return tau, SpherePIDState(v_int=v_int_dot)
 
     def validate(self, name: str = "controller") -> None:

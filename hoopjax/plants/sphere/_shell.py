@@ -20,6 +20,7 @@ import jax
 import jax.numpy as jnp
 
 from hoopjax.plants.sphere import dynamics
+from hoopjax.plants.sphere._linalg import inverse3
 from hoopjax.plants.sphere._params import SphereParams
 from hoopjax.plants.sphere.dynamics import SphereState
 
@@ -32,7 +33,7 @@ def shell_equation(p: SphereParams, q_a, omega_a, beta=0.0, psi=0.0):
     x = SphereState(p=zero[:2], q_s=identity, q_a=q_a, omega_s=zero, omega_a=omega_a)
     f = dynamics.generalized_forces(p, x, zero, beta, psi)
     M_ss, M_sa, M_as, M_aa = M[:3, :3], M[:3, 3:], M[3:, :3], M[3:, 3:]
-    coupling = jnp.linalg.solve(M_aa.T, M_sa.T).T  # M_sa M_aa^-1
+    coupling = M_sa @ inverse3(M_aa)
     K = M_ss - coupling @ M_as
     B = jnp.eye(3, dtype=M.dtype) + coupling
     h = f[:3] - coupling @ f[3:]

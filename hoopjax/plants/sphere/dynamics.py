@@ -44,6 +44,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
+from hoopjax.plants.sphere._linalg import solve_blocks
 from hoopjax.plants.sphere._params import SphereParams
 
 E3 = (0.0, 0.0, 1.0)
@@ -152,7 +153,7 @@ def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=
     f = generalized_forces(p, x, tau, beta, psi)
     if shell_torque is not None:
         f = f + jnp.concatenate([shell_torque, jnp.zeros_like(shell_torque)])
-    a = jnp.linalg.solve(mass_matrix(p, x.q_a), f)
+    a = solve_blocks(mass_matrix(p, x.q_a), f)
     return a[:3], a[3:]
 
 
