@@ -57,6 +57,20 @@ def metrics_of(arrays: dict) -> dict:
     return {k[len("metric_") :]: float(np.asarray(v)) for k, v in arrays.items() if k.startswith("metric_")}
 
 
+def save_figure(draw, arrays: dict, config: dict, metrics: dict | None, path) -> None:
+    """A plant's ``draw(arrays, config, metrics)`` written to ``path`` (PNG or PDF by its suffix),
+    atomically."""
+    import matplotlib.pyplot as plt
+
+    from hoopjax._io import atomic_savefig
+
+    fig = draw(arrays, config, metrics)
+    try:
+        atomic_savefig(fig, path, dpi=110)
+    finally:
+        plt.close(fig)
+
+
 def write_gif(render, arrays: dict, config: dict, path, **kwargs) -> int:
     """A plant's ``render(arrays, config, write, **kwargs)`` to the GIF ``path`` (written to a
     temporary name, then renamed); returns the frame count."""

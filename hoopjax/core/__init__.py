@@ -63,6 +63,7 @@ from hoopjax.core._rollout import (
     num_steps,
     rollout,
     simulate,
+    summarize_run,
 )
 from hoopjax.core._sensors import AbstractSensors
 from hoopjax.core._state import ClosedLoop, Hardware, LoopState, Timing, sampled, step_for_rate
@@ -135,6 +136,7 @@ __all__ = [
     "sinusoidal",
     "solve_care",
     "step_for_rate",
+    "summarize_run",
     "trig",
     "validate_gains",
     "validate_system",

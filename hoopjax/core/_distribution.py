@@ -11,9 +11,21 @@ defines its own distributions (the hoop's: :mod:`hoopjax.plants.hoop.distributio
 from __future__ import annotations
 
 import abc
+import math
 from typing import Any, ClassVar, NamedTuple
 
 from hoopjax.core._references import fixed_point
+
+
+def check_range(name: str, bounds, *, positive: bool = False) -> tuple[float, float]:
+    """``(low, high)`` of a distribution's range as floats: ValueError unless both are finite with
+    ``low <= high`` (and, for factors, ``low > 0``)."""
+    lo, hi = (float(b) for b in bounds)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise ValueError(f"{name}: a range needs finite low <= high, got ({lo:g}, {hi:g})")
+    if positive and lo <= 0:
+        raise ValueError(f"{name}: factors must be positive, got ({lo:g}, {hi:g})")
+    return lo, hi
 
 
 class Case(NamedTuple):

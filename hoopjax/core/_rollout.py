@@ -88,6 +88,30 @@ class Metrics(NamedTuple):
         return {k: v for k, v in self._asdict().items() if k != "extra" and v is not None}
 
 
+def summarize_run(metrics: Metrics, T: float, initial_error: float) -> dict:
+    """A recorded run's figures of merit as plain floats (what ``summary.json`` files hold; the
+    settling time None if never settled): ISE, RMS error over ``T``, settling time and its band
+    ``max(2 % of the initial error, 1 mm)`` (``initial_error`` in m), final error, peak actuator
+    speed and torque, status and its message."""
+    import math
+
+    import numpy as np
+
+    m = jax.tree_util.tree_map(np.asarray, metrics)
+    settling = float(m.settling_time)
+    return {
+        "ise": float(m.ise),
+        "rms_error": float(np.sqrt(m.ise / T)),
+        "settling_time_2pct": settling if math.isfinite(settling) else None,
+        "settling_band": max(SETTLE_FRACTION * initial_error, SETTLE_FLOOR),
+        "final_abs_error": float(m.final_abs_error),
+        "max_abs_omega_a": float(m.max_abs_omega_a),
+        "max_abs_tau": float(m.max_abs_tau),
+        "status": int(m.status),
+        "status_message": STATUS_NAMES[int(m.status)],
+    }
+
+
 class Trajectory(NamedTuple):
     """A recorded rollout: n_steps + 1 samples from t = 0 to t = n_steps dt.
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from hoopjax._pytree import cast_floats
 from hoopjax.core import AbstractBox, AbstractDistribution, Case
+from hoopjax.core._distribution import check_range
 from hoopjax.plants.hoop._params import PARAM_FIELDS, SCALED_FIELDS, PlantParams, pendulum
 from hoopjax.plants.hoop._pid import Controller, Gains
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, Hoop, State
@@ -76,15 +77,6 @@ def _pairs(mapping: Mapping | None, allowed: Sequence[str], what: str) -> tuple:
     return items
 
 
-def _check_range(name: str, bounds, *, positive: bool = False) -> tuple[float, float]:
-    lo, hi = (float(b) for b in bounds)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise ValueError(f"{name}: a range needs finite low <= high, got ({lo:g}, {hi:g})")
-    if positive and lo <= 0:
-        raise ValueError(f"{name}: factors must be positive, got ({lo:g}, {hi:g})")
-    return lo, hi
-
-
 @dataclasses.dataclass(frozen=True)
 class Box(HoopDistribution, AbstractBox):
     """Independent uniform draws (the project's default "box").
@@ -105,10 +97,10 @@ class Box(HoopDistribution, AbstractBox):
         object.__setattr__(self, "factors", _pairs(dict(self.factors), PARAM_FIELDS, "plant parameter"))
         object.__setattr__(self, "x0_ranges", _pairs(dict(self.x0_ranges), STATE_FIELDS, "state component"))
         for name, bounds in self.factors:
-            _check_range(name, bounds, positive=True)
+            check_range(name, bounds, positive=True)
         for name, bounds in self.x0_ranges:
-            _check_range(name, bounds)
-        lo, hi = _check_range("beta", self.beta)
+            check_range(name, bounds)
+        lo, hi = check_range("beta", self.beta)
         if max(abs(lo), abs(hi)) >= math.pi / 2:
             raise ValueError(f"|beta| must be below 90 degrees, got range ({lo:g}, {hi:g}) rad")
         object.__setattr__(self, "x0", State(*(float(v) for v in self.x0)))

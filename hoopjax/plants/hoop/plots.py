@@ -17,6 +17,7 @@ import numpy as np
 
 from hoopjax._figures import hardware_caption as hardware_caption
 from hoopjax._figures import metrics_of as metrics_of
+from hoopjax._figures import save_figure
 from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG
 
 
@@ -157,12 +158,4 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
 
 def save(arrays: dict, config: dict, metrics: dict | None, path) -> None:
     """Draw the run and write it to ``path`` (PNG or PDF by its suffix), atomically."""
-    import matplotlib.pyplot as plt
-
-    from hoopjax._io import atomic_savefig
-
-    fig = draw(arrays, config, metrics)
-    try:
-        atomic_savefig(fig, path, dpi=110)
-    finally:
-        plt.close(fig)
+    save_figure(draw, arrays, config, metrics, path)

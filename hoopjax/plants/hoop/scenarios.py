@@ -18,13 +18,11 @@ import numpy as np
 from hoopjax.core import (
     DEFAULT_OMEGA_A_LIMIT,
     SCENARIO_REFERENCES,
-    SETTLE_FLOOR,
-    SETTLE_FRACTION,
-    STATUS_NAMES,
     ClosedLoop,
     CommandReplay,
     Hardware,
     Trajectory,
+    summarize_run,
 )
 from hoopjax.plants.hoop._api import closed_loop, simulate
 from hoopjax.plants.hoop._lqi import LQI
@@ -152,21 +150,10 @@ def summarize(trajectory: Trajectory, T: float, fixed_point: bool = True) -> dic
     reference (``fixed_point=False``). The settling band is that of :func:`rollout`,
     ``max(2 % of |o_e(0)|, 1 mm)``.
     """
-    m = jax.tree_util.tree_map(np.asarray, trajectory.metrics)
-    settling = float(m.settling_time)
     initial_error = abs(float(trajectory.states.o[0]) - float(trajectory.o_ref[0]))
-    row = {
-        "ise": float(m.ise),
-        "rms_error": float(np.sqrt(m.ise / T)),
-        "settling_time_2pct": settling if math.isfinite(settling) else None,
-        "settling_band": max(SETTLE_FRACTION * initial_error, SETTLE_FLOOR),
-        "final_abs_error": float(m.final_abs_error),
-        "max_abs_omega_a": float(m.max_abs_omega_a),
-        "max_abs_tau": float(m.max_abs_tau),
-        "status": int(m.status),
-        "status_message": STATUS_NAMES[int(m.status)],
-    }
+    row = summarize_run(trajectory.metrics, T, initial_error)
     if fixed_point:
+        m = trajectory.metrics
         row.update(peak_position=float(m.peak_position), peak_time=float(m.peak_time))
     return row
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from hoopjax._pytree import cast_floats
 from hoopjax.core import AbstractBox, Case, Gains, fixed_point
+from hoopjax.core._distribution import check_range
 from hoopjax.plants.sphere._params import PARAM_FIELDS, SCALED_FIELDS, SphereParams
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere.controllers import controller
@@ -34,15 +35,6 @@ class SphereSample(NamedTuple):
     beta: jnp.ndarray
     psi: jnp.ndarray
     position: jnp.ndarray
-
-
-def _range(name: str, bounds, *, positive: bool = False) -> tuple[float, float]:
-    lo, hi = (float(b) for b in bounds)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise ValueError(f"{name}: a range needs finite low <= high, got ({lo:g}, {hi:g})")
-    if positive and lo <= 0:
-        raise ValueError(f"{name}: factors must be positive, got ({lo:g}, {hi:g})")
-    return lo, hi
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,12 +57,12 @@ class Box(AbstractBox):
         for name, bounds in factors:
             if name not in PARAM_FIELDS:
                 raise ValueError(f"unknown sphere parameter {name!r}; known: {', '.join(PARAM_FIELDS)}")
-            _range(name, bounds, positive=True)
+            check_range(name, bounds, positive=True)
         object.__setattr__(self, "factors", factors)
-        lo, hi = _range("beta", self.beta)
+        lo, hi = check_range("beta", self.beta)
         if max(abs(lo), abs(hi)) >= math.pi / 2:
             raise ValueError(f"|beta| must be below 90 degrees, got range ({lo:g}, {hi:g}) rad")
-        _range("psi", self.psi)
+        check_range("psi", self.psi)
         position = tuple(float(v) for v in self.x0_position)
         if len(position) != 2 or not all(math.isfinite(v) for v in position):
             raise ValueError(f"x0_position must be two finite numbers (m), got {self.x0_position!r}")

@@ -14,7 +14,7 @@ import types
 
 import numpy as np
 
-from hoopjax._figures import hardware_caption
+from hoopjax._figures import hardware_caption, save_figure
 from hoopjax._figures import metrics_of as metrics_of
 from hoopjax.core import SETTLE_FLOOR, SETTLE_FRACTION, Trajectory
 from hoopjax.plants.sphere._plant import Sphere
@@ -113,12 +113,4 @@ def draw_trajectory(trajectory: Trajectory, name: str = "run", **config):
 
 def save(arrays: dict, config: dict, metrics: dict | None, path) -> None:
     """Draw the run and write it to ``path`` (PNG or PDF by its suffix), atomically."""
-    import matplotlib.pyplot as plt
-
-    from hoopjax._io import atomic_savefig
-
-    fig = draw(arrays, config, metrics)
-    try:
-        atomic_savefig(fig, path, dpi=110)
-    finally:
-        plt.close(fig)
+    save_figure(draw, arrays, config, metrics, path)

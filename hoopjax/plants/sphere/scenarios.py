@@ -18,15 +18,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from hoopjax.core import (
     DEFAULT_OMEGA_A_LIMIT,
-    SETTLE_FLOOR,
-    SETTLE_FRACTION,
-    STATUS_NAMES,
     ClosedLoop,
     CommandReplay,
     Gains,
@@ -35,6 +31,7 @@ from hoopjax.core import (
     Trajectory,
     fixed_point,
     simulate,
+    summarize_run,
 )
 from hoopjax.plants.sphere._lqi import SphereLQI
 from hoopjax.plants.sphere._params import PARAM_FIELDS, SphereParams, nominal_model
@@ -206,21 +203,8 @@ def paper_scenario(
 def summarize(trajectory: Trajectory, T: float) -> dict:
     """The figures of merit written to summary.json (plain floats; None if never settled). The
     settling band is the rollout's, ``max(2 % of |p_e(0)|, 1 mm)``."""
-    m = jax.tree_util.tree_map(np.asarray, trajectory.metrics)
-    settling = float(m.settling_time)
     p = np.asarray(trajectory.states.p)
-    initial_error = float(np.linalg.norm(p[0] - np.asarray(trajectory.o_ref)[0]))
-    return {
-        "ise": float(m.ise),
-        "rms_error": float(np.sqrt(m.ise / T)),
-        "settling_time_2pct": settling if math.isfinite(settling) else None,
-        "settling_band": max(SETTLE_FRACTION * initial_error, SETTLE_FLOOR),
-        "final_abs_error": float(m.final_abs_error),
-        "max_abs_omega_a": float(m.max_abs_omega_a),
-        "max_abs_tau": float(m.max_abs_tau),
-        "status": int(m.status),
-        "status_message": STATUS_NAMES[int(m.status)],
-    }
+    return summarize_run(trajectory.metrics, T, float(np.linalg.norm(p[0] - np.asarray(trajectory.o_ref)[0])))
 
 
 def to_npz_dict(trajectory: Trajectory) -> dict:
