@@ -32,7 +32,7 @@ def register(sub, helpers) -> None:
         help=f"the robot (default {DEFAULT_PLANT}); another is timed beside the {DEFAULT_PLANT} in one run",
     )  # fmt: skip
     add_device_options(p)
-    add_hardware_options(p)
+    add_hardware_options(p, helpers.defaults)
     p.set_defaults(run=run, dt=None)
 
 

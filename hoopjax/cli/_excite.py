@@ -66,7 +66,7 @@ def register(sub, helpers) -> None:
     add_actuator_option(p, helpers.defaults)
     p.add_argument("--beta-deg", type=float, default=0.0, help="the floor's incline in degrees (default 0)")
     add_progress_option(p)
-    add_hardware_options(p, timing=False)
+    add_hardware_options(p, helpers.defaults, timing=False)
     p.set_defaults(run=run)
 
 

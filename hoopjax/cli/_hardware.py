@@ -14,9 +14,11 @@ from hoopjax.cli._parse import parse_pairs
 TIMING_FLAGS = ("--control-rate", "--delay", "--velocity", "--velocity-filter")
 
 
-def add_hardware_options(p: argparse.ArgumentParser, timing: bool = True) -> None:
-    """The robot's hardware (each off by default: the paper's ideal loop); without ``timing``,
-    the flags of :data:`TIMING_FLAGS` are left out (a command that runs no controller)."""
+def add_hardware_options(p: argparse.ArgumentParser, defaults, timing: bool = True) -> None:
+    """The robot's hardware (each off by default: the paper's ideal loop), its sensor channels those
+    of the plant whose ``defaults`` are given; without ``timing``, the flags of
+    :data:`TIMING_FLAGS` are left out (a command that runs no controller)."""
+    channels = ",".join(f"{name}={unit.upper()}" for name, unit in defaults.CHANNEL_UNITS.items())
     g = p.add_argument_group("hardware (default: unlimited ideal actuator, exact state, continuous control)")
     if not timing:  # argparse has no way to drop an argument, so these go through a filter
         g = _Without(g, TIMING_FLAGS)
@@ -60,8 +62,7 @@ def add_hardware_options(p: argparse.ArgumentParser, timing: bool = True) -> Non
         "--noise",
         metavar="CH=STD,...",
         default=None,
-        help="sensor noise std: o=M,omega=RAD/S,theta_a=RAD,omega_a=RAD/S "
-        "(default none; needs --control-rate)",
+        help=f"sensor noise std: {channels} (default none; needs --control-rate)",
     )
     g.add_argument(
         "--encoder-counts",

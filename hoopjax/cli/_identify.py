@@ -95,7 +95,7 @@ def register(sub, helpers) -> None:
     p.add_argument("--no-figure", action="store_true", help="write no figures")
     add_progress_option(p)
     add_device_options(p)
-    add_hardware_options(p, timing=False)
+    add_hardware_options(p, helpers.defaults, timing=False)
     p.set_defaults(run=run)
 
 

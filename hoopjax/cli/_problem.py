@@ -121,7 +121,7 @@ def add_scenario_options(p: argparse.ArgumentParser, defaults, precision: bool =
     add_step_option(p, defaults.SCENARIO_DT)
     if precision:
         add_x64_option(p)
-    add_hardware_options(p)
+    add_hardware_options(p, defaults)
 
 
 def add_box_from_options(p: argparse.ArgumentParser, defaults) -> None:

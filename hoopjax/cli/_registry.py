@@ -47,7 +47,6 @@ class Helpers:
     box_from = staticmethod(_problem.box_from)
     add_seed_option = staticmethod(_problem.add_seed_option)
     add_progress_option = staticmethod(_problem.add_progress_option)
-    add_hardware_options = staticmethod(_hardware.add_hardware_options)
     resolve_hardware = staticmethod(_hardware.resolve_hardware)
     nominal = staticmethod(_problem.nominal_model)
     plant_package = staticmethod(_problem.plant_package)
@@ -68,6 +67,9 @@ class Helpers:
 
     def add_box_from_options(self, p) -> None:
         _problem.add_box_from_options(p, self.defaults)
+
+    def add_hardware_options(self, p, timing: bool = True) -> None:
+        _hardware.add_hardware_options(p, self.defaults, timing)
 
 
 def register_commands(sub, model: str = DEFAULT_PLANT) -> None:

@@ -53,7 +53,7 @@ def register(sub, helpers) -> None:
     add_x64_option(p)
     add_progress_option(p)
     add_device_options(p)
-    add_hardware_options(p)
+    add_hardware_options(p, d)
     p.add_argument("--out", required=True, help="output directory (summary.json, results.npz)")
     p.set_defaults(run=run)
 
