@@ -93,8 +93,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=256)
     parser.add_argument("--breakdown", action="store_true", help="only the breakdown, added to the results")
+    parser.add_argument("--figure", action="store_true", help="only redraw the figure from the results")
     args = parser.parse_args()
     n = args.n
+    if args.figure:
+        figure(json.loads(RESULTS.read_text()))
+        return
     if args.breakdown:
         record = json.loads(RESULTS.read_text())
         record["breakdown"] = breakdown(2 * n)
@@ -138,11 +142,15 @@ def figure(record: dict) -> None:
             ys = [record[key][x][law]["success_rate"] for x in record[key]]
             ax.plot(xs, ys, style, label=law.upper())
         ax.set(xlabel=label, ylabel="success rate", ylim=(-0.03, 1.03))
-        if key != "spread":
+        if key != "spread":  # the continuous, unlimited loop at s = 0.1, for comparison
             ax.set_xscale("log")
             ax.set_xticks(xs, [f"{x:g}" for x in xs])
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            for law, color in (("pid", "C0"), ("lqi", "C1")):
+                level = record["spread"]["0.1"][law]["success_rate"]
+                ax.axhline(level, color=color, ls=":", lw=1, label=f"{law.upper()}, continuous and unlimited")
         ax.grid(alpha=0.3)
-        ax.legend(loc="best")
+        ax.legend(loc="best", fontsize=8)
     fig.suptitle(f"sphere over its box, {record['n']} rollouts each: 3 m to the target, slope U[0, 10] deg "
                  f"in any direction, {record['T']:g} s")  # fmt: skip
     fig.savefig(FIGURE, dpi=90)
