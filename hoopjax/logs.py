@@ -19,8 +19,6 @@ import numpy as np
 
 #: The time column.
 TIME = "t"
-#: The hoop's command column, with its unit (a plant's ``defaults.COMMAND_COLUMNS`` names its own).
-COMMANDS = {"tau": "N m"}
 
 
 class Log(NamedTuple):
@@ -95,7 +93,7 @@ def read_log(path) -> Log:
     return Log(t=t, columns=columns, source=str(path))
 
 
-def check_columns(log: Log, channels, commands=tuple(COMMANDS)) -> tuple[str, ...]:
+def check_columns(log: Log, channels, commands) -> tuple[str, ...]:
     """The command columns of ``log``, in the order of ``commands`` (the plant's: the hoop's
     ``tau``, the sphere's ``tau_1, tau_2, tau_3``); ValueError unless it has every one of them and
     every other column is one of the plant's measured ``channels``."""

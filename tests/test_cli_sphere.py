@@ -113,14 +113,21 @@ def test_bad_input_to_the_sphere_is_one_line_exit_2(tmp_path, capsys, extra, mes
         (["falsify", *SPHERE], "hoopjax falsify takes the hoop only, not the sphere"),
         (["export", *SPHERE, "--control-rate", "100"], "the sphere has no export module"),
         (["identify", "log.csv", *SPHERE], "the sphere has no identification module"),
+        (["excite", *SPHERE, "--torque-limit", "5"], "the sphere has no identification module"),
+        (["bench", *SPHERE, "--control-rate", "50", "--noise", "p=0.001"], "give no --noise"),
+        (["simulate", "--model"], "argument --model: expected one argument"),
     ],
 )
 def test_commands_the_sphere_does_not_take_refuse_it_in_one_line(tmp_path, capsys, argv, message):
     (tmp_path / "log.csv").write_text("t,tau_1,tau_2,tau_3\n0,0,0,0\n1,0,0,0\n")
     argv = [str(tmp_path / a) if a == "log.csv" else a for a in argv]
-    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    out = {"bench": ["--json", str(tmp_path / "out")], "excite": ["--out", str(tmp_path / "out.csv")]}.get(
+        argv[0], ["--out", str(tmp_path / "out")]
+    )
+    assert main([*argv, *out]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "out.csv").exists()
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
@@ -176,3 +183,42 @@ def test_the_sphere_s_jax_free_defaults_agree_with_what_they_name():
     for i, name in enumerate(defaults.INITIAL_STATE):  # the names in the state's own order
         changed = flat(scenarios.with_initial(rest, {name: 7.0})) != flat(rest)
         assert np.flatnonzero(changed).tolist() == [i], name
+
+
+def test_a_robot_file_naming_the_sphere_makes_every_flag_the_sphere_s(tmp_path, capsys):
+    """Without --model, the robot file's model picks the flags (the parser's first pass) and the
+    robot: its [plant] is the controller's model and, without --plant-scale, the true plant."""
+    robot = tmp_path / "sphere.toml"
+    robot.write_text('model = "sphere"\ntorque_limit = 30.0\n[plant]\nm_a = 3.0\n')
+    out = tmp_path / "run.npz"
+    argv = [
+        "simulate",
+        "--robot",
+        str(robot),
+        "--psi-deg",
+        "60",
+        "--T",
+        "0.05",
+        "--dt",
+        "0.01",
+        "--no-figure",
+    ]
+    assert main([*argv, "--out", str(out)]) == 0
+    config = json.loads(str(np.load(out)["config"]))
+    assert config["model"] == "sphere" and config["psi_deg"] == pytest.approx(60.0)
+    assert config["plant"]["m_a"] == config["nominal"]["m_a"] == 3.0
+    assert config["hardware"]["actuator"]["torque_limit"] == 30.0
+
+
+def test_reproduce_writes_the_sphere_s_three_scenarios(tmp_path, capsys):
+    out = tmp_path / "r"
+    argv = ["reproduce", *SPHERE, "--T", "0.5", "--dt", "0.01", "--no-animation", "--no-progress"]
+    assert main([*argv, "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) == {"go_to_point", "straight_line", "circle", "units", "config"}
+    assert summary["config"]["model"] == "sphere"
+    for name in ("go_to_point", "straight_line", "circle"):
+        assert summary[name]["status_message"] == "ok" and summary[name]["ise"] > 0
+        assert (out / f"{name}.png").stat().st_size > 20_000 and (out / f"{name}.pdf").exists()
+    assert summary["go_to_point"]["settling_band"] == pytest.approx(0.06)  # 2 % of its 3 m
+    assert "go_to_point" in capsys.readouterr().out

@@ -86,7 +86,7 @@ def test_a_dithered_controller_adds_its_held_dither_to_the_command():
 
 def test_the_example_log_is_a_valid_log_of_the_example_robot():
     log = read_log(EXAMPLE_LOG)
-    assert check_columns(log, CHANNELS) == ("tau",) and set(log.columns) == {"tau", *CHANNELS}
+    assert check_columns(log, CHANNELS, ("tau",)) == ("tau",) and set(log.columns) == {"tau", *CHANNELS}
     assert len(log) == 2000 and np.allclose(np.diff(log.t), 0.005)
     counts = log.columns["o"] / (-0.18) / (2 * np.pi / 4096)  # theta = -o / r in whole counts
     np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)

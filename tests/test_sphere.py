@@ -575,3 +575,19 @@ def test_the_sphere_s_lqi_stays_stable_when_sampled():
         held = expm(block / rate)  # [[Ad, Bd], [0, I]]
         Ad, Bd = held[:n, :n], held[:n, n:]
         assert np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K))) < 1.0, rate
+
+
+def test_the_closed_form_solves_equal_lapack_s():
+    """inverse3, solve3 and the 6 x 6 block solve against jnp.linalg on random non-symmetric
+    matrices (float64)."""
+    from hoopjax.plants.sphere._linalg import inverse3, solve3, solve_blocks
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        A, M = rng.normal(size=(3, 3)) + 3 * np.eye(3), rng.normal(size=(6, 6)) + 4 * np.eye(6)
+        b, f = rng.normal(size=3), rng.normal(size=6)
+        np.testing.assert_allclose(inverse3(jnp.asarray(A)), np.linalg.inv(A), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(solve3(jnp.asarray(A), jnp.asarray(b)), np.linalg.solve(A, b), rtol=1e-12)
+        np.testing.assert_allclose(
+            solve_blocks(jnp.asarray(M), jnp.asarray(f)), np.linalg.solve(M, f), rtol=1e-11
+        )

@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import json
 
+from hoopjax.plants.hoop.defaults import NAME as HOOP
+
 
 def register(sub, helpers) -> None:
     """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
@@ -281,8 +283,8 @@ def _config(args, **fields):
     return config
 
 
-#: The plant the tuner's problems are built for.
-TUNED_PLANT = "hoop"
+#: The plant the tuner's problems are built for (its reports and scenarios are the hoop's).
+TUNED_PLANT = HOOP
 
 
 def build_problem(args, helpers, dt_default: float, make_config):

@@ -58,6 +58,9 @@ def run(args) -> int:
     if args.compare and model != DEFAULT_PLANT:
         raise UsageError(f"--compare times the {DEFAULT_PLANT}'s loops; --model {model} is timed beside the "
                          f"{DEFAULT_PLANT} without it")  # fmt: skip
+    if model != DEFAULT_PLANT and settings.noise:
+        raise UsageError(f"--model {model} is timed beside the {DEFAULT_PLANT} with the same hardware, and "
+                         "sensor noise is each plant's own: give no --noise")  # fmt: skip
     if args.compare and settings == type(settings)():
         settings = REALISTIC
     # The standard 0.01 s step, or the largest below it that divides the control period.

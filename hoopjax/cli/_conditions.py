@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from hoopjax.cli._errors import UsageError, warn
+from hoopjax.cli._hardware import robot_file_settings
 from hoopjax.cli._parse import parse_gains
 from hoopjax.cli._problem import (
     add_actuator_option,
@@ -45,10 +46,7 @@ def run(args) -> int:
     from hoopjax.core.conditions import bounds
 
     gains = parse_gains(args.gains)
-    settings = robot.load_robot(args.robot, args.model) if args.robot else robot.RobotSettings()
-    if args.model is not None and settings.model not in (None, args.model):
-        raise UsageError(f"--model {args.model} contradicts the robot file's model = {settings.model!r}")
-    settings = settings.merged(robot.RobotSettings(model=args.model, actuator=args.actuator))
+    settings = robot_file_settings(args).merged(robot.RobotSettings(model=args.model, actuator=args.actuator))
     plant = plant_package(settings)
     default_constants = plant.conditions.default_constants
     nominal = nominal_model(settings)

@@ -103,14 +103,24 @@ class _Without:
             self._group.add_argument(flag, *args, **kwargs)
 
 
-def hardware_settings(args):
-    """The merged robot settings of the command line (robot file, then flags)."""
+def robot_file_settings(args):
+    """The robot file's settings (none without ``--robot``), refused where its ``model``
+    contradicts ``--model``."""
     from hoopjax import robot
 
     model = getattr(args, "model", None)
     settings = robot.load_robot(args.robot, model) if args.robot else robot.RobotSettings()
     if model is not None and settings.model not in (None, model):
         raise UsageError(f"--model {model} contradicts the robot file's model = {settings.model!r}")
+    return settings
+
+
+def hardware_settings(args):
+    """The merged robot settings of the command line (robot file, then flags)."""
+    from hoopjax import robot
+
+    model = getattr(args, "model", None)
+    settings = robot_file_settings(args)
     table = robot.tables(model or settings.model)
     flags = robot.RobotSettings(
         model=getattr(args, "model", None),

@@ -185,7 +185,7 @@ def run(args) -> int:
     fit_logs = [logs.read_log(path) for path in args.logs]
     validation = [logs.read_log(path) for path in args.validate or []]
     for log in (*fit_logs, *validation):
-        logs.check_columns(log, table["noise"])
+        logs.check_columns(log, table["noise"], plant.defaults.COMMAND_COLUMNS)
         logs.check_ranges(log, plant.defaults.LOG_LIMITS)
     noise = parse_pairs(args.noise, "--noise", table["noise"]) if args.noise else dict(settings.noise or {})
     system = robot_system(settings, plant, args.beta_deg, args.plant)

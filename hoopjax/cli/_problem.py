@@ -21,10 +21,17 @@ def chosen_model(argv) -> str:
     """The plant a command line names: ``--model``'s value, else its robot file's ``model``, else
     the default (unreadable or unknown ones fall back to the default, and the full parse then
     says what is wrong with them)."""
+    import contextlib
+    import io
+
     pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     pre.add_argument("--model")
     pre.add_argument("--robot")
-    known, _ = pre.parse_known_args([a for a in argv if a not in ("-h", "--help")])
+    try:  # a flag without its value: the full parse says so, in one line
+        with contextlib.redirect_stderr(io.StringIO()):
+            known, _ = pre.parse_known_args([a for a in argv if a not in ("-h", "--help")])
+    except SystemExit:
+        return DEFAULT_PLANT
     model = known.model
     if model is None and known.robot:
         import tomllib
@@ -86,10 +93,9 @@ def add_step_option(p: argparse.ArgumentParser, default: float) -> None:
 
 def add_incline_options(p: argparse.ArgumentParser, defaults) -> None:
     """``--beta-deg`` (and the sphere's ``--psi-deg``): the scenario's incline, unknown to the controller."""
-    what = {"beta": "incline angle", "psi": "direction in the plane along which the incline rises"}
     for name, value in defaults.INCLINE_DEG.items():
         p.add_argument(f"--{name}-deg", type=float, default=value,
-                       help=f"{what.get(name, name)} in degrees (default {value:g})")  # fmt: skip
+                       help=f"{defaults.INCLINE_HELP[name]} in degrees (default {value:g})")  # fmt: skip
 
 
 def add_scenario_options(p: argparse.ArgumentParser, defaults, precision: bool = True) -> None:

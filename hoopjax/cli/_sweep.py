@@ -74,8 +74,8 @@ def run(args) -> int:
     ResultFiles.ensure_free(out, "sweep")
     window = Criteria().tail_window
     if math.isfinite(args.T) and 0 < args.T < 4 * window:
-        warn(f"--T {args.T:g} s is short: success needs |o_e| <= {Criteria().tolerance:g} m over the final "
-             f"{window:g} s, and the paper's loop settles in about 23 s")  # fmt: skip
+        warn(f"--T {args.T:g} s is short: success needs the tracking error within {Criteria().tolerance:g} m "
+             f"over the final {window:g} s")  # fmt: skip
     settings = hardware_settings(args)
     plant = plant_package(settings)
     settings, hardware, dt = resolve_hardware(args, plant.defaults.SWEEP_DT, settings)

@@ -16,7 +16,7 @@ its own (a digital filter) overrides it.
 from __future__ import annotations
 
 import abc
-from typing import Any
+from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
@@ -24,6 +24,9 @@ import jax.numpy as jnp
 
 class AbstractController(abc.ABC):
     """A control law and its own state. Subclasses are frozen pytree dataclasses."""
+
+    #: The law's name in a run's recorded configuration (``"pid"``, ``"lqi"``, ...; "" for none).
+    law: ClassVar[str] = ""
 
     @abc.abstractmethod
     def init(self, x0) -> Any:

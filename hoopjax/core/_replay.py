@@ -29,6 +29,7 @@ class CommandReplay(AbstractController):
     shape after the leading ``n``: N m for a torque command); ``half_step`` (s): the tolerance
     above (half the plant step)."""
 
+    law = "replay"
     times: Any
     commands: Any
     half_step: Any = 0.0

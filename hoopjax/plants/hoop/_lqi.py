@@ -58,6 +58,7 @@ class LQI(AbstractController):
     for ``omega_ref = -o_ref_dot / r``).
     """
 
+    law = "lqi"
     K: jnp.ndarray
     r: float = 0.18
 

@@ -53,6 +53,7 @@ class GeometricPID(AbstractController):
     ``init(x0) -> PIDState`` and ``evaluate(state, y, ref) -> (tau, state_dot)``.
     """
 
+    law = "pid"
     gains: Gains = Gains()
     nominal: PlantParams = pendulum()
 

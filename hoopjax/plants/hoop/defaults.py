@@ -26,6 +26,8 @@ PAPER_T = 30.0
 PAPER_DT = 1e-3
 #: deg: a scenario's incline, the paper's (the command line's ``--beta-deg``).
 INCLINE_DEG = {"beta": PAPER_BETA_DEG}
+#: The incline flag's help.
+INCLINE_HELP = {"beta": "incline angle"}
 #: A scenario's true plant, its horizon and step: the paper's.
 SCENARIO_PLANT_SCALE = PAPER_PLANT_SCALE
 SCENARIO_T = PAPER_T

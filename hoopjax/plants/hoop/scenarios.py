@@ -19,15 +19,13 @@ from hoopjax.core import (
     DEFAULT_OMEGA_A_LIMIT,
     SCENARIO_REFERENCES,
     ClosedLoop,
-    CommandReplay,
     Hardware,
     Trajectory,
     summarize_run,
 )
 from hoopjax.plants.hoop._api import closed_loop, simulate
-from hoopjax.plants.hoop._lqi import LQI
 from hoopjax.plants.hoop._params import PARAM_FIELDS, PlantParams, nominal_model
-from hoopjax.plants.hoop._pid import Gains, GeometricPID
+from hoopjax.plants.hoop._pid import Gains
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, State
 from hoopjax.plants.hoop.controllers import controller as make_controller
 from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_SCALE, PAPER_T
@@ -63,12 +61,9 @@ class Scenario:
     def describe(self) -> dict:
         """The resolved configuration (JSON-ready): plant, nominal model, gains, incline, times."""
         s = self.system
-        pid = isinstance(s.controller, GeometricPID)
+        law = s.controller.law or type(s.controller).__name__
+        pid = law == "pid"
         k = s.controller.gains if pid else None
-        names = ((GeometricPID, "pid"), (LQI, "lqi"), (CommandReplay, "replay"))
-        law = next(
-            (name for kind, name in names if isinstance(s.controller, kind)), type(s.controller).__name__
-        )
         return {
             "plant": {name: float(getattr(s.plant.params, name)) for name in PARAM_FIELDS},
             "nominal": {name: float(getattr(self.model, name)) for name in PARAM_FIELDS},

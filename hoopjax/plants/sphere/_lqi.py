@@ -60,6 +60,7 @@ class SphereLQI(AbstractController):
     """``tau = -K z`` (module docstring); build with :func:`lqi`. ``K``: 3 x 11 (a pytree leaf),
     ``r``: the nominal shell radius (for the rolling reference)."""
 
+    law = "lqi"
     K: jnp.ndarray
     r: float = 0.18
 

@@ -54,6 +54,7 @@ class SpherePID(AbstractController):
     Implements :class:`hoopjax.core.AbstractController` with state :class:`SpherePIDState`.
     """
 
+    law = "pid"
     gains: Gains = Gains()
     nominal: SphereParams = SphereParams()
 

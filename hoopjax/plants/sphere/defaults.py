@@ -29,6 +29,10 @@ INITIAL_STATE = (
     "x", "y", "q_s_0", "q_s_1", "q_s_2", "q_s_3", "q_a_0", "q_a_1", "q_a_2", "q_a_3",
     "omega_s_1", "omega_s_2", "omega_s_3", "omega_a_1", "omega_a_2", "omega_a_3",
 )  # fmt: skip
+#: m: where the robot starts to go to the origin (``go_to_point``, the sweeps' box).
+START_POSITION = (-3.0, 0.0)
+#: The incline flags' help: what each angle of ``INCLINE_DEG`` is.
+INCLINE_HELP = {"beta": "slope of the incline", "psi": "direction in the plane along which the incline rises"}
 #: A scenario's true plant: the nominal sphere (masses and inertias x 1).
 SCENARIO_PLANT_SCALE = 1.0
 #: s: a scenario's horizon and RK4 step.

@@ -24,8 +24,8 @@ from hoopjax.core._distribution import check_range
 from hoopjax.plants.sphere._params import PARAM_FIELDS, SCALED_FIELDS, SphereParams
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere.controllers import controller
-from hoopjax.plants.sphere.defaults import NAME, SWEEP_BETA_DEG, SWEEP_SPREAD
-from hoopjax.plants.sphere.dynamics import SphereState
+from hoopjax.plants.sphere.defaults import NAME, START_POSITION, SWEEP_BETA_DEG, SWEEP_SPREAD
+from hoopjax.plants.sphere.scenarios import at_rest
 
 
 class SphereSample(NamedTuple):
@@ -47,7 +47,7 @@ class Box(AbstractBox):
     factors: tuple = tuple((name, (1 - SWEEP_SPREAD, 1 + SWEEP_SPREAD)) for name in SCALED_FIELDS)
     beta: tuple = (0.0, math.radians(SWEEP_BETA_DEG))
     psi: tuple = (0.0, 2 * math.pi)
-    x0_position: tuple = (-3.0, 0.0)
+    x0_position: tuple = START_POSITION
 
     model = NAME
     size = None
@@ -89,9 +89,7 @@ class Box(AbstractBox):
 
     def case(self, sample: SphereSample) -> Case:
         """The sphere on its incline, at rest at the start."""
-        identity = jnp.asarray([1.0, 0.0, 0.0, 0.0], jnp.result_type(sample.position))
-        zero = jnp.zeros(3, identity.dtype)
-        x0 = SphereState(sample.position, identity, identity, zero, zero)
+        x0 = at_rest(sample.position, jnp.result_type(sample.position))
         return Case(plant=Sphere(params=sample.plant, beta=sample.beta, psi=sample.psi), x0=x0)
 
     def nominal_case(self) -> Case:
@@ -122,7 +120,7 @@ def box(
     *,
     nominal: SphereParams | None = None,
     l_spread: float = 0.0,
-    x0_position=(-3.0, 0.0),
+    x0_position=START_POSITION,
 ) -> Box:
     """m_s, I_s, m_a, J_1, J_2, J_3 each x U[1 - spread, 1 + spread] (and l x U[1 -+ l_spread]);
     the slope ~ U[0, beta_deg] deg rising along psi ~ U[0, 360) deg; from rest at ``x0_position``."""

@@ -24,7 +24,6 @@ import numpy as np
 from hoopjax.core import (
     DEFAULT_OMEGA_A_LIMIT,
     ClosedLoop,
-    CommandReplay,
     Gains,
     Hardware,
     Reference,
@@ -33,18 +32,18 @@ from hoopjax.core import (
     simulate,
     summarize_run,
 )
-from hoopjax.plants.sphere._lqi import SphereLQI
 from hoopjax.plants.sphere._params import PARAM_FIELDS, SphereParams, nominal_model
-from hoopjax.plants.sphere._pid import SpherePID
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere.controllers import controller as make_controller
 from hoopjax.plants.sphere.defaults import (
+    ACTUATORS,
     CONTROLLERS,
     INCLINE_DEG,
     SCENARIO_DT,
     SCENARIO_PLANT_SCALE,
     SCENARIO_T,
     SCENARIOS,
+    START_POSITION,
 )
 from hoopjax.plants.sphere.dynamics import SphereState
 
@@ -69,7 +68,7 @@ def _circle(t, params):
 def reference(name: str) -> tuple[Reference, tuple[float, float]]:
     """(the reference, the start position in m) of scenario ``name``."""
     if name == "go_to_point":
-        return fixed_point(jnp.zeros(2)), (-3.0, 0.0)
+        return fixed_point(jnp.zeros(2)), START_POSITION
     if name == "straight_line":
         velocity = _LINE_SPEED * jnp.asarray([math.cos(_LINE_HEADING), math.sin(_LINE_HEADING)])
         beside = (0.5 * math.sin(_LINE_HEADING), -0.5 * math.cos(_LINE_HEADING))
@@ -80,10 +79,13 @@ def reference(name: str) -> tuple[Reference, tuple[float, float]]:
     raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {name!r}")
 
 
-def at_rest(position=(0.0, 0.0)) -> SphereState:
-    """The sphere at rest at ``position`` (m), both attitudes the identity (the pendulum hanging)."""
-    identity = jnp.asarray([1.0, 0.0, 0.0, 0.0])
-    return SphereState(jnp.asarray(position, float), identity, identity, jnp.zeros(3), jnp.zeros(3))
+def at_rest(position=(0.0, 0.0), dtype=None) -> SphereState:
+    """The sphere at rest at ``position`` (m), both attitudes the identity (the pendulum hanging);
+    ``dtype`` that of ``position`` if it is an array, else JAX's default float."""
+    position = jnp.asarray(position, dtype if dtype is not None else jnp.result_type(float))
+    identity = jnp.asarray([1.0, 0.0, 0.0, 0.0], position.dtype)
+    zero = jnp.zeros(3, position.dtype)
+    return SphereState(position, identity, identity, zero, zero)
 
 
 def with_initial(x0: SphereState, values: dict) -> SphereState:
@@ -130,13 +132,12 @@ class SphereScenario:
     def describe(self) -> dict:
         """The resolved configuration (JSON-ready): plant, nominal model, gains, incline, times."""
         s = self.system
-        names = ((SpherePID, "pid"), (SphereLQI, "lqi"), (CommandReplay, "replay"))
-        law = next((n for kind, n in names if isinstance(s.controller, kind)), type(s.controller).__name__)
+        law = s.controller.law or type(s.controller).__name__
         k = s.controller.gains if law == "pid" else None
         return {
             "plant": {name: float(getattr(s.plant.params, name)) for name in PARAM_FIELDS},
             "nominal": self.model.as_dict(),
-            "actuator_preset": "pendulum",
+            "actuator_preset": ACTUATORS[0],
             "controller": law,
             "gains": {"kp": float(k.kp), "kd": float(k.kd), "ki": float(k.ki)} if k is not None else None,
             "beta_deg": math.degrees(float(s.plant.beta)),
