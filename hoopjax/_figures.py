@@ -50,6 +50,39 @@ def saver(path):
     return lambda animation, writer: animation.save(str(path), writer=writer, dpi=DPI)
 
 
+def run_caption(config: dict, scaled: str) -> tuple[str, str, str, bool]:
+    """What a run's title says of it, from its recorded configuration: ``(scenario, law, scale,
+    replay)``, the scale that of the true plant's ``scaled`` parameter over the nominal one's
+    (``"1.5x nominal masses"``, or "" where the configuration has none)."""
+    import pathlib
+
+    plant, nominal = config.get("plant", {}), config.get("nominal", {})
+    scale = f"{plant.get(scaled, 1.0) / nominal[scaled]:.3g}x nominal masses" if nominal.get(scaled) else ""
+    gains = config.get("gains") or {}
+    controller = config.get("controller", "pid")
+    replay = controller == "replay"
+    if controller == "pid" and gains:
+        law = f"geometric PID (k_p, k_d, k_I) = ({gains['kp']:g}, {gains['kd']:g}, {gains['ki']:g})"
+    elif replay:
+        law = f"open-loop replay of {pathlib.Path(str(config.get('commands', 'a log'))).name}"
+    else:
+        law = str(controller).upper()
+    scenario = "commands" if replay else str(config.get("scenario", "run")).replace("_", " ")
+    return scenario, law, scale, replay
+
+
+def play(fig, draw, frames: int, fps: int, speed: float, write) -> int:
+    """Animate ``draw(frame)`` (blitted) over ``frames`` frames and hand it to ``write(animation,
+    writer)`` with a GIF writer that records the speed-up; closes ``fig``; returns ``frames``."""
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    animation = FuncAnimation(fig, draw, frames=frames, blit=True)
+    write(animation, PillowWriter(fps=fps, metadata={"comment": f"{speed:.2g}x real time"}))
+    plt.close(fig)
+    return frames
+
+
 def metrics_of(arrays: dict) -> dict:
     """The ``metric_*`` values a simulate file stores, by name."""
     import numpy as np

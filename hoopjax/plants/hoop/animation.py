@@ -17,8 +17,8 @@ from hoopjax._figures import DPI as DPI
 from hoopjax._figures import FPS as FPS
 from hoopjax._figures import MAX_FRAMES as MAX_FRAMES
 from hoopjax._figures import frame_count as frame_count
+from hoopjax._figures import play, write_gif
 from hoopjax._figures import saver as saver
-from hoopjax._figures import write_gif
 
 
 def load_run(path) -> tuple[dict, dict]:
@@ -59,7 +59,6 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
 
     t, o, theta_a, o_ref = (np.asarray(arrays[k], float) for k in ("t", "o", "theta_a", "o_ref"))
     r, l = float(config["plant"]["r"]), float(config["plant"]["l"])
@@ -123,10 +122,7 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
         stamp.set_text(f"t = {times[i]:5.2f} s   o = {o_f[i]:+.3f} m   o_ref = {ref_f[i]:+.3f} m{pace}")
         return circle, spoke, arm, bob, marker, stamp
 
-    animation = FuncAnimation(fig, draw, frames=frames, blit=True)
-    write(animation, PillowWriter(fps=fps, metadata={"comment": f"{speed:.2g}x real time"}))
-    plt.close(fig)
-    return frames
+    return play(fig, draw, frames, fps, speed, write)
 
 
 def save_gif(arrays: dict, config: dict, path, **kwargs) -> int:

@@ -11,31 +11,19 @@ The title names the plant, controller, gains and hardware.
 from __future__ import annotations
 
 import math
-import pathlib
 
 import numpy as np
 
 from hoopjax._figures import hardware_caption as hardware_caption
 from hoopjax._figures import metrics_of as metrics_of
-from hoopjax._figures import save_figure
+from hoopjax._figures import run_caption, save_figure
 from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG
 
 
 def title(config: dict) -> str:
     """Plant, controller, gains and hardware of a run, on two lines."""
-    plant, nominal = config.get("plant", {}), config.get("nominal", {})
-    scale = plant.get("m_h", 1.0) / nominal["m_h"] if nominal.get("m_h") else None
-    gains = config.get("gains") or {}
-    controller = config.get("controller", "pid")
-    replay = controller == "replay"
-    if controller == "pid" and gains:
-        law = f"geometric PID (k_p, k_d, k_I) = ({gains['kp']:g}, {gains['kd']:g}, {gains['ki']:g})"
-    elif replay:
-        law = f"open-loop replay of {pathlib.Path(str(config.get('commands', 'a log'))).name}"
-    else:
-        law = str(controller).upper()
-    scenario = "commands" if replay else str(config.get("scenario", "run")).replace("_", " ")
-    plant_text = f"plant {scale:.3g}x nominal masses" if scale is not None else "plant"
+    scenario, law, scale, replay = run_caption(config, "m_h")
+    plant_text = f"plant {scale}" if scale else "plant"
     return (
         f"{scenario}: {law}; {plant_text}, beta = {config.get('beta_deg', PAPER_BETA_DEG):g} deg\n"
         f"{hardware_caption(config.get('hardware'), replay)}"

@@ -17,8 +17,8 @@ from hoopjax._figures import DPI as DPI
 from hoopjax._figures import FPS as FPS
 from hoopjax._figures import MAX_FRAMES as MAX_FRAMES
 from hoopjax._figures import frame_count as frame_count
+from hoopjax._figures import play, write_gif
 from hoopjax._figures import saver as saver
-from hoopjax._figures import write_gif
 
 _ARRAYS = ("t", "x", "y", "x_ref", "y_ref")
 
@@ -66,7 +66,6 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
 
     t = np.asarray(arrays["t"], float)
     finite = np.isfinite(arrays["x"]) & np.isfinite(arrays["y"])
@@ -130,10 +129,7 @@ def render(arrays: dict, config: dict, write, *, title: str = "", fps: int = FPS
         stamp.set_text(f"t = {t[k]:5.1f} s{pace}\n|p - p_ref| = {error:.3g} m")
         return trail, shell, bob_top, marker, arm, bob_side, stamp
 
-    animation = FuncAnimation(fig, draw, frames=frames, blit=True)
-    write(animation, PillowWriter(fps=fps, metadata={"comment": f"{speed:.2g}x real time"}))
-    plt.close(fig)
-    return frames
+    return play(fig, draw, frames, fps, speed, write)
 
 
 def save_gif(arrays: dict, config: dict, path, **kwargs) -> int:

@@ -14,7 +14,7 @@ import types
 
 import numpy as np
 
-from hoopjax._figures import hardware_caption, save_figure
+from hoopjax._figures import hardware_caption, run_caption, save_figure
 from hoopjax._figures import metrics_of as metrics_of
 from hoopjax.core import SETTLE_FLOOR, SETTLE_FRACTION, Trajectory
 from hoopjax.plants.sphere._plant import Sphere
@@ -31,19 +31,8 @@ def tilt_deg(q_a, beta: float, psi: float) -> np.ndarray:
 
 def title(config: dict) -> str:
     """Scenario, controller, gains, plant and incline of a run, and its hardware, on two lines."""
-    plant, nominal = config.get("plant", {}), config.get("nominal", {})
-    scale = plant.get("m_s", 1.0) / nominal["m_s"] if nominal.get("m_s") else None
-    gains = config.get("gains") or {}
-    controller = config.get("controller", "pid")
-    replay = controller == "replay"
-    if controller == "pid" and gains:
-        law = f"geometric PID (k_p, k_d, k_I) = ({gains['kp']:g}, {gains['kd']:g}, {gains['ki']:g})"
-    elif replay:
-        law = "open-loop replay of logged commands"
-    else:
-        law = str(controller).upper()
-    scenario = "commands" if replay else str(config.get("scenario", "run")).replace("_", " ")
-    plant_text = f"sphere {scale:.3g}x nominal masses" if scale is not None else "sphere"
+    scenario, law, scale, replay = run_caption(config, "m_s")
+    plant_text = f"sphere {scale}" if scale else "sphere"
     incline = (f"beta = {config.get('beta_deg', INCLINE_DEG['beta']):g} deg rising along "
                f"psi = {config.get('psi_deg', INCLINE_DEG['psi']):g} deg")  # fmt: skip
     return f"{scenario}: {law}; {plant_text}, {incline}\n{hardware_caption(config.get('hardware'), replay)}"
