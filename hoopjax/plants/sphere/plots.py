@@ -65,9 +65,11 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
         uphill = np.asarray([np.cos(psi), np.sin(psi)])
         ax.annotate("", xy=p[0] + 0.5 * uphill, xytext=p[0], arrowprops={"arrowstyle": "->", "color": "0.4"})
         ax.text(*(p[0] + 0.55 * uphill), "uphill", color="0.4")
-    ax.set(xlabel="x (m)", ylabel="y (m)", title="path in the plane")
+    ax.set(xlabel="x (m)", ylabel="y (m)")
     ax.set_aspect("equal", adjustable="datalim")  # a flat path widens the limits, not the panel
-    ax.legend(loc="best")
+    # Above the panel: inside it, a closed path (a circle) leaves no free corner.
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=4, fontsize=8, frameon=False,
+              title="path in the plane")  # fmt: skip
     ax = axes[0, 1]
     ax.semilogy(t, np.maximum(error, 1e-9), "r", label="|p - p_ref|")
     ax.axhline(band, color="0.5", ls=":", label=f"settling band {band:.3g} m")
