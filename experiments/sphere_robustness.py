@@ -1,10 +1,11 @@
 """The sphere's robustness over its box: where the geometric PID and the LQI succeed and fail,
 and what torque and control rate they need (docs/sphere.md).
 
-Sweeps of the default box (``hoopjax.plants.sphere.distributions.box``: m_s, I_s, m_a, J_1, J_2,
-J_3 x U[1 - s, 1 + s], the slope ~ U[0, 10] deg rising along psi ~ U[0, 360) deg, from rest 3 m
-from the target), float32, 60 s at dt = 2.5 ms, N rollouts each, the paper's gains; success is the
-sweep's (within 1 cm over the final 5 s, never past 100 rad/s or 10 m):
+Sweeps of the default box (``hoopjax.plants.sphere.distributions.box``: m_s, I_s, m_a and the
+pendulum's second moments S_1, S_2, S_3 x U[1 - s, 1 + s], the slope ~ U[0, 10] deg rising along
+psi ~ U[0, 360) deg, from rest 3 m from the target), float32, 60 s at dt = 2.5 ms, N rollouts
+each, the paper's gains; success is the sweep's (within 1 cm over the final 5 s, never past
+100 rad/s or 10 m):
 
 - the spread s of 0.1, 0.3 and 0.5, for the PID and the LQI;
 - at s = 0.1: the PID and the LQI sampled at 200, 100, 50 and 25 Hz (zero-order hold, no delay),
@@ -132,7 +133,7 @@ def figure(record: dict) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), layout="constrained")
     panels = (
-        ("spread", "box spread s (masses and inertias x U[1-s, 1+s])", float),
+        ("spread", "box spread s (masses, inertia, moments x U[1-s, 1+s])", float),
         ("control_rate", "control rate (Hz), s = 0.1", float),
         ("torque_limit", "torque limit per motor (N m), s = 0.1", float),
     )

@@ -27,9 +27,10 @@ import hoopjax as hj  # noqa: E402
 #: files in this order, one file each at a time (``--dist loadfile``), so the longest go first and
 #: the two finish together instead of one waiting on the other's last heavy file.
 SLOWEST_FIRST = (
-    "test_tuning.py", "test_gradients.py", "test_goldens.py", "test_sweeps.py", "test_identify.py",
-    "test_cli.py", "test_realism.py", "test_conformance.py", "test_rare_failures.py", "test_api.py",
-    "test_control.py", "test_export.py", "test_logs.py",
+    "test_tuning.py", "test_goldens.py", "test_conformance.py", "test_cli_sphere.py", "test_gradients.py",
+    "test_sphere.py", "test_tuning_sphere.py", "test_sweeps.py", "test_identify.py", "test_cli.py",
+    "test_realism.py", "test_rare_failures.py", "test_api.py", "test_control.py", "test_export.py",
+    "test_logs.py",
 )  # fmt: skip
 
 

@@ -34,6 +34,22 @@ def test_simulate_writes_the_sphere_s_run_and_plot_and_animate_redraw_it(tmp_pat
     assert "wrote" in capsys.readouterr().out and (tmp_path / "run.gif").stat().st_size > 10_000
 
 
+def test_the_sphere_runs_on_three_geared_dc_motors_within_their_current_limit(tmp_path, capsys):
+    """The default motor file on each of the three axes, 200 Hz control: each motor's current
+    stays within its driver's 10 A, and the joint torque within what that current gives."""
+    out = tmp_path / "motor.npz"
+    (tmp_path / "motor.toml").write_text("[motor]\ncurrent_limit = 10.0\n")
+    argv = ["simulate", *SPHERE, "--T", "0.5", "--dt", "0.0025", "--control-rate", "200",
+            "--motor", str(tmp_path / "motor.toml"), "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    data = np.load(out)
+    assert data["current"].shape == data["tau"].shape == (201, 3)
+    assert np.max(np.abs(data["current"])) <= 10.0 * (1 + 1e-6) and np.max(np.abs(data["current"])) > 9.0
+    assert np.max(np.abs(data["tau"])) <= 13.0 + 1e-6  # 43 x 0.0302 N m/A x 10 A at standstill
+    assert json.loads(str(data["config"]))["hardware"]["actuator"]["type"] == "dc_motor"
+    assert "status: ok" in capsys.readouterr().out and (tmp_path / "motor.png").stat().st_size > 20_000
+
+
 def test_a_replay_of_three_torque_columns_holds_each_row_from_rest(tmp_path):
     log = tmp_path / "commands.csv"
     log.write_text("t,tau_1,tau_2,tau_3\n0,0.5,0,0\n0.5,0,-0.5,0.1\n1,0,0,0\n")
@@ -83,7 +99,6 @@ BAD = [
     (["--psi-deg", "nan"], "psi_deg must be finite"),
     (["--noise", "o=0.1"], "--noise: unknown parameter 'o'; known: p, attitude, omega_s, omega_a"),
     (["--control-rate", "100", "--velocity", "estimated"], "give it measured velocities (gyros)"),
-    (["--motor", "MOTOR"], "a geared DC motor is not modelled"),
     (["--commands", "t,tau\n0,1\n1,2\n"], "needs the command columns tau_1, tau_2, tau_3"),
     (["--commands", "t,tau_1,tau_2,tau_3\n0,0,0,0\nnan,1,1,1\n"], "column 't' is not finite at row 2"),
     (["--commands", "t,tau_1,tau_2,tau_3\n0,0,0,0\n1,1,1,1\n0.5,0,0,0\n"], "t must be strictly increasing"),
@@ -95,9 +110,6 @@ def test_bad_input_to_the_sphere_is_one_line_exit_2(tmp_path, capsys, extra, mes
     extra = list(extra)
     if extra[0] == "--commands":
         extra[1] = _log(tmp_path, extra[1])
-    if extra[0] == "--motor":
-        extra[1] = str(tmp_path / "motor.toml")
-        (tmp_path / "motor.toml").write_text("[motor]\nresistance = 0.3\n")
     out = tmp_path / "x.npz"
     code = main(["simulate", *SPHERE, "--T", "0.05", "--dt", "0.01", *extra, "--out", str(out)])
     err = capsys.readouterr().err
@@ -109,8 +121,6 @@ def test_bad_input_to_the_sphere_is_one_line_exit_2(tmp_path, capsys, extra, mes
 @pytest.mark.parametrize(
     "argv,message",
     [
-        (["tune", *SPHERE], "hoopjax tune takes the hoop only, not the sphere"),
-        (["falsify", *SPHERE], "hoopjax falsify takes the hoop only, not the sphere"),
         (["export", *SPHERE, "--control-rate", "100"], "the sphere has no export module"),
         (["identify", "log.csv", *SPHERE], "the sphere has no identification module"),
         (["excite", *SPHERE, "--torque-limit", "5"], "the sphere has no identification module"),

@@ -86,9 +86,9 @@ def test_newton_euler_equals_lagrange_d_alembert_and_the_power_balance_holds():
 
 
 def test_with_friction_the_derivations_agree_and_only_the_motor_adds_energy():
-    """A torque on the shell (rolling resistance): Newton-Euler equals Lagrange-d'Alembert to 1e-12;
-    through the plant's field with a Friction, the energy changes at tau . w plus the friction's
-    power, which is negative; a DC motor's rotor is refused."""
+    """A torque on the shell (rolling resistance) and the geared rotors of DC motors: Newton-Euler
+    equals Lagrange-d'Alembert to 1e-12; through the plant's field with a Friction and the rotors,
+    the energy (theirs included) changes at tau . w plus the friction's power, which is negative."""
     from hoopjax.core import Friction
     from hoopjax.plants.sphere import Sphere
     from hoopjax.plants.sphere._friction import joint_friction_torque, rolling_resistance_torque
@@ -98,12 +98,14 @@ def test_with_friction_the_derivations_agree_and_only_the_motor_adds_energy():
     friction = Friction(viscous=0.02, coulomb=0.05, rolling=0.01, smoothing_speed=0.1)
     friction = jax.tree_util.tree_map(jnp.float64, friction)
 
+    rotor = jnp.float64(0.03)  # kg m^2: n^2 J_m, a 46:1 gear on a 1.42e-5 kg m^2 rotor
+
     def both(x, tau, beta, psi, shell_torque):
-        closed = jnp.concatenate(dynamics.accelerations(PLANT, x, tau, beta, psi, shell_torque))
-        derived = jnp.concatenate(lagrangian.accelerations(PLANT, x, tau, beta, psi, shell_torque))
+        closed = jnp.concatenate(dynamics.accelerations(PLANT, x, tau, beta, psi, shell_torque, rotor))
+        derived = jnp.concatenate(lagrangian.accelerations(PLANT, x, tau, beta, psi, shell_torque, rotor))
         plant = Sphere(params=PLANT, beta=beta, psi=psi)
-        field = plant.field(x, tau, friction, None)
-        dE = jax.jvp(lambda s: dynamics.energy(PLANT, s, beta, psi), (x,), (field,))[1]
+        field = plant.field(x, tau, friction, rotor)
+        dE = jax.jvp(lambda s: dynamics.energy(PLANT, s, beta, psi, rotor), (x,), (field,))[1]
         w = plant.joint_speed(x)
         loads = jnp.dot(joint_friction_torque(friction, w), w) + jnp.dot(
             rolling_resistance_torque(friction, PLANT, beta, x.omega_s), x.omega_s
@@ -114,8 +116,8 @@ def test_with_friction_the_derivations_agree_and_only_the_motor_adds_energy():
     np.testing.assert_allclose(closed, derived, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(friction_power, loads, rtol=1e-10, atol=1e-12)
     assert np.all(friction_power < 0)
-    with pytest.raises(ValueError, match="the sphere's motors are torque sources for now"):
-        Sphere(params=PLANT).field(jax.tree_util.tree_map(lambda v: v[0], x), tau[0], None, 0.01)
+    without = jax.vmap(lambda x, tau, b, s: jnp.concatenate(dynamics.accelerations(PLANT, x, tau, b, s)))
+    assert float(jnp.max(jnp.abs(closed - without(x, tau, beta, psi)))) > 1e-2  # the rotors matter
 
 
 def test_at_rest_the_shell_starts_down_the_slope_whatever_its_direction():
@@ -176,17 +178,18 @@ def test_in_the_e1_e3_plane_the_sphere_is_the_hoop():
 
     friction = jax.tree_util.tree_map(jnp.float64, Friction(0.02, 0.05, 0.01, 0.1))
 
-    def fields(x, hoop_state, tau, beta):
-        s = Sphere(params=sphere, beta=beta, psi=jnp.float64(0.0)).field(x, on_e2(tau), friction, None)
-        h = Hoop(params=hoop, beta=beta).field(hoop_state, tau, friction, None)
+    def fields(x, hoop_state, tau, beta, rotor):  # and a geared DC motor's rotor on the joint
+        s = Sphere(params=sphere, beta=beta, psi=jnp.float64(0.0)).field(x, on_e2(tau), friction, rotor)
+        h = Hoop(params=hoop, beta=beta).field(hoop_state, tau, friction, rotor)
         return s, h
 
     hoop_state = PlantState(o, omega, theta_a, omega_a)
-    s, h = jax.jit(jax.vmap(fields))(x, hoop_state, tau, beta)
-    np.testing.assert_allclose(-s.omega_s[:, 1], h.omega, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(-s.omega_a[:, 1], h.omega_a, rtol=1e-12, atol=1e-12)
-    assert np.all(s.omega_s[:, ::2] == 0) and np.all(s.omega_a[:, ::2] == 0)  # still in the plane
-    assert float(jnp.max(jnp.abs(h.omega - expected[0]))) > 1e-3  # the loads matter
+    for rotor in (None, jnp.float64(0.03)):
+        s, h = jax.jit(jax.vmap(fields, in_axes=(0, 0, 0, 0, None)))(x, hoop_state, tau, beta, rotor)
+        np.testing.assert_allclose(-s.omega_s[:, 1], h.omega, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(-s.omega_a[:, 1], h.omega_a, rtol=1e-12, atol=1e-12)
+        assert np.all(s.omega_s[:, ::2] == 0) and np.all(s.omega_a[:, ::2] == 0)  # still in the plane
+        assert float(jnp.max(jnp.abs(h.omega - expected[0]))) > 1e-3  # the loads matter
 
 
 def test_without_torque_energy_is_conserved_in_full_3d_motion():

@@ -34,7 +34,7 @@ from hoopjax.control import Gains
 from hoopjax.simulation import Hardware
 from tuning import best as best_iterate
 from tuning.config import TuneConfig
-from tuning.falsify import REPORTED, point_costs, search
+from tuning.falsify import point_costs, search
 from tuning.objective import Batch, replicate, shard
 from tuning.optimize import gains_dict, gradient_noise, make_optimizer, train_step
 from tuning.problem import TuningProblem, as_problem
@@ -84,8 +84,7 @@ def tune_adversarial(
     from tqdm.auto import tqdm
 
     problem = as_problem(config, nominal, hardware)
-    config = problem.config
-    config.validate()
+    config = problem.config  # checked when the problem was made
     if config.resample_every:
         raise ValueError("min-max tuning keeps one training batch: resample_every must be 0")
     if iters_per_round is None and isinstance(rounds, int) and rounds > config.iters:
@@ -172,10 +171,8 @@ def tune_adversarial(
 
 
 def box_point(box, z) -> dict:
-    """A cube point as the plant factors and incline it stands for (``z`` kept, for reruns)."""
-    sample = box.at(jnp.asarray(z))
-    return {"plant": {name: float(getattr(sample.plant, name)) for name in REPORTED},
-            "beta_deg": math.degrees(float(sample.beta)), "z": [float(v) for v in z]}  # fmt: skip
+    """A cube point as the plant and incline it stands for (``z`` kept, for reruns)."""
+    return {**box.report(box.at(jnp.asarray(z))), "z": [float(v) for v in z]}
 
 
 __all__ = ["AdversarialResult", "tune_adversarial", "with_pool"]

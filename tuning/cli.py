@@ -6,14 +6,12 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from hoopjax.plants.hoop.defaults import NAME as HOOP
-
 
 def register(sub, helpers) -> None:
     """Add the ``tune`` subcommand to hoopjax's subparsers (defaults: :class:`TuneConfig`)."""
     from tuning.config import GRADIENTS, TuneConfig
 
-    d = TuneConfig()
+    d = TuneConfig.for_model(helpers.model)
     p = sub.add_parser("tune", help="gradient-based gain tuning over the uncertain box (optax)")
     init = ",".join(f"{x:g}" for x in d.init)
     helpers.add_model_option(p)
@@ -191,26 +189,27 @@ def register(sub, helpers) -> None:
 
 
 def _add_problem_options(p, d, helpers) -> None:
-    """The problem (box, reference, actuator) and the objective's weights, for tune and falsify."""
-    from tuning.config import SCENARIOS
-
-    g = p.add_argument_group("the problem (default: the sweep's box and fixed point)")
+    """The problem (box, reference, actuator) and the objective's weights, for tune and falsify
+    (the plant's own: its scenarios, box and incline)."""
+    plant = helpers.defaults
+    g = p.add_argument_group("the problem (default: the sweep's box and the first scenario)")
     g.add_argument(
         "--spread",
         type=float,
         default=d.spread,
-        help=f"m_h, I_h, m_a, I_a x U[1-s, 1+s] (default {d.spread:g})",
+        help=f"{', '.join(plant.BOX_FIELDS)} x U[1-s, 1+s] (default {d.spread:g})",
     )
     g.add_argument(
         "--beta-deg",
         type=float,
         default=d.beta_deg,
-        help=f"incline beta ~ U[-B, B], degrees (default {d.beta_deg:g})",
+        help=f"incline {plant.SWEEP_INCLINE} (default B = {d.beta_deg:g})",
     )
     helpers.add_box_from_options(g)
     g.add_argument(
-        "--scenario", choices=SCENARIOS, default=d.scenario, help=f"reference (default {d.scenario})"
-    )
+        "--scenario", choices=plant.SCENARIOS, default=d.scenario,
+        help=f"reference, and where the rollouts start (default {d.scenario})",
+    )  # fmt: skip
     helpers.add_actuator_option(g)
     w = p.add_argument_group("objective weights (per rollout: capped ISE in m^2 s plus these terms)")
     w.add_argument(
@@ -272,19 +271,16 @@ def _resolve_mode_flags(args, helpers) -> None:
             setattr(args, dest, getattr(TuneConfig, dest) if hasattr(TuneConfig, dest) else default)
 
 
-def _config(args, **fields):
-    """A :class:`TuneConfig` of the problem and weight flags, plus ``fields``."""
+def _config(args, helpers, **fields):
+    """A :class:`TuneConfig` of the problem and weight flags, plus ``fields`` (the plant's
+    defaults for the rest), checked for the plant."""
     from tuning.config import TuneConfig
 
     weights = ("effort_weight", "torque_weight", "speed_weight", "tail_weight", "failure_weight")
     names = ("spread", "beta_deg", "scenario", *weights)
-    config = TuneConfig(**{name: getattr(args, name) for name in names}, **fields)
-    config.validate()
+    config = TuneConfig.for_model(helpers.model, **{name: getattr(args, name) for name in names}, **fields)
+    config.validate(helpers.model)
     return config
-
-
-#: The plant the tuner's problems are built for (its reports and scenarios are the hoop's).
-TUNED_PLANT = HOOP
 
 
 def build_problem(args, helpers, dt_default: float, make_config):
@@ -295,9 +291,6 @@ def build_problem(args, helpers, dt_default: float, make_config):
     from tuning.problem import TuningProblem
 
     settings, hardware, dt = helpers.resolve_hardware(args, dt_default)
-    model = settings.model or TUNED_PLANT
-    if model != TUNED_PLANT:  # its reports and scenarios speak the hoop's parameters
-        raise helpers.UsageError(f"hoopjax {args.command} takes the {TUNED_PLANT} only, not the {model}")
     nominal = helpers.nominal(settings)
     config = make_config(dt)
     box = helpers.box_from(args, settings, nominal, config.beta_deg)
@@ -305,7 +298,7 @@ def build_problem(args, helpers, dt_default: float, make_config):
                    "hardware": robot.describe(settings, hardware, dt)}  # fmt: skip
     if box is not None:
         description["box_from"] = {"file": args.box_from, "standard_errors": args.box_k}
-    return TuningProblem(config, nominal, hardware, description, box), settings, dt
+    return TuningProblem(config, nominal, hardware, description, box, model=helpers.model), settings, dt
 
 
 def cmd_tune(args, helpers) -> int:
@@ -322,11 +315,11 @@ def cmd_tune(args, helpers) -> int:
         for flag, value in (("--front", args.front), ("--adversarial", args.adversarial)):
             if value is not None:
                 raise helpers.UsageError(f"{flag} tunes the PID's gains; drop it or use --controller pid")
-    init = helpers.parse_floats(
-        args.init or ",".join(f"{x:g}" for x in TuneConfig.init), 3, "--gains kp,kd,ki"
-    )
+    start = TuneConfig.for_model(helpers.model).init
+    init = helpers.parse_floats(args.init or ",".join(f"{x:g}" for x in start), 3, "--gains kp,kd,ki")
     config = _config(
         args,
+        helpers,
         controller=args.controller,
         init=tuple(init),
         iters=args.iters,
@@ -476,9 +469,9 @@ def cmd_falsify(args, helpers) -> int:
         if getattr(gains, name) <= 0:
             raise helpers.UsageError(f"--gains: {name} must be positive, got {getattr(gains, name):g}")
     problem, _, _ = build_problem(
-        args, helpers, args.dt, lambda dt: _config(args, T_train=args.T, dt_train=dt)
+        args, helpers, args.dt, lambda dt: _config(args, helpers, T_train=args.T, dt_train=dt)
     )
-    config, nominal, hardware = problem.config, problem.nominal, problem.hardware
+    config, hardware = problem.config, problem.hardware
     box = problem.distribution
     from tuning.falsify import check_settings
 
@@ -489,7 +482,7 @@ def cmd_falsify(args, helpers) -> int:
 
     from hoopjax import __version__
     from hoopjax.utils import ResultFiles, finite_or_none
-    from tuning.config import WORST_UNITS
+    from tuning.config import worst_units
     from tuning.falsify import falsify, simulate_command
     from tuning.plots import plot_falsification, plot_probability
 
@@ -504,21 +497,21 @@ def cmd_falsify(args, helpers) -> int:
             extra += [f"--{dest.replace('_', '-')}={getattr(args, dest)!s}"]
 
     def with_command(entry):
-        entry["simulate"] = "hoopjax " + " ".join(simulate_command(entry, gains, config, tuple(extra)))
+        command = simulate_command(entry, gains, config, tuple(extra), problem.model)
+        entry["simulate"] = "hoopjax " + " ".join(command)
         return entry
 
     for entry in [*result.worst, *result.failures, *([result.random] if result.random else [])]:
         with_command(entry)
     estimates = None
     if probability is not None:
-        from hoopjax.control import SCENARIO_REFERENCES
         from hoopjax.sweeps import failure_probability
         from tuning.falsify import Scorer
 
         estimates = failure_probability(
             box, seed=args.seed, progress=not args.no_progress, **probability,
             controller=problem.parametrization.controller(gains, box.nominal),
-            reference=SCENARIO_REFERENCES[config.scenario](), T=config.T_train, dt=config.dt_train,
+            reference=problem.reference(), T=config.T_train, dt=config.dt_train,
             hardware=hardware,
         )  # fmt: skip
         design, ce = estimates["design_point"], estimates["estimates"][-1]
@@ -541,7 +534,8 @@ def cmd_falsify(args, helpers) -> int:
         "problem": {**problem.description,
                     "spread": config.spread, "beta_deg": config.beta_deg, "scenario": config.scenario,
                     "T": config.T_train, "dt": config.dt_train, "seed": args.seed},
-        "units": {**WORST_UNITS, "worst.json": "the entries of worst.json carry these units and z_names",
+        "units": {**worst_units(problem.model),
+                  "worst.json": "the entries of worst.json carry these units and z_names",
                   "failure_found": "a search found a plant whose rerun fails (the probability's own failures "
                   "are counted in failure_probability)",
                   "failure_probability": "fraction of the box's rollouts that fail (diverge or lose track); "
@@ -567,9 +561,9 @@ def cmd_falsify(args, helpers) -> int:
             files.write_bytes(
                 name, (json.dumps(finite_or_none(value), indent=2, allow_nan=False) + "\n").encode()
             )
-        plot_falsification(result, files, config, nominal, hardware, gains, args.seed)
+        plot_falsification(result, files, problem, gains, args.seed)
         if estimates is not None:
-            plot_probability(estimates, files, config, gains)
+            plot_probability(estimates, files, problem, gains)
     _print_falsification(result, estimates)
     written = "worst.json, falsify.json, worst.png" + (" and probability.png" if estimates else "")
     print(f"wrote {written} to {out}")

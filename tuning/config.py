@@ -6,14 +6,15 @@ import dataclasses
 
 import numpy as np
 
+from hoopjax import plants
+from hoopjax.plants import DEFAULT_PLANT
 from hoopjax.plants.hoop.defaults import (
-    CONTROLLERS,
     GAIN_UNITS,
-    SCENARIOS,
     SWEEP_BETA_DEG,
     SWEEP_DT,
     SWEEP_SPREAD,
     SWEEP_T,
+    TUNE_INIT,
 )
 
 GRAD_MODES = ("forward", "reverse")
@@ -29,11 +30,12 @@ BYTES_PER_REVERSE_STEP = 256
 
 @dataclasses.dataclass(frozen=True)
 class TuneConfig:
-    """Everything that defines a tuning run (stored in its checkpoint; resume checks it)."""
+    """Everything that defines a tuning run (stored in its checkpoint; resume checks it). The
+    defaults are the hoop's; :meth:`for_model` gives another plant's."""
 
     #: What is tuned: the PID's gains, or the LQI's weights (tuning.parametrization).
     controller: str = "pid"
-    init: tuple = (4.0, 2.0, 0.5)  #: the PID's starting gains (the LQI starts at its default weights)
+    init: tuple = TUNE_INIT  #: the PID's starting gains (the LQI starts at its default weights)
     iters: int = 120
     n_train: int = 256
     n_val: int = 2048
@@ -62,6 +64,17 @@ class TuneConfig:
     failure_weight: float = 20.0
     patience: int = 30  #: stop after this many iterations without a new best loss (0: never)
 
+    @classmethod
+    def for_model(cls, model: str = DEFAULT_PLANT, **fields) -> TuneConfig:
+        """The settings with plant ``model``'s defaults (its sweep's horizon, step, box and first
+        scenario, its tuning start), then ``fields``."""
+        d = plants.defaults(model)
+        defaults = {
+            "init": d.TUNE_INIT, "T_train": d.SWEEP_T, "dt_train": d.SWEEP_DT, "T_val": d.SWEEP_T,
+            "spread": d.SWEEP_SPREAD, "beta_deg": d.SWEEP_BETA_DEG, "scenario": d.SCENARIOS[0],
+        }  # fmt: skip
+        return cls(**{**defaults, **fields})
+
     def training_bytes(self, copies: int = 1) -> float:
         """About how many bytes one training step holds for ``copies`` batches at once (a front
         runs one per weighting): each rollout's loop state and derivative directions, and in
@@ -79,9 +92,11 @@ class TuneConfig:
                        + (f" x {copies} weightings" if copies > 1 else ""),
                        "train on fewer rollouts (--n-train; 256 is the default)")  # fmt: skip
 
-    def validate(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
+    def validate(self, model: str = DEFAULT_PLANT) -> None:
+        """ValueError unless these settings can run on plant ``model`` (its scenarios and controllers)."""
+        d = plants.defaults(model)
+        if self.controller not in d.CONTROLLERS:
+            raise ValueError(f"controller must be one of {', '.join(d.CONTROLLERS)}, got {self.controller!r}")
         if self.grad not in GRAD_MODES:
             raise ValueError(f"grad must be one of {', '.join(GRAD_MODES)}, got {self.grad!r}")
         if self.gradient not in GRADIENTS:
@@ -94,8 +109,8 @@ class TuneConfig:
                 raise ValueError(f"{name} must be a positive integer below 2^31, got {value!r}")
         if self.seed < 0 or self.resample_every < 0:
             raise ValueError("seed and resample_every must be non-negative")
-        if self.scenario not in SCENARIOS:
-            raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {self.scenario!r}")
+        if self.scenario not in d.SCENARIOS:
+            raise ValueError(f"scenario must be one of {', '.join(d.SCENARIOS)}, got {self.scenario!r}")
         if not (np.isfinite(self.spread) and 0 <= self.spread < 1):
             raise ValueError(f"spread must be in [0, 1), got {self.spread!r}")
         if not (np.isfinite(self.beta_deg) and 0 <= self.beta_deg < 90):
@@ -140,10 +155,9 @@ REPORT_UNITS = {
 FALSIFY_TARGET, FALSIFY_METHODS = "margin", ("gradient", "cmaes")
 FALSIFY_STARTS, FALSIFY_ITERS, FALSIFY_STEP = 16, 20, 0.1
 
-#: Units and definitions of the fields of each worst.json entry (falsify).
+#: Units and definitions of the fields of each worst.json entry (falsify; ``plant``, the angles:
+#: :func:`worst_units`).
 WORST_UNITS = {
-    "plant": "SI: m_h, m_a in kg; I_h, I_a in kg m^2; r, l in m",
-    "beta_deg": "deg",
     "value": "the searched target at the point, by the search's own evaluation: the failure margin "
     "(positive: failed) or the cost (m^2 s: the training objective, capped ISE plus the weighted terms)",
     "margin": "the failure margin of the rerun (hoopjax.sweeps.failure_margin): positive exactly where "
@@ -153,3 +167,11 @@ WORST_UNITS = {
     "failure_time": "s (null: the rollout did not fail)",
     "z": "the point in the box's unit cube, in the order of z_names (0: a range's low end, 1: its high end)",
 }
+
+
+def worst_units(model: str = DEFAULT_PLANT) -> dict:
+    """:data:`WORST_UNITS` with plant ``model``'s parameters and incline angles."""
+    d = plants.defaults(model)
+    plant = ", ".join(f"{name} in {unit}" for name, unit in d.PARAMETER_UNITS.items() if name != "g")
+    angles = {f"{name}_deg": f"deg: {d.INCLINE_HELP[name]}" for name in d.INCLINE_DEG}
+    return {"plant": plant, **angles, **WORST_UNITS}

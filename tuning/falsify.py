@@ -39,10 +39,10 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from hoopjax import plants
 from hoopjax.control import Gains
-from hoopjax.model import PARAM_FIELDS
-from hoopjax.plants.hoop.distributions import Box
-from hoopjax.plants.hoop.scenarios import paper_scenario
+from hoopjax.plants import DEFAULT_PLANT
+from hoopjax.plants.hoop.distributions import REPORTED_FIELDS
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
 from hoopjax.sweeps import failure_margin
 from tuning import best as best_iterate
@@ -52,14 +52,15 @@ from tuning.config import (
     FALSIFY_STARTS,
     FALSIFY_STEP,
     FALSIFY_TARGET,
-    WORST_UNITS,
     TuneConfig,
+    worst_units,
 )
 from tuning.objective import gains_cost
 from tuning.problem import TuningProblem, as_problem
 
-#: The plant parameters a worst case reports (g is never uncertain).
-REPORTED = ("m_h", "I_h", "r", "m_a", "I_a", "l")
+#: The hoop's parameters a worst case reports (g is never uncertain; any plant's: its box's
+#: :meth:`~hoopjax.core.AbstractBox.report`).
+REPORTED = REPORTED_FIELDS
 #: What a search climbs, and the searches there are.
 TARGETS = ("margin", "cost")
 METHODS = FALSIFY_METHODS
@@ -89,7 +90,7 @@ def check_settings(problem: TuningProblem, *, target, methods, starts, iters, st
     """ValueError unless these falsification settings can run on ``problem`` (one check, for the
     function and the command line, before any work); returns the methods as a tuple."""
     config = problem.config
-    config.validate()
+    config.validate(problem.model)
     if target not in TARGETS:
         raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
     methods = tuple(methods)
@@ -114,7 +115,7 @@ def check_settings(problem: TuningProblem, *, target, methods, starts, iters, st
     box = problem.distribution
     if not box.has_volume:
         raise ValueError("the box has no volume (every range is a single value): nothing to falsify")
-    if isinstance(box, Box) and box.x0_ranges:
+    if box.varies_initial_state:
         raise ValueError(
             "falsify reports plants and inclines: a box with initial-state ranges is not supported"
         )
@@ -224,7 +225,7 @@ def _distinct_failures(entries: list) -> list:
     """The entries whose rerun failed, each plant and incline once, highest margin first."""
     seen, out = set(), []
     for e in sorted(entries, key=lambda e: -_ranked(e["margin"])):
-        key = (tuple(e["plant"].values()), e["beta_deg"])
+        key = (tuple(e["plant"].values()), *(v for k, v in sorted(e.items()) if k.endswith("_deg")))
         if e["status"] != 0 and key not in seen:
             seen.add(key)
             out.append(e)
@@ -367,17 +368,13 @@ class Scorer:
         self.problem, self.seed, self.target = problem, seed, target
 
     def __call__(self, box, z, value, method: str) -> dict:
-        sample = box.at(jnp.asarray(z))
-        plant = {name: float(getattr(sample.plant, name)) for name in REPORTED}
-        beta_deg = math.degrees(float(sample.beta))
-        entry = {"plant": plant, "beta_deg": beta_deg}
+        entry = box.report(box.at(jnp.asarray(z)))
         p = self.problem
-        scenario = worst_scenario(entry, self.gains, p.config, p.nominal, p.hardware)
+        scenario = worst_scenario(entry, self.gains, p.config, p.nominal, p.hardware, p.model)
         m = scenario.run(seed=self.seed, omega_a_limit=DEFAULT_OMEGA_A_LIMIT).metrics
         margin = float(failure_margin(m, p.objective.criteria, scenario.T, scenario.dt))
         return {
-            "plant": plant,
-            "beta_deg": beta_deg,
+            **entry,
             "method": method,
             "target": self.target,
             "value": float(value),
@@ -389,26 +386,37 @@ class Scorer:
             "failure_time": float(m.failure_time) if math.isfinite(float(m.failure_time)) else None,
             "z": [float(v) for v in np.asarray(z)],
             "z_names": [name for name, _ in box.coordinates],
-            "units": WORST_UNITS,
+            "units": worst_units(p.model),
         }
 
 
-def worst_scenario(entry: dict, gains: Gains, config: TuneConfig, nominal, hardware: Hardware):
+def _angles(entry: dict, model: str) -> dict:
+    """The entry's incline angles, ``{"beta_deg": ..., ...}`` (plant ``model``'s)."""
+    return {f"{name}_deg": entry[f"{name}_deg"] for name in plants.defaults(model).INCLINE_DEG}
+
+
+def worst_scenario(
+    entry: dict, gains: Gains, config: TuneConfig, nominal, hardware: Hardware, model: str = DEFAULT_PLANT
+):
     """The closed loop of a reported entry: exactly what ``hoopjax simulate --plant ... --plant-scale 1
     --beta-deg ...`` (:func:`simulate_command`) runs."""
-    return paper_scenario(
-        config.scenario, beta_deg=entry["beta_deg"], plant_overrides=entry["plant"], plant_scale=1.0,
-        actuator=nominal.actuator, nominal_overrides={k: float(getattr(nominal, k)) for k in PARAM_FIELDS},
+    return plants.load(model).scenarios.paper_scenario(
+        config.scenario, **_angles(entry, model), plant_overrides=entry["plant"], plant_scale=1.0,
+        actuator=nominal.actuator, nominal_overrides={k: float(v) for k, v in nominal.as_dict().items()},
         gains=gains, T=config.T_train, dt=config.dt_train, hardware=hardware,
     )  # fmt: skip
 
 
-def simulate_command(entry: dict, gains: Gains, config: TuneConfig, extra: tuple = ()) -> list[str]:
+def simulate_command(
+    entry: dict, gains: Gains, config: TuneConfig, extra: tuple = (), model: str = DEFAULT_PLANT
+) -> list[str]:
     """The ``hoopjax simulate`` arguments that rerun ``entry`` (its printed ISE is the entry's)."""
-    plant = ",".join(f"{k}={entry['plant'][k]!r}" for k in REPORTED)
+    plant = ",".join(f"{k}={v!r}" for k, v in entry["plant"].items())
+    chosen = [] if model == DEFAULT_PLANT else ["--model", model]
+    angles = [f"--{key.replace('_', '-')}={value!r}" for key, value in _angles(entry, model).items()]
     return [
-        "simulate", "--scenario", config.scenario, f"--plant={plant}", "--plant-scale", "1",
-        f"--beta-deg={entry['beta_deg']!r}", f"--gains={gains.kp!r},{gains.kd!r},{gains.ki!r}",
+        "simulate", *chosen, "--scenario", config.scenario, f"--plant={plant}", "--plant-scale", "1",
+        *angles, f"--gains={gains.kp!r},{gains.kd!r},{gains.ki!r}",
         "--T", repr(config.T_train), "--dt", repr(config.dt_train), *extra,
     ]  # fmt: skip
 

@@ -26,8 +26,10 @@ from typing import ClassVar
 import jax
 import jax.numpy as jnp
 
+from hoopjax import plants
 from hoopjax.conditions import Constants, bounds, ki_upper_bound, kp_lower_bounds
-from hoopjax.control import Controller, Gains
+from hoopjax.control import Gains
+from hoopjax.plants import DEFAULT_PLANT
 from tuning.config import GAIN_UNITS
 from tuning.parametrization import ControllerParametrization
 
@@ -39,7 +41,8 @@ def _smooth_max(values, temperature):
 
 @dataclasses.dataclass(frozen=True)
 class FeasibleGains(ControllerParametrization):
-    """The parametrization; ``constants`` are those of :func:`hoopjax.conditions.default_constants`."""
+    """The parametrization for plant ``model``; ``constants`` are those of its
+    ``conditions.default_constants`` (the hoop's: :func:`hoopjax.conditions.default_constants`)."""
 
     controller_name: ClassVar[str] = "pid"
     units: ClassVar[dict] = GAIN_UNITS
@@ -49,12 +52,13 @@ class FeasibleGains(ControllerParametrization):
     kd_range: tuple = (0.5, 25.0)
     kp_span: float = 60.0
     smoothing: float = 0.02
+    model: str = DEFAULT_PLANT  #: whose PID the gains make (its ``controllers.controller``)
 
     def _key(self) -> tuple:
         # Every field, as plain floats: the constants are arrays, which do not hash.
         constants = tuple(float(x) for x in self.constants)
         kd_range = tuple(float(x) for x in self.kd_range)
-        return constants, float(self.margin), kd_range, float(self.kp_span), float(self.smoothing)
+        return constants, float(self.margin), kd_range, float(self.kp_span), float(self.smoothing), self.model
 
     def __hash__(self):
         return hash(self._key())
@@ -77,7 +81,7 @@ class FeasibleGains(ControllerParametrization):
         return Gains(kp=kp, kd=kd, ki=ki)
 
     def controller(self, params: Gains, nominal):
-        return Controller(gains=params, nominal=nominal)
+        return plants.load(self.model).controllers.controller("pid", nominal, params)
 
     def start(self, config):
         return self.inverse(Gains(*config.init))

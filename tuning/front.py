@@ -73,8 +73,7 @@ def tune_front(
     from tqdm.auto import tqdm
 
     problem = as_problem(config, nominal, hardware)
-    config = problem.config
-    config.validate()
+    config = problem.config  # checked when the problem was made
     config.require_memory(copies=k)
     factors = front_factors(k, low, high)
     objective = problem.objective

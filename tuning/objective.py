@@ -43,8 +43,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from hoopjax.control import SCENARIO_REFERENCES
+from hoopjax import plants
 from hoopjax.core import Case, ClosedLoop
+from hoopjax.plants import DEFAULT_PLANT
 from hoopjax.plants.hoop.defaults import SWEEP_BETA_DEG, SWEEP_DT, SWEEP_SPREAD
 from hoopjax.simulation import STATUS_OK, Hardware, num_steps, rollout
 from hoopjax.sweeps import AXIS, SENSOR_STREAM, Criteria, box
@@ -128,11 +129,12 @@ class Objective:
     failure_weight: float = 20.0
     effort_weight: float = 0.0  #: per N^2 m^2 s of the integral of tau^2
     torque_weight: float = 0.0  #: per N m of the peak |tau|
-    scenario: str = "fixed_point"  #: the reference (a key of hoopjax.control.SCENARIO_REFERENCES)
+    scenario: str = "fixed_point"  #: the reference: a scenario of plant ``model``
     criteria: Criteria = Criteria()
     hardware: Hardware = Hardware()  #: the robot's actuator, sensors, friction and timing
     #: s between cuts of the state's sensitivity (0: none); changes the gradient, not the cost
     gradient_window: float = 0.0
+    model: str = DEFAULT_PLANT  #: the plant (a name of :func:`hoopjax.plants.names`)
 
     @property
     def n_steps(self) -> int:
@@ -165,7 +167,9 @@ def gains_cost(objective: Objective, gains, case: Case, reference=None, key=None
     dtype = case_dtype(case)
     gains = cast_floats(gains, dtype)
     controller = objective.parametrization.controller(gains, cast_floats(objective.nominal, dtype))
-    reference = cast_floats(reference or SCENARIO_REFERENCES[objective.scenario](), dtype)
+    if reference is None:
+        reference = plants.load(objective.model).scenarios.reference_of(objective.scenario)
+    reference = cast_floats(reference, dtype)
     crit = objective.criteria
     tail_start = max(objective.n_steps * objective.dt - crit.tail_window, 0.0)
     system = ClosedLoop(plant=case.plant, controller=controller, reference=reference)
@@ -305,5 +309,6 @@ def robust_gradient(
 def default_training_distribution(
     nominal=None, spread: float = SWEEP_SPREAD, beta_deg: float = SWEEP_BETA_DEG
 ):
-    """The sweep's box: m_h, I_h, m_a, I_a x U[1 - spread, 1 + spread], beta ~ U[-beta_deg, beta_deg]."""
+    """The hoop's sweep box: m_h, I_h, m_a, I_a x U[1 - spread, 1 + spread], beta ~ U[-beta_deg,
+    beta_deg] (any plant's, for a scenario: its ``distributions.scenario_box``)."""
     return box(spread, beta_deg, nominal=nominal)

@@ -270,8 +270,7 @@ def tune(
     from tqdm.auto import tqdm
 
     problem = as_problem(config, nominal, hardware, description)
-    config = problem.config
-    config.validate()
+    config = problem.config  # checked when the problem was made
     objective = problem.objective
     parametrization = problem.parametrization
     optimizer = make_optimizer(config)

@@ -145,19 +145,36 @@ class LQIWeights(ControllerParametrization):
         return dict(zip(LQI_WEIGHT_NAMES, values, strict=True))
 
 
-def _feasible_gains(nominal):
-    from hoopjax.conditions import default_constants
+def _feasible_gains(nominal, model: str):
+    from hoopjax import plants
     from tuning.feasible import FeasibleGains
 
-    return FeasibleGains(default_constants(nominal))
+    return FeasibleGains(plants.load(model).conditions.default_constants(nominal), model=model)
 
 
-#: controller name (``--controller``) -> the parametrization of it for a nominal model.
-PARAMETRIZATIONS = {"pid": _feasible_gains, "lqi": LQIWeights.for_nominal}
+def _lqi_weights(nominal, model: str):
+    del model  # the hoop's only (check_tunable)
+    return LQIWeights.for_nominal(nominal)
 
 
-def for_controller(name: str, nominal) -> ControllerParametrization:
-    """The parametrization that ``--controller name`` tunes."""
+#: controller name (``--controller``) -> the parametrization of it for a nominal model of a plant.
+PARAMETRIZATIONS = {"pid": _feasible_gains, "lqi": _lqi_weights}
+#: The plants each parametrization is written for (None: every registered plant).
+#: The LQI's weights are the hoop's (its 5-state design, redesigned by a traced Riccati solve).
+TUNABLE_PLANTS = {"pid": None, "lqi": ("hoop",)}
+
+
+def check_tunable(name: str, model: str) -> None:
+    """ValueError unless ``--controller name`` can be tuned on plant ``model``."""
     if name not in PARAMETRIZATIONS:
         raise ValueError(f"controller must be one of {', '.join(PARAMETRIZATIONS)}, got {name!r}")
-    return PARAMETRIZATIONS[name](nominal)
+    plants = TUNABLE_PLANTS[name]
+    if plants is not None and model not in plants:
+        raise ValueError(f"the {name.upper()}'s parameters are tuned on the {', '.join(plants)} only; "
+                         f"tune the {model}'s PID (--controller pid)")  # fmt: skip
+
+
+def for_controller(name: str, nominal, model: str = "hoop") -> ControllerParametrization:
+    """The parametrization that ``--controller name`` tunes on plant ``model``."""
+    check_tunable(name, model)
+    return PARAMETRIZATIONS[name](nominal, model)

@@ -57,10 +57,10 @@ def plot_history(
     plt.close(fig)
 
 
-def plot_falsification(result, files, config, nominal, hardware, gains, seed: int) -> None:
+def plot_falsification(result, files, problem, gains, seed: int) -> None:
     """``worst.png``: the best value of the target found against rollouts spent (each search and
     random sampling at the same budget), and the trajectory of the worst plant (a failing one
-    where one was found)."""
+    where one was found) of the :class:`~tuning.problem.TuningProblem` ``problem``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -69,6 +69,7 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
 
     from tuning.falsify import worst_scenario
 
+    config, plant = problem.config, problem.plant
     fig, (ax, ax_o, ax_w) = plt.subplots(1, 3, figsize=(14, 3.8))
     labels = {
         "gradient": "gradient ascent (best of the starts)",
@@ -86,32 +87,23 @@ def plot_falsification(result, files, config, nominal, hardware, gains, seed: in
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     worst = result.failures[0] if result.failures else result.worst[0]
-    tr = worst_scenario(worst, gains, config, nominal, hardware).run(seed=seed)
-    t = np.asarray(tr.t)
-    ax_o.plot(t, np.asarray(tr.o_ref), label="reference")
-    ax_o.plot(
-        t,
-        np.asarray(tr.states.o),
-        color="tab:red",
-        label="failing plant" if result.failures else "worst plant",
-    )
-    ax_o.set_ylabel("hoop position o (m)")
-    ax_o.legend(fontsize=8)
-    ax_w.plot(t, np.asarray(tr.states.omega_a), color="tab:red")
-    ax_w.set_ylabel("actuator speed omega_a (rad/s)")
+    tr = worst_scenario(worst, gains, config, problem.nominal, problem.hardware, problem.model).run(seed=seed)
+    label = "failing plant" if result.failures else "worst plant"
+    plant.plots.draw_tracking(ax_o, ax_w, plant.scenarios.to_npz_dict(tr), label)
     for a in (ax_o, ax_w):
         a.set_xlabel("t (s)")
         a.grid(alpha=0.3)
     p = worst["plant"]
-    ax_o.set_title(f"m_h {p['m_h']:.3g}, I_h {p['I_h']:.3g}, m_a {p['m_a']:.3g}, I_a {p['I_a']:.3g}, "
-                   f"beta {worst['beta_deg']:.3g} deg", fontsize=9)  # fmt: skip
+    scaled = ", ".join(f"{name} {p[name]:.3g}" for name in plant.defaults.SCALED_FIELDS)
+    angles = ", ".join(f"{name} {worst[name + '_deg']:.3g} deg" for name in plant.defaults.INCLINE_DEG)
+    ax_o.set_title(f"{scaled}\n{angles}", fontsize=8)
     ax_w.set_title(f"ISE {worst['ise']:.3g} m$^2$ s, margin {worst['margin']:.3g}"
-                   + (f" ({worst['status_message']})" if worst["diverged"] else ""), fontsize=9)  # fmt: skip
+                   + (f"\n({worst['status_message']})" if worst["diverged"] else ""), fontsize=8)  # fmt: skip
     found = "a failing plant" if result.failures else "no failure found; the worst plant"
     title = (
         f"falsification of gains ({gains.kp:g}, {gains.kd:g}, {gains.ki:g}) over the ±{config.spread:g} box"
     )
-    fig.suptitle(f"{title}, |beta| <= {config.beta_deg:g} deg: {found}", fontsize=10)
+    fig.suptitle(f"{title}, {incline_text(plant.defaults, config.beta_deg)}: {found}", fontsize=10)
     fig.tight_layout()
     files.savefig(fig, "worst.png", dpi=120)
     plt.close(fig)
@@ -184,7 +176,12 @@ def plot_adversarial(rounds: list, held: dict, files) -> None:
     plt.close(fig)
 
 
-def plot_probability(estimates: dict, files, config, gains) -> None:
+def incline_text(defaults, beta_deg: float) -> str:
+    """The box's incline as a title gives it: the plant's ``SWEEP_INCLINE`` with its bound."""
+    return defaults.SWEEP_INCLINE.replace("B", f"{beta_deg:g}")
+
+
+def plot_probability(estimates: dict, files, problem, gains) -> None:
     """``probability.png``: each method's estimate of P(fail) with its 95 % interval, and the
     cross-entropy levels (the margin threshold each level reached, failures among its points)."""
     import matplotlib
@@ -237,7 +234,9 @@ def plot_probability(estimates: dict, files, config, gains) -> None:
         ax_l.grid(alpha=0.3)
     else:
         ax_l.axis("off")
+    config = problem.config
     title = f"P(fail) of gains ({gains.kp:g}, {gains.kd:g}, {gains.ki:g}) over the ±{config.spread:g} box"
-    fig.suptitle(f"{title}, |beta| <= {config.beta_deg:g} deg, T = {config.T_train:g} s", fontsize=10)
+    incline = incline_text(problem.plant.defaults, config.beta_deg)
+    fig.suptitle(f"{title}, {incline}, T = {config.T_train:g} s", fontsize=10)
     fig.tight_layout()
     files.savefig(fig, "probability.png", dpi=120)

@@ -38,7 +38,7 @@ def register(sub, helpers) -> None:
         "--spread",
         type=float,
         default=d.SWEEP_SPREAD,
-        help=f"{', '.join(d.SCALED_FIELDS)} x U[1-s, 1+s] (default {d.SWEEP_SPREAD:g})",
+        help=f"{', '.join(d.BOX_FIELDS)} x U[1-s, 1+s] (default {d.SWEEP_SPREAD:g})",
     )
     p.add_argument("--beta-deg", type=float, default=d.SWEEP_BETA_DEG,
                    help=f"{d.SWEEP_INCLINE} (default {d.SWEEP_BETA_DEG:g})")  # fmt: skip

@@ -109,3 +109,15 @@ class AbstractBox(AbstractDistribution):
     def at(self, z, dtype) -> Any:
         """The sample at cube point ``z`` (shape ``(dimension,)``; 0 is each range's low end, 1 its
         high end). Pure and differentiable in ``z``; vmaps over points."""
+
+    @property
+    def varies_initial_state(self) -> bool:
+        """Whether the box draws initial states too (default: no; every point starts alike).
+        Falsification reports plants and inclines, so it refuses a box that does."""
+        return False
+
+    @abc.abstractmethod
+    def report(self, sample) -> dict:
+        """A concrete sample as a falsification report gives it, to be rerun from the command
+        line: ``{"plant": {parameter: value}, "<angle>_deg": value, ...}`` with one entry per
+        incline angle of the plant (``defaults.INCLINE_DEG``), SI units and degrees."""

@@ -16,9 +16,14 @@ the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclas
   ``box()`` the default one (its ``nominal_case`` and ``nominal_controller`` are what a robot
   file's hardware is checked with);
 - ``examples``: its components for the conformance suite (``tests/test_conformance.py``);
-- ``scenarios`` (``SCENARIOS``, ``paper_scenario``, ``to_npz_dict``), ``plots``,
-  ``animation`` and ``reproduce``: what ``simulate``, ``plot``, ``animate`` and
-  ``reproduce`` call for the plant that ``--model NAME`` (or a robot file's ``model``) names;
+- ``scenarios`` (``SCENARIOS``, ``paper_scenario``, ``to_npz_dict``, ``reference_of``), ``plots``
+  (``draw``, ``draw_tracking``), ``animation`` and ``reproduce``: what ``simulate``, ``plot``,
+  ``animate`` and ``reproduce`` call for the plant that ``--model NAME`` (or a robot file's
+  ``model``) names;
+- for ``tune`` and ``falsify``: ``conditions.default_constants`` (the constants of the gain
+  conditions the tuned PID stays inside), ``distributions.scenario_box`` (the box a scenario's
+  rollouts start from) with its :meth:`~hoopjax.core.AbstractBox.report`, and
+  ``defaults.TUNE_INIT`` (the gains a run starts from);
 - optional, for the commands that need them (a plant without them refuses ``identify`` and
   ``excite``, or ``export``, in one line): ``identification`` (what ``identify`` fits) and
   ``export``: ``interface(controller)`` (a :class:`hoopjax.core.ControllerInterface`: the C
@@ -26,7 +31,7 @@ the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclas
 
 The core imports nothing of any folder (tested); the sweep engine, the robot file and the command
 line reach a plant only through these names (the command line's flags and defaults are those of
-the plant it names). The tuner's problems are the hoop's only.
+the plant it names), and so does the tuner (``tuning.problem.TuningProblem(..., model=NAME)``).
 """
 
 from __future__ import annotations

@@ -52,6 +52,8 @@ BOX_STANDARD_ERRORS = 3.0
 
 #: The masses and inertias a model error scales (r, l and g exact; PlantParams.scaled).
 SCALED_FIELDS = ("m_h", "I_h", "m_a", "I_a")
+#: What the sweep's box scales: the same.
+BOX_FIELDS = SCALED_FIELDS
 #: SI units of the plant parameters (robot files, summaries, exported C).
 PARAMETER_UNITS = {
     "m_h": "kg",
@@ -75,5 +77,7 @@ NOISE_CHANNELS = tuple(CHANNEL_UNITS)
 FRICTION_FIELDS = ("viscous", "coulomb", "rolling", "smoothing_speed")
 #: The PID gains' units: the linearized loop is s^3 + k_d s^2 + r k_p s + r k_I = 0 (docs/model.md).
 GAIN_UNITS = {"kp": "1/(m s^2)", "kd": "1/s", "ki": "1/(m s^3)"}
+#: The PID's gains a tuning run starts from (inside the conditions with room on every side).
+TUNE_INIT = (4.0, 2.0, 0.5)
 #: The units of the LQI's gains K on (o_e, omega_e, theta_a, omega_a, xi).
 LQI_GAIN_UNITS = ("N m/m", "N m s/rad", "N m/rad", "N m s/rad", "N m/(m s)")

@@ -27,9 +27,11 @@ from hoopjax.plants.hoop._params import PARAM_FIELDS, SCALED_FIELDS, PlantParams
 from hoopjax.plants.hoop._pid import Controller, Gains
 from hoopjax.plants.hoop._plant import PAPER_INITIAL_STATE, Hoop, State
 from hoopjax.plants.hoop.controllers import controller
-from hoopjax.plants.hoop.defaults import BOX_STANDARD_ERRORS, NAME, SWEEP_BETA_DEG, SWEEP_SPREAD
+from hoopjax.plants.hoop.defaults import BOX_STANDARD_ERRORS, NAME, SCENARIOS, SWEEP_BETA_DEG, SWEEP_SPREAD
 
 STATE_FIELDS = State._fields
+#: The plant parameters a reported point gives (g is never uncertain).
+REPORTED_FIELDS = tuple(name for name in PARAM_FIELDS if name != "g")
 
 
 class Sample(NamedTuple):
@@ -106,6 +108,15 @@ class Box(HoopDistribution, AbstractBox):
         object.__setattr__(self, "x0", State(*(float(v) for v in self.x0)))
 
     size = None  #: unbounded: any number of draws
+
+    @property
+    def varies_initial_state(self) -> bool:
+        return bool(self.x0_ranges)
+
+    def report(self, sample: Sample) -> dict:
+        """Every plant parameter but ``g`` (never uncertain) and the incline ``beta_deg``."""
+        return {"plant": {name: float(getattr(sample.plant, name)) for name in REPORTED_FIELDS},
+                "beta_deg": math.degrees(float(sample.beta))}  # fmt: skip
 
     @property
     def coordinates(self) -> tuple:
@@ -191,6 +202,17 @@ def box(
         x0=x0,
         x0_ranges=tuple((x0_ranges or {}).items()),
     )
+
+
+def scenario_box(
+    scenario: str, spread: float = SWEEP_SPREAD, beta_deg: float = SWEEP_BETA_DEG, *, nominal=None
+) -> Box:
+    """:func:`box` for tuning and falsification on ``scenario`` (a name of
+    :data:`~hoopjax.plants.hoop.defaults.SCENARIOS`): every hoop scenario starts from the paper's
+    initial state, so the scenario changes the reference only."""
+    if scenario not in SCENARIOS:
+        raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {scenario!r}")
+    return box(spread, beta_deg, nominal=nominal)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -144,6 +144,18 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
     return fig
 
 
+def draw_tracking(ax_position, ax_speed, arrays: dict, label: str) -> None:
+    """Two panels of a run (``falsify``'s worst plant): its position against the reference, and
+    the actuator's speed; ``arrays`` as :func:`~hoopjax.plants.hoop.scenarios.to_npz_dict` gives them."""
+    t = np.asarray(arrays["t"])
+    ax_position.plot(t, np.asarray(arrays["o_ref"]), label="reference")
+    ax_position.plot(t, np.asarray(arrays["o"]), color="tab:red", label=label)
+    ax_position.set_ylabel("hoop position o (m)")
+    ax_position.legend(fontsize=8)
+    ax_speed.plot(t, np.asarray(arrays["omega_a"]), color="tab:red")
+    ax_speed.set_ylabel("actuator speed omega_a (rad/s)")
+
+
 def save(arrays: dict, config: dict, metrics: dict | None, path) -> None:
     """Draw the run and write it to ``path`` (PNG or PDF by its suffix), atomically."""
     save_figure(draw, arrays, config, metrics, path)

@@ -33,6 +33,13 @@ from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG, PAPER_DT, PAPER_PLANT_S
 SCENARIOS = tuple(SCENARIO_REFERENCES)
 
 
+def reference_of(name: str):
+    """The reference of scenario ``name`` (the one its closed loop and the tuner's rollouts track)."""
+    if name not in SCENARIOS:
+        raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {name!r}")
+    return SCENARIO_REFERENCES[name]()
+
+
 @dataclasses.dataclass(frozen=True)
 class Scenario:
     """A closed loop plus its initial state and horizon."""

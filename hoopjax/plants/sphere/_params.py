@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 from hoopjax._pytree import pytree_dataclass
 from hoopjax.plants.sphere.defaults import ACTUATORS, PARAMETER_UNITS
@@ -24,6 +25,9 @@ class SphereParams:
     ``J_3`` of a slender pendulum's order (docs/sphere.md). Every numeric field is a pytree leaf.
     """
 
+    #: The actuator preset (the sphere has one: a pendulum), as the hoop's parameters name theirs.
+    actuator: ClassVar[str] = ACTUATORS[0]
+
     m_s: float = 1.0
     I_s: float = 0.021
     r: float = 0.18
@@ -40,6 +44,18 @@ class SphereParams:
     def as_dict(self) -> dict:
         """Every parameter as a float (JSON-ready)."""
         return {name: float(getattr(self, name)) for name in PARAM_FIELDS}
+
+    def second_moments(self) -> tuple:
+        """The pendulum's second moments ``S_i = int x_i^2 dm`` about its centre of mass along its
+        body axes (kg m^2): ``S_1 = (J_2 + J_3 - J_1) / 2`` and cyclically; all non-negative
+        exactly when ``J_1, J_2, J_3`` satisfy the triangle inequality."""
+        J_1, J_2, J_3 = self.J_1, self.J_2, self.J_3
+        return (J_2 + J_3 - J_1) / 2, (J_1 + J_3 - J_2) / 2, (J_1 + J_2 - J_3) / 2
+
+    def with_second_moments(self, S_1, S_2, S_3) -> SphereParams:
+        """The parameters with the pendulum's principal inertias those of second moments ``S``:
+        ``J_1 = S_2 + S_3``, ``J_2 = S_1 + S_3``, ``J_3 = S_1 + S_2``."""
+        return self.replace(J_1=S_2 + S_3, J_2=S_1 + S_3, J_3=S_1 + S_2)
 
     def scaled(self, scale) -> SphereParams:
         """Masses and inertias multiplied by ``scale`` (:data:`SCALED_FIELDS`; r, l and g exact)."""

@@ -70,8 +70,9 @@ class Sphere(AbstractPlant):
     Its state is a :class:`~hoopjax.plants.sphere.SphereState`; its command ``tau`` the motor torque
     on the pendulum (N m, plane frame, ``-tau`` on the shell); its output the shell centre's position
     ``(x, y)`` (m). Its dissipative loads take a :class:`hoopjax.core.Friction`
-    (:mod:`hoopjax.plants.sphere._friction`). A DC motor is refused: its geared rotor would spin
-    in a gimbal that is not modelled.
+    (:mod:`hoopjax.plants.sphere._friction`). Its motors may be geared DC motors, one per axis of
+    an orthonormal triad, each seeing its component of ``omega_a - omega_s``; their rotors'
+    ``reflected_inertia`` enters its equations (:func:`~hoopjax.plants.sphere.dynamics.rotor_matrix`).
     """
 
     params: SphereParams = SphereParams()
@@ -81,7 +82,6 @@ class Sphere(AbstractPlant):
     name = NAME
     command_shape = (3,)
     reference_shape = (2,)
-    takes_reflected_inertia = False
     has_sensor_channels = True
     velocities_from_angles = False
 
@@ -107,16 +107,12 @@ class Sphere(AbstractPlant):
         return x.omega_a - x.omega_s
 
     def field(self, x, tau, friction, reflected_inertia):
-        if reflected_inertia is not None:
-            raise ValueError(
-                "the sphere's motors are torque sources for now: a geared DC motor's rotor spins in a "
-                "gimbal that is not modelled (docs/sphere.md)"
-            )
         shell_torque = None
         if friction is not None:  # docs/sphere.md: joint friction adds to the motor's torque
             tau = tau + joint_friction_torque(friction, self.joint_speed(x))
             shell_torque = rolling_resistance_torque(friction, self.params, self.beta, x.omega_s)
-        return dynamics.vector_field(self.params, x, tau, self.beta, self.psi, shell_torque)
+        p, beta, psi = self.params, self.beta, self.psi
+        return dynamics.vector_field(p, x, tau, beta, psi, shell_torque, reflected_inertia)
 
     def retract(self, x):
         """Both attitude quaternions renormalized to unit length (RK4 does not keep it; docs/sphere.md)."""

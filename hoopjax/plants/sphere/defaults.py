@@ -41,8 +41,8 @@ SCENARIO_DT = 2.5e-3
 #: A sweep's horizon (s) and step (s).
 SWEEP_T = 60.0
 SWEEP_DT = 2.5e-3
-#: The sweep's box: m_s, I_s, m_a, J_1, J_2, J_3 x U[1 - s, 1 + s], beta ~ U[0, B] deg along psi ~
-#: U[0, 360) deg (a slope of -beta along psi is +beta along psi + 180 deg).
+#: The sweep's box: BOX_FIELDS x U[1 - s, 1 + s], beta ~ U[0, B] deg along psi ~ U[0, 360) deg (a
+#: slope of -beta along psi is +beta along psi + 180 deg).
 SWEEP_SPREAD = 0.5
 SWEEP_BETA_DEG = 10.0
 #: The sweep's incline, as ``--beta-deg`` B draws it.
@@ -62,6 +62,13 @@ PARAMETER_UNITS = {
 }
 #: The masses and inertias a model error scales (r, l and g stay exact, as for the hoop).
 SCALED_FIELDS = ("m_s", "I_s", "m_a", "J_1", "J_2", "J_3")
+#: The pendulum's second moments about its centre of mass along its body axes, ``S_i = int x_i^2 dm``
+#: (kg m^2): ``J_1 = S_2 + S_3``, ``J_2 = S_1 + S_3``, ``J_3 = S_1 + S_2``. Any non-negative moments
+#: make a body; three principal inertias scaled independently need not (the triangle inequality).
+MOMENT_FIELDS = ("S_1", "S_2", "S_3")
+#: What the sweep's box scales: the masses, the shell's inertia and the pendulum's second moments
+#: (scaling J_1, J_2, J_3 independently by U[0.5, 1.5] made 21 % of the draws impossible bodies).
+BOX_FIELDS = ("m_s", "I_s", "m_a", *MOMENT_FIELDS)
 #: The measured channels' noise a robot file's [noise] takes (hoopjax.plants.sphere.Noise), with
 #: their SI units: the centre's position (odometry), the pendulum's attitude (an IMU's, as a
 #: rotation vector) and the two angular velocities (gyros).
@@ -75,3 +82,6 @@ COMMAND_COLUMNS = ("tau_1", "tau_2", "tau_3")
 LOG_LIMITS = {"tau_1": 1e4, "tau_2": 1e4, "tau_3": 1e4}
 #: The PID gains' units (as the hoop's: the same error dynamics along each direction).
 GAIN_UNITS = {"kp": "1/(m s^2)", "kd": "1/s", "ki": "1/(m s^3)"}
+#: The PID's gains a tuning run starts from: the paper's, which satisfy the sphere's conditions
+#: (the hoop's start (4, 2, 0.5) does not: k_I above its bound 0.22).
+TUNE_INIT = tuple(float(k) for k in PAPER_GAINS)

@@ -21,11 +21,18 @@ import numpy as np
 from hoopjax._pytree import cast_floats
 from hoopjax.core import AbstractBox, Case, Gains, fixed_point
 from hoopjax.core._distribution import check_range
-from hoopjax.plants.sphere._params import PARAM_FIELDS, SCALED_FIELDS, SphereParams
+from hoopjax.plants.sphere._params import PARAM_FIELDS, SphereParams
 from hoopjax.plants.sphere._plant import Sphere
 from hoopjax.plants.sphere.controllers import controller
-from hoopjax.plants.sphere.defaults import NAME, START_POSITION, SWEEP_BETA_DEG, SWEEP_SPREAD
-from hoopjax.plants.sphere.scenarios import at_rest
+from hoopjax.plants.sphere.defaults import (
+    BOX_FIELDS,
+    MOMENT_FIELDS,
+    NAME,
+    START_POSITION,
+    SWEEP_BETA_DEG,
+    SWEEP_SPREAD,
+)
+from hoopjax.plants.sphere.scenarios import at_rest, reference
 
 
 class SphereSample(NamedTuple):
@@ -40,11 +47,14 @@ class SphereSample(NamedTuple):
 @dataclasses.dataclass(frozen=True)
 class Box(AbstractBox):
     """Independent uniform draws: ``factors`` name -> (low, high) multiplying the nominal value
-    of a parameter (the others stay exact); ``beta`` and ``psi`` (low, high) in rad; the start
-    ``x0_position`` (m), at rest with both attitudes the identity."""
+    of a parameter or of one of the pendulum's second moments ``S_1, S_2, S_3``
+    (:meth:`SphereParams.second_moments`; the default, so that every draw is a body: scaled
+    moments keep the triangle inequality, scaled principal inertias need not); the others stay
+    exact. ``beta`` and ``psi`` (low, high) in rad; the start ``x0_position`` (m), at rest with
+    both attitudes the identity."""
 
     nominal: SphereParams = SphereParams()
-    factors: tuple = tuple((name, (1 - SWEEP_SPREAD, 1 + SWEEP_SPREAD)) for name in SCALED_FIELDS)
+    factors: tuple = tuple((name, (1 - SWEEP_SPREAD, 1 + SWEEP_SPREAD)) for name in BOX_FIELDS)
     beta: tuple = (0.0, math.radians(SWEEP_BETA_DEG))
     psi: tuple = (0.0, 2 * math.pi)
     x0_position: tuple = START_POSITION
@@ -52,12 +62,24 @@ class Box(AbstractBox):
     model = NAME
     size = None
 
+    def report(self, sample: SphereSample) -> dict:
+        """Every parameter but ``g`` (never uncertain), the slope ``beta_deg`` and its direction
+        ``psi_deg``."""
+        plant = {name: float(getattr(sample.plant, name)) for name in PARAM_FIELDS if name != "g"}
+        angles = {"beta_deg": math.degrees(float(sample.beta)), "psi_deg": math.degrees(float(sample.psi))}
+        return {"plant": plant, **angles}
+
     def __post_init__(self):
         factors = tuple(sorted(dict(self.factors).items()))
+        known = (*PARAM_FIELDS, *MOMENT_FIELDS)
         for name, bounds in factors:
-            if name not in PARAM_FIELDS:
-                raise ValueError(f"unknown sphere parameter {name!r}; known: {', '.join(PARAM_FIELDS)}")
+            if name not in known:
+                raise ValueError(f"unknown sphere parameter {name!r}; known: {', '.join(known)}")
             check_range(name, bounds, positive=True)
+        names = dict(factors)
+        if any(m in names for m in MOMENT_FIELDS) and any(j in names for j in ("J_1", "J_2", "J_3")):
+            raise ValueError("the box scales the pendulum's inertia as its principal inertias J_1, J_2, J_3 "
+                             "or as its second moments S_1, S_2, S_3, not both")  # fmt: skip
         object.__setattr__(self, "factors", factors)
         lo, hi = check_range("beta", self.beta)
         if max(abs(lo), abs(hi)) >= math.pi / 2:
@@ -78,9 +100,15 @@ class Box(AbstractBox):
         lo_hi = [bounds for _, bounds in self.coordinates]
         value = [lo + (hi - lo) * z[i] for i, (lo, hi) in enumerate(lo_hi)]
         n = len(self.factors)
-        changes = {name: jnp.asarray(getattr(self.nominal, name), dtype) * value[i]
-                   for i, (name, _) in enumerate(self.factors)}  # fmt: skip
-        plant = cast_floats(self.nominal, dtype).replace(**changes)
+        nominal = cast_floats(self.nominal, dtype)
+        factor = {name: value[i] for i, (name, _) in enumerate(self.factors)}
+        plant = nominal.replace(**{name: getattr(nominal, name) * f for name, f in factor.items()
+                                   if name not in MOMENT_FIELDS})  # fmt: skip
+        if any(name in factor for name in MOMENT_FIELDS):
+            moments = nominal.second_moments()
+            plant = plant.with_second_moments(
+                *(S * factor.get(name, 1.0) for S, name in zip(moments, MOMENT_FIELDS, strict=True))
+            )
         return SphereSample(plant, value[n], value[n + 1], jnp.asarray(self.x0_position, dtype))
 
     def draw(self, key, index, dtype=jnp.float32) -> SphereSample:
@@ -122,13 +150,14 @@ def box(
     l_spread: float = 0.0,
     x0_position=START_POSITION,
 ) -> Box:
-    """m_s, I_s, m_a, J_1, J_2, J_3 each x U[1 - spread, 1 + spread] (and l x U[1 -+ l_spread]);
-    the slope ~ U[0, beta_deg] deg rising along psi ~ U[0, 360) deg; from rest at ``x0_position``."""
+    """m_s, I_s, m_a and the pendulum's second moments S_1, S_2, S_3 each x U[1 - spread, 1 + spread]
+    (and l x U[1 -+ l_spread]); the slope ~ U[0, beta_deg] deg rising along psi ~ U[0, 360) deg;
+    from rest at ``x0_position``."""
     if not math.isfinite(spread) or not 0 <= spread < 1:
         raise ValueError(f"spread must be in [0, 1), got {spread:g}")
     if not math.isfinite(beta_deg) or not 0 <= beta_deg < 90:
         raise ValueError(f"beta range must be in [0, 90) degrees, got {beta_deg:g}")
-    factors = {name: (1 - spread, 1 + spread) for name in SCALED_FIELDS}
+    factors = {name: (1 - spread, 1 + spread) for name in BOX_FIELDS}
     if l_spread:
         if not 0 < l_spread < 1:
             raise ValueError(f"l_spread must be in [0, 1), got {l_spread:g}")
@@ -139,3 +168,11 @@ def box(
         beta=(0.0, math.radians(beta_deg)),
         x0_position=tuple(x0_position),
     )
+
+
+def scenario_box(
+    scenario: str, spread: float = SWEEP_SPREAD, beta_deg: float = SWEEP_BETA_DEG, *, nominal=None
+) -> Box:
+    """:func:`box` for tuning and falsification on ``scenario``: from rest where that scenario
+    starts (:func:`~hoopjax.plants.sphere.scenarios.reference`)."""
+    return box(spread, beta_deg, nominal=nominal, x0_position=reference(scenario)[1])

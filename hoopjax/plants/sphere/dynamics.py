@@ -111,8 +111,17 @@ def shell_velocity(p: SphereParams, omega_s):
     return p.r * jnp.stack([omega_s[1], -omega_s[0]])
 
 
-def mass_matrix(p: SphereParams, q_a):
-    """M of the module's equations (6 x 6, symmetric positive definite)."""
+def rotor_matrix(reflected_inertia, dtype):
+    """The geared rotors' share of M: ``[[D, -D], [-D, D]]`` with ``D = j_r I`` (6 x 6), from their
+    energy ``1/2 j_r |omega_a - omega_s|^2`` (``j_r = n^2 J_m`` of one motor, each of the three on
+    an orthonormal triad of axes seeing its component of the relative rate; docs/sphere.md)."""
+    D = jnp.asarray(reflected_inertia, dtype) * jnp.eye(3, dtype=dtype)
+    return jnp.block([[D, -D], [-D, D]])
+
+
+def mass_matrix(p: SphereParams, q_a, reflected_inertia=None):
+    """M of the module's equations (6 x 6, symmetric positive definite); with the geared rotors'
+    ``reflected_inertia`` (kg m^2, :func:`rotor_matrix`) when given."""
     R_a = rotation(q_a)
     b3 = R_a[:, 2]
     e3 = jnp.asarray(E3, b3.dtype)
@@ -122,7 +131,8 @@ def mass_matrix(p: SphereParams, q_a):
     top = jnp.concatenate([p.I_s * eye - m * p.r**2 * E @ E, p.m_a * p.r * p.l * E @ B], 1)
     J = pendulum_inertia(p, R_a)
     bottom = jnp.concatenate([p.m_a * p.r * p.l * B @ E, J - p.m_a * p.l**2 * B @ B], 1)
-    return jnp.concatenate([top, bottom], 0)
+    M = jnp.concatenate([top, bottom], 0)
+    return M if reflected_inertia is None else M + rotor_matrix(reflected_inertia, M.dtype)
 
 
 def generalized_forces(p: SphereParams, x: SphereState, tau, beta, psi):
@@ -144,22 +154,31 @@ def generalized_forces(p: SphereParams, x: SphereState, tau, beta, psi):
     return jnp.concatenate([f_s, f_a])
 
 
-def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=None):
+def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=None, reflected_inertia=None):
     """(d omega_s/dt, d omega_a/dt) (rad/s^2) under the motor torque ``tau`` (N m, plane frame).
 
     ``shell_torque`` (N m, plane frame): an external torque on the shell about its centre (rolling
-    resistance), added to ``f_s``.
+    resistance), added to ``f_s``. ``reflected_inertia``: the geared rotors' (:func:`rotor_matrix`,
+    and their momentum's gyroscopic terms ``-+ j_r omega_s x omega_a``).
     """
     f = generalized_forces(p, x, tau, beta, psi)
     if shell_torque is not None:
         f = f + jnp.concatenate([shell_torque, jnp.zeros_like(shell_torque)])
-    a = solve_blocks(mass_matrix(p, x.q_a), f)
+    if reflected_inertia is not None:
+        # The rotors' momentum +-j_r w (w = omega_a - omega_s) turns with each body:
+        # omega_s x (-j_r w) on the shell, omega_a x (j_r w) on the pendulum, both +-j_r omega_s x omega_a.
+        gyroscopic = reflected_inertia * jnp.cross(x.omega_s, x.omega_a)
+        f = f + jnp.concatenate([-gyroscopic, gyroscopic])
+    a = solve_blocks(mass_matrix(p, x.q_a, reflected_inertia), f)
     return a[:3], a[3:]
 
 
-def vector_field(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=None) -> SphereState:
-    """dx/dt of the state (with an external torque on the shell as in :func:`accelerations`)."""
-    domega_s, domega_a = accelerations(p, x, tau, beta, psi, shell_torque)
+def vector_field(
+    p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=None, reflected_inertia=None
+) -> SphereState:
+    """dx/dt of the state (with an external torque on the shell and the rotors as in
+    :func:`accelerations`)."""
+    domega_s, domega_a = accelerations(p, x, tau, beta, psi, shell_torque, reflected_inertia)
     return SphereState(
         p=shell_velocity(p, x.omega_s),
         q_s=quaternion_rate(x.q_s, x.omega_s),
@@ -169,8 +188,9 @@ def vector_field(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=N
     )
 
 
-def energy(p: SphereParams, x: SphereState, beta, psi):
-    """Kinetic plus potential energy (J); the potential is zero with both centres at the plane's origin."""
+def energy(p: SphereParams, x: SphereState, beta, psi, reflected_inertia=None):
+    """Kinetic plus potential energy (J), the geared rotors' ``1/2 j_r |omega_a - omega_s|^2`` with
+    ``reflected_inertia``; the potential is zero with both centres at the plane's origin."""
     R_a = rotation(x.q_a)
     b3 = R_a[:, 2]
     v_c = jnp.concatenate([shell_velocity(p, x.omega_s), jnp.zeros_like(x.p[:1])])
@@ -181,6 +201,9 @@ def energy(p: SphereParams, x: SphereState, beta, psi):
         + p.m_a * jnp.dot(v_a, v_a)
         + jnp.dot(x.omega_a, pendulum_inertia(p, R_a) @ x.omega_a)
     )
+    if reflected_inertia is not None:
+        w = x.omega_a - x.omega_s
+        kinetic = kinetic + 0.5 * reflected_inertia * jnp.dot(w, w)
     c = jnp.concatenate([x.p, jnp.broadcast_to(jnp.asarray(p.r, x.p.dtype), (1,))])
     g = gravity(p, beta, psi)
     potential = -(p.m_s * jnp.dot(g, c) + p.m_a * jnp.dot(g, c - p.l * b3))

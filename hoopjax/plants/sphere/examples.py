@@ -1,8 +1,8 @@
 """The sphere's example components: what the conformance suite runs for this plant.
 
-``actuators`` names the core's actuators it takes (torque sources: a geared DC motor's rotor
-would spin in a gimbal that is not modelled); its sensors measure velocities (gyros: its attitude's
-rates are not its angles' derivatives, so it takes no velocity estimator).
+It takes every core actuator (torque sources, and geared DC motors: one per axis, their rotors in
+its equations); its sensors measure velocities (gyros: its attitude's rates are not its angles'
+derivatives, so it takes no velocity estimator).
 """
 
 from __future__ import annotations
@@ -30,6 +30,5 @@ def conformance() -> dict:
         "reference": fixed_point(jnp.zeros(2)),
         "friction": Friction(viscous=0.01, coulomb=0.05, rolling=0.005),
         "sensors": Sensors(noise=Noise(p=5e-4, attitude=0.002, omega_a=0.01), encoder_counts=4096.0),
-        "actuators": ("torque_source",),
         "batch": {"plant.psi": [0.0, math.radians(90.0), math.radians(200.0)]},
     }

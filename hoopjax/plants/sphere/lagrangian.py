@@ -11,10 +11,12 @@ velocities follow from the chart,
 .. math::
 
     T &= \tfrac12 m_s |\dot c|^2 + \tfrac12 I_s |\omega_s|^2 + \tfrac12 m_a |\dot a|^2
-         + \tfrac12\,\omega_a \cdot R_a J R_a^T \omega_a,\qquad
+         + \tfrac12\,\omega_a \cdot R_a J R_a^T \omega_a
+         + \tfrac12\,j_r |\omega_a - \omega_s|^2,\qquad
     V = -\mathbf g \cdot (m_s c + m_a a),
 
-with ``c = (x, y, r)``, ``a = c - l R_a e3`` (their velocities by ``jax.jvp``) and gravity
+with ``c = (x, y, r)``, ``a = c - l R_a e3`` (their velocities by ``jax.jvp``), ``j_r`` the geared
+rotors' reflected inertia (0 without a DC motor) and gravity
 built here on its own (the vertical turned by the incline). Rolling without
 slip, :math:`\dot x = r\,\omega_{s,y}`, :math:`\dot y = -r\,\omega_{s,x}`, is the nonholonomic
 constraint ``A(q) qdot = 0``, enforced by a multiplier; the motor's virtual work is
@@ -70,7 +72,7 @@ def _chart(x: SphereState):
     return attitudes, angular_velocities
 
 
-def _lagrangian_terms(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque):
+def _lagrangian_terms(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque, reflected_inertia=None):
     attitudes, angular_velocities = _chart(x)
     e3 = jnp.asarray(E3, x.p.dtype)
     g = _gravity(p, beta, psi)
@@ -90,6 +92,8 @@ def _lagrangian_terms(p: SphereParams, x: SphereState, tau, beta, psi, shell_tor
             + p.m_a * jnp.dot(v_a, v_a)
             + jnp.dot(omega_a, R_a @ J_body @ R_a.T @ omega_a)
         )
+        if reflected_inertia is not None:
+            kinetic = kinetic + 0.5 * reflected_inertia * jnp.dot(omega_a - omega_s, omega_a - omega_s)
         c, a = centres(q)
         return kinetic + jnp.dot(g, p.m_s * c + p.m_a * a)
 
@@ -105,12 +109,12 @@ def _lagrangian_terms(p: SphereParams, x: SphereState, tau, beta, psi, shell_tor
     return lagrangian, constraint, motor_power, angular_velocities
 
 
-def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=None):
+def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=None, reflected_inertia=None):
     """(d omega_s/dt, d omega_a/dt) by Lagrange-d'Alembert (the module's equations), with an
     external torque on the shell (as in :func:`hoopjax.plants.sphere.dynamics.accelerations`) in
-    the virtual work."""
+    the virtual work and the geared rotors' ``reflected_inertia`` in the kinetic energy."""
     lagrangian, constraint, motor_power, angular_velocities = _lagrangian_terms(
-        p, x, tau, beta, psi, shell_torque
+        p, x, tau, beta, psi, shell_torque, reflected_inertia
     )
     dtype = x.p.dtype
     q = jnp.concatenate([x.p, jnp.zeros(6, dtype)])

@@ -93,6 +93,19 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
     return fig
 
 
+def draw_tracking(ax_position, ax_speed, arrays: dict, label: str) -> None:
+    """Two panels of a run (``falsify``'s worst plant): the shell centre's distance from the
+    reference, and the pendulum's angular speed; ``arrays`` as
+    :func:`~hoopjax.plants.sphere.scenarios.to_npz_dict` gives them."""
+    t = np.asarray(arrays["t"])
+    error = np.hypot(np.asarray(arrays["x"]) - arrays["x_ref"], np.asarray(arrays["y"]) - arrays["y_ref"])
+    ax_position.plot(t, error, color="tab:red", label=label)
+    ax_position.set_ylabel("distance to the reference (m)")
+    ax_position.legend(fontsize=8)
+    ax_speed.plot(t, np.linalg.norm(np.asarray(arrays["omega_a"]), axis=-1), color="tab:red")
+    ax_speed.set_ylabel("pendulum speed |omega_a| (rad/s)")
+
+
 def draw_trajectory(trajectory: Trajectory, name: str = "run", **config):
     """The figure of a :class:`~hoopjax.core.Trajectory` of the sphere; ``config``: what the title
     and panels read (a scenario's ``describe()``: ``beta_deg``, ``psi_deg``, ``controller``,

@@ -79,6 +79,11 @@ def reference(name: str) -> tuple[Reference, tuple[float, float]]:
     raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}, got {name!r}")
 
 
+def reference_of(name: str) -> Reference:
+    """The reference of scenario ``name`` (the one its closed loop and the tuner's rollouts track)."""
+    return reference(name)[0]
+
+
 def at_rest(position=(0.0, 0.0), dtype=None) -> SphereState:
     """The sphere at rest at ``position`` (m), both attitudes the identity (the pendulum hanging);
     ``dtype`` that of ``position`` if it is an array, else JAX's default float."""
