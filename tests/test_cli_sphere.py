@@ -35,10 +35,11 @@ def test_simulate_writes_the_sphere_s_run_and_plot_and_animate_redraw_it(tmp_pat
 
 
 def test_the_sphere_runs_on_three_geared_dc_motors_within_their_current_limit(tmp_path, capsys):
-    """The default motor file on each of the three axes, 200 Hz control: each motor's current
-    stays within its driver's 10 A, and the joint torque within what that current gives."""
+    """The example motor, inductive (L/R = 1 ms: a current state per motor), on each of the three
+    axes, 200 Hz control: each motor's current stays within its driver's 10 A, and the joint torque
+    within what that current gives. (The conformance suite runs the quasi-static motor.)"""
     out = tmp_path / "motor.npz"
-    (tmp_path / "motor.toml").write_text("[motor]\ncurrent_limit = 10.0\n")
+    (tmp_path / "motor.toml").write_text("[motor]\ncurrent_limit = 10.0\ninductance = 0.000299\n")
     argv = ["simulate", *SPHERE, "--T", "0.5", "--dt", "0.0025", "--control-rate", "200",
             "--motor", str(tmp_path / "motor.toml"), "--out", str(out)]  # fmt: skip
     assert main(argv) == 0

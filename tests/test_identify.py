@@ -367,7 +367,9 @@ def test_tuning_and_sweeps_take_the_box_of_an_identification(tmp_path, capsys):
     assert summary["box_from"]["factors"]["I_a"][1] == pytest.approx(np.exp(0.05), rel=1e-5)
     results = np.load(out / "results.npz")
     assert np.all(np.abs(results["I_a"] / 0.04 - 1) <= 0.0513) and np.all(results["m_h"] == 1.0)
-    box = object()
+    from hoopjax.plants.hoop.distributions import box_from
+
+    box = box_from(record, 1.0)
     assert TuningProblem(box=box).distribution is box
     capsys.readouterr()
     for args, message in (

@@ -84,3 +84,9 @@ def test_the_tuning_problem_is_the_named_plant_s():
         TuningProblem(config, nominal=TuningProblem().nominal, model="sphere")
     with pytest.raises(ValueError, match="unknown model 'ball'"):
         TuningProblem(config, model="ball")
+    from hoopjax.plants.hoop import distributions as hoop_distributions
+
+    with pytest.raises(ValueError, match="the box is the hoop's, and the problem the sphere's"):
+        TuningProblem(config, box=hoop_distributions.box(), model="sphere")
+    with pytest.raises(ValueError, match="box must be a distribution"):
+        TuningProblem(config, box=object(), model="sphere")

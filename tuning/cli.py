@@ -361,7 +361,7 @@ def cmd_tune(args, helpers) -> int:
     from hoopjax import __version__
 
     args.dt = args.dt_train
-    problem, settings, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
+    problem, _, _ = build_problem(args, helpers, args.dt_train, lambda dt: config)
     version = {"hoopjax_version": __version__}
     result = tune(problem, out_dir=out, resume=args.resume, progress=not args.no_progress)
     import jax
@@ -372,9 +372,7 @@ def cmd_tune(args, helpers) -> int:
     if jax.process_index() != 0:  # process 0 writes the result
         return 0
     paper = score(paper_run)
-    from hoopjax.plants import DEFAULT_PLANT
-
-    report = {"model": settings.model or DEFAULT_PLANT, **result.report}  # `export --from` checks it
+    report = {"model": problem.model, **result.report}  # `export --from` checks it
     conditions = parametrization.conditions(baseline)
     row = (
         "paper_gains"
@@ -521,6 +519,7 @@ def cmd_falsify(args, helpers) -> int:
                 box, design, ce.details["design_margin"], "cross_entropy"))
         )  # fmt: skip
     report = {
+        "model": problem.model,
         "gains": {"kp": gains.kp, "kd": gains.kd, "ki": gains.ki},
         "target": result.target,
         "failure_found": bool(result.failures),
@@ -666,6 +665,7 @@ def _cmd_front(args, helpers, config, out) -> int:
     for point in result.points:
         point["dominates_paper_gains"] = dominates(point, paper)
     report = {
+        "model": problem.model,
         "points": result.points,
         "paper_gains": paper,
         "derivative_free": baselines,
@@ -719,7 +719,7 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
     from hoopjax.control import Gains
     from hoopjax.utils import ResultFiles
     from tuning.adversarial import tune_adversarial
-    from tuning.falsify import falsify
+    from tuning.falsify import falsify, incline_of
     from tuning.optimize import gains_dict, paired_difference, score, tune
     from tuning.plots import plot_adversarial
     from tuning.problem import VALIDATION_SEED_OFFSET
@@ -749,14 +749,16 @@ def _cmd_adversarial(args, helpers, config, out) -> int:
         worst = falsify(gains, problem, target="cost", methods=("gradient",), starts=args.adversarial_starts,
                         iters=2 * args.adversarial_iters, seed=config.seed + VALIDATION_SEED_OFFSET,
                         compare_random=False).worst[0]  # fmt: skip
+        case = {"plant": worst["plant"], **incline_of(worst, problem.model)}
         held[name] = {**gains_dict(gains), **score(runs[name]), "worst_case_cost": worst["value"],
                       "worst_case_ise": worst["ise"], "worst_case_diverged": worst["diverged"],
-                      "worst_case": {"plant": worst["plant"], "beta_deg": worst["beta_deg"]}}  # fmt: skip
+                      "worst_case": case}  # fmt: skip
     import jax
 
     if jax.process_index() != 0:  # process 0 writes the result
         return 0
     report = {
+        "model": problem.model,
         **held["adversarial"],
         "chosen_round": result.chosen_round,
         "rounds": result.rounds,

@@ -42,7 +42,6 @@ import optax
 from hoopjax import plants
 from hoopjax.control import Gains
 from hoopjax.plants import DEFAULT_PLANT
-from hoopjax.plants.hoop.distributions import REPORTED_FIELDS
 from hoopjax.simulation import DEFAULT_OMEGA_A_LIMIT, STATUS_NAMES, Hardware
 from hoopjax.sweeps import failure_margin
 from tuning import best as best_iterate
@@ -58,9 +57,6 @@ from tuning.config import (
 from tuning.objective import gains_cost
 from tuning.problem import TuningProblem, as_problem
 
-#: The hoop's parameters a worst case reports (g is never uncertain; any plant's: its box's
-#: :meth:`~hoopjax.core.AbstractBox.report`).
-REPORTED = REPORTED_FIELDS
 #: What a search climbs, and the searches there are.
 TARGETS = ("margin", "cost")
 METHODS = FALSIFY_METHODS
@@ -225,6 +221,7 @@ def _distinct_failures(entries: list) -> list:
     """The entries whose rerun failed, each plant and incline once, highest margin first."""
     seen, out = set(), []
     for e in sorted(entries, key=lambda e: -_ranked(e["margin"])):
+        # The plant and its incline angles (an entry's only fields named *_deg).
         key = (tuple(e["plant"].values()), *(v for k, v in sorted(e.items()) if k.endswith("_deg")))
         if e["status"] != 0 and key not in seen:
             seen.add(key)
@@ -390,7 +387,7 @@ class Scorer:
         }
 
 
-def _angles(entry: dict, model: str) -> dict:
+def incline_of(entry: dict, model: str = DEFAULT_PLANT) -> dict:
     """The entry's incline angles, ``{"beta_deg": ..., ...}`` (plant ``model``'s)."""
     return {f"{name}_deg": entry[f"{name}_deg"] for name in plants.defaults(model).INCLINE_DEG}
 
@@ -401,7 +398,7 @@ def worst_scenario(
     """The closed loop of a reported entry: exactly what ``hoopjax simulate --plant ... --plant-scale 1
     --beta-deg ...`` (:func:`simulate_command`) runs."""
     return plants.load(model).scenarios.paper_scenario(
-        config.scenario, **_angles(entry, model), plant_overrides=entry["plant"], plant_scale=1.0,
+        config.scenario, **incline_of(entry, model), plant_overrides=entry["plant"], plant_scale=1.0,
         actuator=nominal.actuator, nominal_overrides={k: float(v) for k, v in nominal.as_dict().items()},
         gains=gains, T=config.T_train, dt=config.dt_train, hardware=hardware,
     )  # fmt: skip
@@ -413,7 +410,7 @@ def simulate_command(
     """The ``hoopjax simulate`` arguments that rerun ``entry`` (its printed ISE is the entry's)."""
     plant = ",".join(f"{k}={v!r}" for k, v in entry["plant"].items())
     chosen = [] if model == DEFAULT_PLANT else ["--model", model]
-    angles = [f"--{key.replace('_', '-')}={value!r}" for key, value in _angles(entry, model).items()]
+    angles = [f"--{key.replace('_', '-')}={value!r}" for key, value in incline_of(entry, model).items()]
     return [
         "simulate", *chosen, "--scenario", config.scenario, f"--plant={plant}", "--plant-scale", "1",
         *angles, f"--gains={gains.kp!r},{gains.kd!r},{gains.ki!r}",
@@ -425,13 +422,13 @@ __all__ = [
     "DEFAULT_METHODS",
     "DEFAULT_TARGET",
     "METHODS",
-    "REPORTED",
     "TARGETS",
     "FalsifyResult",
     "Scorer",
     "check_settings",
     "cmaes",
     "falsify",
+    "incline_of",
     "point_costs",
     "search",
     "simulate_command",

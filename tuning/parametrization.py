@@ -25,6 +25,8 @@ from typing import ClassVar, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from hoopjax.plants import DEFAULT_PLANT
+
 
 class ControllerParametrization(abc.ABC):
     """A smooth map ``u -> params`` and the controller those parameters make."""
@@ -161,7 +163,7 @@ def _lqi_weights(nominal, model: str):
 PARAMETRIZATIONS = {"pid": _feasible_gains, "lqi": _lqi_weights}
 #: The plants each parametrization is written for (None: every registered plant).
 #: The LQI's weights are the hoop's (its 5-state design, redesigned by a traced Riccati solve).
-TUNABLE_PLANTS = {"pid": None, "lqi": ("hoop",)}
+TUNABLE_PLANTS = {"pid": None, "lqi": (DEFAULT_PLANT,)}
 
 
 def check_tunable(name: str, model: str) -> None:
@@ -174,7 +176,7 @@ def check_tunable(name: str, model: str) -> None:
                          f"tune the {model}'s PID (--controller pid)")  # fmt: skip
 
 
-def for_controller(name: str, nominal, model: str = "hoop") -> ControllerParametrization:
+def for_controller(name: str, nominal, model: str = DEFAULT_PLANT) -> ControllerParametrization:
     """The parametrization that ``--controller name`` tunes on plant ``model``."""
     check_tunable(name, model)
     return PARAMETRIZATIONS[name](nominal, model)

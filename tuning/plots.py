@@ -178,7 +178,9 @@ def plot_adversarial(rounds: list, held: dict, files) -> None:
 
 def incline_text(defaults, beta_deg: float) -> str:
     """The box's incline as a title gives it: the plant's ``SWEEP_INCLINE`` with its bound."""
-    return defaults.SWEEP_INCLINE.replace("B", f"{beta_deg:g}")
+    import re
+
+    return re.sub(r"\bB\b", f"{beta_deg:g}", defaults.SWEEP_INCLINE)
 
 
 def plot_probability(estimates: dict, files, problem, gains) -> None:

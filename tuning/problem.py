@@ -14,6 +14,7 @@ import dataclasses
 import functools
 
 from hoopjax import plants
+from hoopjax.core import AbstractDistribution
 from hoopjax.plants import DEFAULT_PLANT
 from hoopjax.simulation import Hardware
 from hoopjax.sweeps import sweep
@@ -43,12 +44,12 @@ class TuningProblem:
     model: str = DEFAULT_PLANT
 
     def __post_init__(self):
-        plant = plants.load(self.model)
+        default = plants.load(self.model).nominal_model(None)
         if self.nominal is None:
-            object.__setattr__(self, "nominal", plant.nominal_model(None))
+            object.__setattr__(self, "nominal", default)
         if self.hardware is None:
             object.__setattr__(self, "hardware", Hardware())
-        expected = type(plant.nominal_model(None))
+        expected = type(default)
         if not isinstance(self.nominal, expected):
             raise ValueError(f"the {self.model}'s nominal model is a {expected.__name__}, "
                              f"got {type(self.nominal).__name__}")  # fmt: skip
@@ -56,6 +57,11 @@ class TuningProblem:
             raise ValueError(f"a tuning problem takes a TuneConfig, got {type(self.config).__name__}")
         self.config.validate(self.model)
         check_tunable(self.config.controller, self.model)
+        if self.box is not None and not isinstance(self.box, AbstractDistribution):
+            raise ValueError(f"box must be a distribution (hoopjax.core.AbstractDistribution), got "
+                             f"{type(self.box).__name__}")  # fmt: skip
+        if self.box is not None and self.box.model != self.model:
+            raise ValueError(f"the box is the {self.box.model}'s, and the problem the {self.model}'s")
 
     @property
     def plant(self):

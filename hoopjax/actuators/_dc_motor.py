@@ -101,8 +101,9 @@ class DCMotor(AbstractActuator):
     def without_limit(self):
         return dataclasses.replace(self, tau_max=None)
 
-    def init(self, dtype):
-        return jnp.zeros((), dtype) if self.inductive else ()
+    def init(self, dtype, shape: tuple = ()):
+        """The motors' currents (A, one per motor) when inductive; none otherwise."""
+        return jnp.zeros(shape, dtype) if self.inductive else ()
 
     def drive(self, state, command, w) -> Drive:
         back_emf = self.back_emf_constant * self.gear_ratio * w

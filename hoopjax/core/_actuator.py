@@ -41,8 +41,9 @@ class AbstractActuator(abc.ABC):
         """The command as the actuator accepts it (its torque limit applied)."""
 
     @abc.abstractmethod
-    def init(self, dtype) -> Any:
-        """The actuator's continuous state at t = 0 (``()`` if none)."""
+    def init(self, dtype, shape: tuple = ()) -> Any:
+        """The actuator's continuous state at t = 0 (``()`` if none), for a command of ``shape``
+        (the plant's :attr:`~hoopjax.core.AbstractPlant.command_shape`: one motor per element)."""
 
     @abc.abstractmethod
     def drive(self, state, command, w) -> Drive:

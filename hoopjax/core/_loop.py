@@ -155,7 +155,7 @@ def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
     return LoopState(
         plant=plant,
         controller=system.controller.init(x0),
-        actuator=system.actuator.init(dtype),
+        actuator=system.actuator.init(dtype, system.plant.command_shape),
         sensors=sensors,
         queue=queue,
         key=jax.random.key(0) if key is None else key,
@@ -167,7 +167,7 @@ def init_loop_state(system: ClosedLoop, x0, key=None) -> LoopState:
 def _has_supply(system: ClosedLoop, dtype) -> bool:
     """Whether the actuator reports the power it draws (its drive's ``power_in`` is not None)."""
     zero = jnp.zeros(system.plant.command_shape, dtype)
-    return system.actuator.drive(system.actuator.init(dtype), zero, zero).power_in is not None
+    return system.actuator.drive(system.actuator.init(dtype, zero.shape), zero, zero).power_in is not None
 
 
 def reported_state(system: ClosedLoop, s: LoopState):

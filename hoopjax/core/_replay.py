@@ -75,7 +75,7 @@ def held_response(system, x, commands, durations, substeps: int):
     from hoopjax.core._loop import _has_supply, held_field, state_dtype
 
     dtype = state_dtype(x)
-    actuator = system.actuator.init(dtype)
+    actuator = system.actuator.init(dtype, system.plant.command_shape)
     energy = jnp.zeros((), dtype) if _has_supply(system, dtype) else ()
 
     def interval(y, inputs):

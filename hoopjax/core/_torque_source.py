@@ -29,8 +29,8 @@ class TorqueSource(AbstractActuator):
     def without_limit(self):
         return dataclasses.replace(self, tau_max=None)
 
-    def init(self, dtype):
-        del dtype
+    def init(self, dtype, shape: tuple = ()):
+        del dtype, shape
         return ()
 
     def drive(self, state, command, w) -> Drive:

@@ -4,10 +4,15 @@ A robot's folder ``hoopjax/plants/NAME/`` holds everything specific to it and im
 the core. Its package exports ``NAME`` (its registry name), ``PLANT`` (a subclass of
 :class:`hoopjax.core.AbstractPlant`) and these modules:
 
-- ``defaults``: every default, without JAX (the command line's ``--help`` reads it), with the
-  names a robot file's tables take: ``PARAMETER_UNITS`` (its [plant]), ``ACTUATORS``,
-  ``NOISE_CHANNELS`` (its [noise]) and ``FRICTION_FIELDS`` (its [friction]);
-- ``nominal_model(actuator, overrides)``: the controller's model a robot file describes,
+- ``defaults``: every default, without JAX (the command line's ``--help`` reads it, for every
+  command, so each name is required): the names a robot file's tables take,
+  ``PARAMETER_UNITS`` (its [plant]), ``ACTUATORS``, ``NOISE_CHANNELS`` (its [noise]) and
+  ``FRICTION_FIELDS`` (its [friction]); ``SCENARIOS``, ``CONTROLLERS``, ``INCLINE_DEG`` and
+  ``INCLINE_HELP``, ``SCALED_FIELDS``, the sweep's ``SWEEP_T``, ``SWEEP_DT``, ``SWEEP_SPREAD``,
+  ``SWEEP_BETA_DEG``, ``SWEEP_INCLINE`` (its incline, with ``B`` the bound) and ``BOX_FIELDS``
+  (what its box scales), and ``TUNE_INIT`` (the gains a tuning run starts from);
+- ``nominal_model(actuator, overrides)``: the controller's model a robot file describes (its
+  parameters name their ``actuator`` preset and give ``as_dict()``),
   ``Friction`` (built from a robot file's [friction]) and ``Noise`` (its sensor noise, one
   standard deviation per channel of ``defaults.NOISE_CHANNELS``, from a robot file's [noise]);
 - ``controllers``: ``controller(name, nominal, gains)``, each of ``defaults.CONTROLLERS`` (what
