@@ -50,6 +50,18 @@ def saver(path):
     return lambda animation, writer: animation.save(str(path), writer=writer, dpi=DPI)
 
 
+def torque_limits(config: dict) -> list[tuple[float, str]]:
+    """(torque, label) of every active limit on a motor's torque, from a run's configuration."""
+    a = (config.get("hardware") or {}).get("actuator") or {}
+    out = []
+    if a.get("torque_limit") is not None:
+        out.append((float(a["torque_limit"]), "torque limit (command)"))
+    if a.get("type") == "dc_motor":  # N k_t I_max: less the gearbox's loss when driving, more when driven
+        at_limit = a["gear_ratio"] * a["torque_constant"] * a["current_limit"]
+        out.append((float(at_limit), f"motor current limit ({a['current_limit']:g} A) x N k_t"))
+    return out
+
+
 def run_caption(config: dict, scaled: str) -> tuple[str, str, str, bool]:
     """What a run's title says of it, from its recorded configuration: ``(scenario, law, scale,
     replay)``, the scale that of the true plant's ``scaled`` parameter over the nominal one's

@@ -16,7 +16,7 @@ import numpy as np
 
 from hoopjax._figures import hardware_caption as hardware_caption
 from hoopjax._figures import metrics_of as metrics_of
-from hoopjax._figures import run_caption, save_figure
+from hoopjax._figures import run_caption, save_figure, torque_limits
 from hoopjax.plants.hoop.defaults import PAPER_BETA_DEG
 
 
@@ -28,18 +28,6 @@ def title(config: dict) -> str:
         f"{scenario}: {law}; {plant_text}, beta = {config.get('beta_deg', PAPER_BETA_DEG):g} deg\n"
         f"{hardware_caption(config.get('hardware'), replay)}"
     )
-
-
-def _limits(config: dict) -> list[tuple[float, str]]:
-    """(torque, label) of every active limit on the joint torque."""
-    a = (config.get("hardware") or {}).get("actuator") or {}
-    out = []
-    if a.get("torque_limit") is not None:
-        out.append((float(a["torque_limit"]), "torque limit (command)"))
-    if a.get("type") == "dc_motor":  # N k_t I_max: less the gearbox's loss when driving, more when driven
-        at_limit = a["gear_ratio"] * a["torque_constant"] * a["current_limit"]
-        out.append((float(at_limit), f"motor current limit ({a['current_limit']:g} A) x N k_t"))
-    return out
 
 
 def draw(arrays: dict, config: dict, metrics: dict | None = None):
@@ -109,7 +97,7 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
     ax[5].plot(t, np.asarray(arrays["tau"]), color="tab:orange", label="tau applied")
     if "command" in arrays:
         ax[5].plot(t, np.asarray(arrays["command"]), color="0.5", lw=0.8, alpha=0.8, label="command")
-    for (value, label), style in zip(_limits(config), ("--", "-."), strict=False):
+    for (value, label), style in zip(torque_limits(config), ("--", "-."), strict=False):
         for sign in (-1, 1):
             ax[5].axhline(
                 sign * value,

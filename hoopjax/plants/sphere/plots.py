@@ -14,7 +14,7 @@ import types
 
 import numpy as np
 
-from hoopjax._figures import hardware_caption, run_caption, save_figure
+from hoopjax._figures import hardware_caption, run_caption, save_figure, torque_limits
 from hoopjax._figures import metrics_of as metrics_of
 from hoopjax.core import SETTLE_FLOOR, SETTLE_FRACTION, Trajectory
 from hoopjax.plants.sphere._plant import Sphere
@@ -78,12 +78,11 @@ def draw(arrays: dict, config: dict, metrics: dict | None = None):
     ax = axes[1, 0]
     for i, color in enumerate(("C0", "C1", "C2")):
         ax.plot(t, tau[:, i], color, label=f"tau_{i + 1}")
-    limit = ((config.get("hardware") or {}).get("actuator") or {}).get("torque_limit")
-    if limit is not None:
-        ax.axhline(limit, color="k", ls="--", lw=0.8, label=f"torque limit +-{limit:g} N m (each motor)")
-        ax.axhline(-limit, color="k", ls="--", lw=0.8)
+    for (limit, label), style in zip(torque_limits(config), ("--", "-."), strict=False):
+        ax.axhline(limit, color="k", ls=style, lw=0.8, label=f"{label}: +-{limit:.3g} N m, each motor")
+        ax.axhline(-limit, color="k", ls=style, lw=0.8)
     ax.set(xlabel="t (s)", ylabel="motor torque (N m)", title="torques (plane frame, on the pendulum)")
-    ax.legend(loc="best")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize=8)  # below: clear of the data
     ax = axes[1, 1]
     ax.plot(t, tilt_deg(arrays["q_a"], beta, psi), "C3")
     ax.axhline(90.0, color="0.5", ls=":", label="horizontal")
