@@ -484,7 +484,8 @@ def test_the_scenarios_start_where_they_say_and_their_figure_draws(tmp_path):
         "hardware": {"actuator": {"torque_limit": 2.0}},
     }
     fig = plots.draw(arrays, config)
-    assert "limit +-2 N m" in fig.axes[2].get_legend().get_texts()[-1].get_text()
+    label = fig.axes[2].get_legend().get_texts()[-1].get_text()
+    assert label == "torque limit (command): +-2 N m, each motor"
     # Hanging along -e3 on a 0.1 rad slope is 0.1 rad from the vertical.
     assert len(fig.axes) == 4 and fig.axes[3].lines[0].get_ydata()[0] == pytest.approx(np.degrees(0.1))
     fig.savefig(tmp_path / "run.png")
