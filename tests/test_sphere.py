@@ -389,6 +389,38 @@ def test_the_sphere_gain_conditions_reduce_to_the_hoop_s_in_the_plane():
     np.testing.assert_allclose(h[:, 2], 0.0, atol=1e-12)
 
 
+def test_the_closed_form_shell_equation_and_its_rate_equal_autodiff_of_the_mass_matrix():
+    """K, B and h from the closed-form blocks equal the Schur complement of dynamics.mass_matrix
+    solved by LAPACK, and dK/dt (closed form, along the pendulum's rate) equals forward-mode
+    autodiff of K along the quaternion's rate, on random attitudes and rates (float64)."""
+    from hoopjax.plants.sphere._shell import shell_equation, shell_equation_rate
+
+    x, _, beta, psi = random_states(7)
+
+    def by_lapack(q, w, b, s):
+        M = dynamics.mass_matrix(PLANT, q)
+        zero = jnp.zeros(3)
+        state = dynamics.SphereState(jnp.zeros(2), jnp.asarray([1.0, 0.0, 0.0, 0.0]), q, zero, w)
+        f = dynamics.generalized_forces(PLANT, state, zero, b, s)
+        C = jnp.linalg.solve(M[3:, 3:], M[3:, :3]).T  # M_sa M_aa^-1 (M_aa symmetric)
+        return M[:3, :3] - C @ M[3:, :3], jnp.eye(3) + C, f[:3] - C @ f[3:]
+
+    def rate_by_autodiff(q, w):
+        K = lambda q_: shell_equation(PLANT, q_, w)[0]  # noqa: E731
+        return jax.jvp(K, (q,), (dynamics.quaternion_rate(q, w),))[1]
+
+    closed = jax.jit(jax.vmap(lambda q, w, b, s: shell_equation_rate(PLANT, q, w, beta=b, psi=s)))
+    K, B, h, dK = closed(x.q_a, x.omega_a, beta, psi)
+    for got, expected in zip((K, B, h), jax.vmap(by_lapack)(x.q_a, x.omega_a, beta, psi), strict=True):
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(dK, jax.vmap(rate_by_autodiff)(x.q_a, x.omega_a), rtol=1e-11, atol=1e-12)
+    # Off the unit sphere too (where RK4's stages evaluate the controller), and dK is not zero.
+    q = x.q_a * jnp.linspace(0.9, 1.1, N)[:, None]
+    dK = closed(q, x.omega_a, beta, psi)[3]
+    np.testing.assert_allclose(dK, jax.vmap(rate_by_autodiff)(q, x.omega_a), rtol=1e-11, atol=1e-12)
+    assert np.min(np.max(np.abs(np.asarray(dK)), axis=(1, 2))) > 1e-3
+
+
 def test_the_sphere_lqi_is_the_hoop_s_in_the_plane_and_tracks_in_3d():
     """The LQI designed by autodiff of the sphere's 3-D equations at the hanging equilibrium equals
     the hoop's LQI on in-plane states (tau_2 = tau, 1e-9: two Riccati solutions); its closed loop is
@@ -592,6 +624,7 @@ def test_the_closed_form_solves_equal_lapack_s():
         b, f = rng.normal(size=3), rng.normal(size=6)
         np.testing.assert_allclose(inverse3(jnp.asarray(A)), np.linalg.inv(A), rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(solve3(jnp.asarray(A), jnp.asarray(b)), np.linalg.solve(A, b), rtol=1e-12)
-        np.testing.assert_allclose(
-            solve_blocks(jnp.asarray(M), jnp.asarray(f)), np.linalg.solve(M, f), rtol=1e-11
-        )
+        M = jnp.asarray(M)
+        blocks = (M[:3, :3], M[:3, 3:], M[3:, :3], M[3:, 3:])
+        x = jnp.concatenate(solve_blocks(blocks, jnp.asarray(f[:3]), jnp.asarray(f[3:])))
+        np.testing.assert_allclose(x, np.linalg.solve(M, f), rtol=1e-11)

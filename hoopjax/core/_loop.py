@@ -106,27 +106,43 @@ def control_instant(system: ClosedLoop, s: LoopState, t, period) -> LoopState:
     return s._replace(controller=controller, sensors=sensors, queue=queue)
 
 
-def loop_step(system: ClosedLoop, s: LoopState, dt):
-    """Advance the loop by one plant step: ``(new LoopState, Signals at the step's start)``.
-
-    Pure and traceable (jit, vmap, grad); the time is ``s.k dt``.
-    """
+def _step_from(system: ClosedLoop, s: LoopState, dt):
+    """``(s, field, y, t)`` of the step from ``s``: the loop state after the control instant at its
+    start (if one falls there), the RK4 right-hand side, the state it integrates and the time."""
     dtype = state_dtype(s.plant)
     t = s.k.astype(dtype) * dt
     m = system.timing.period_steps
     if m is None:
         field = lambda y, tt: continuous_field(system, y, tt)  # noqa: E731
-        (x, c, a, e), signals = rk4_step(field, (s.plant, s.controller, s.actuator, s.energy), t, dt)
-        x = system.plant.retract(x)
-        return s._replace(plant=x, controller=c, actuator=a, energy=e, k=s.k + 1), signals
+        return s, field, (s.plant, s.controller, s.actuator, s.energy), t
     # A real branch, not a select: the step count is the same for every rollout of a batch,
     # so sensors, noise and controller run only at the instants (measured: 2x at 50 Hz).
     s = jax.lax.cond(s.k % m == 0, lambda s_: control_instant(system, s_, t, m * dt), lambda s_: s_, s)
     held = s.queue[-1]
     field = lambda y, tt: held_field(system, y, tt, held)  # noqa: E731
-    (x, a, e), signals = rk4_step(field, (s.plant, s.actuator, s.energy), t, dt)
-    x = system.plant.retract(x)
+    return s, field, (s.plant, s.actuator, s.energy), t
+
+
+def loop_step(system: ClosedLoop, s: LoopState, dt):
+    """Advance the loop by one plant step: ``(new LoopState, Signals at the step's start)``.
+
+    Pure and traceable (jit, vmap, grad); the time is ``s.k dt``.
+    """
+    s, field, y, t = _step_from(system, s, dt)
+    y, signals = rk4_step(field, y, t, dt)
+    x = system.plant.retract(y[0])
+    if system.timing.period_steps is None:
+        _, c, a, e = y
+        return s._replace(plant=x, controller=c, actuator=a, energy=e, k=s.k + 1), signals
+    _, a, e = y
     return s._replace(plant=x, actuator=a, energy=e, k=s.k + 1), signals
+
+
+def loop_signals(system: ClosedLoop, s: LoopState, dt) -> Signals:
+    """The Signals :func:`loop_step` returns from ``s``, without taking the step (what a rollout
+    records at its end: one evaluation of the loop instead of an RK4 step's four)."""
+    _, field, y, t = _step_from(system, s, dt)
+    return field(y, t)[1]
 
 
 def state_dtype(x):

@@ -20,7 +20,7 @@ import jax.numpy as jnp
 
 from hoopjax._pytree import cast_floats, resolve_dtype
 from hoopjax._validate import require_finite, require_memory, require_positive
-from hoopjax.core._loop import init_loop_state, loop_step, reported_state, state_dtype
+from hoopjax.core._loop import init_loop_state, loop_signals, loop_step, reported_state, state_dtype
 from hoopjax.core._monitor import Observation
 from hoopjax.core._monitors import Effort, Excursion, Speed, Status, Tracking, raise_on_failure
 from hoopjax.core._state import ClosedLoop, LoopState
@@ -260,7 +260,7 @@ def rollout(
     )
     final = final._replace(k=jnp.asarray(n_steps, jnp.int32))
     t_end = jnp.asarray(n_steps, dtype) * dt
-    _, signals_end = loop_step(system, final, dt)
+    signals_end = loop_signals(system, final, dt)
     alive = status == STATUS_OK
     last = _observe(system, final.k, t_end, final.plant, signals_end)
     results = [m.finish(a, last, alive, dt) for m, a in zip(all_monitors, acc, strict=True)]

@@ -1,5 +1,5 @@
 r"""Small dense solves in closed form: what the sphere's equations and controller solve, 3 x 3 and
-6 x 6 with 3 x 3 blocks, as elementwise arithmetic that XLA fuses under ``vmap`` (a batched LAPACK
+6 x 6 by its 3 x 3 blocks, as elementwise arithmetic that XLA fuses under ``vmap`` (a batched LAPACK
 call per rollout step ran the sphere's loop at about a fifth of a hand-written kernel's speed;
 docs/performance.md).
 
@@ -41,12 +41,12 @@ def solve3(A, b):
     return inverse3(A) @ b
 
 
-def solve_blocks(M, f):
-    """``M^-1 f`` for a 6 x 6 ``M`` by its 3 x 3 blocks (module docstring)."""
-    M_ss, M_sa, M_as, M_aa = M[:3, :3], M[:3, 3:], M[3:, :3], M[3:, 3:]
-    f_s, f_a = f[:3], f[3:]
+def solve_blocks(blocks, f_s, f_a):
+    """``(x_s, x_a)`` of ``[[M_ss, M_sa], [M_as, M_aa]] (x_s, x_a) = (f_s, f_a)``, ``blocks =
+    (M_ss, M_sa, M_as, M_aa)`` (3 x 3 each; module docstring)."""
+    M_ss, M_sa, M_as, M_aa = blocks
     W = inverse3(M_aa)
     coupling = M_sa @ W
     x_s = solve3(M_ss - coupling @ M_as, f_s - coupling @ f_a)
     x_a = W @ (f_a - M_as @ x_s)
-    return jnp.concatenate([x_s, x_a])
+    return x_s, x_a

@@ -69,7 +69,7 @@ class SpherePID(AbstractController):
         """Motor torque (N m, plane frame, on the pendulum) and ``dv_I/dt`` from the measured state
         ``y`` and ``ref = (p_ref, p_ref_dot, p_ref_ddot)``."""
         p, k = self.nominal, self.gains
-        (K, B, h), (K_dot, _, _) = shell_equation_rate(p, y.q_a, y.omega_a)
+        K, B, h, K_dot = shell_equation_rate(p, y.q_a, y.omega_a)
         eta = pullback(y.p - ref[0])
         omega_e = y.omega_s - rolling_velocity(p.r, ref[1])
         v_int = state.v_int

@@ -16,35 +16,53 @@ coupling, ``min(J_1, J_2) + m_a l^2 > m_a r l`` (in the plane ``B_22`` is the ho
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 
 from hoopjax.plants.sphere import dynamics
 from hoopjax.plants.sphere._linalg import inverse3
 from hoopjax.plants.sphere._params import SphereParams
-from hoopjax.plants.sphere.dynamics import SphereState
 
 
 def shell_equation(p: SphereParams, q_a, omega_a, beta=0.0, psi=0.0):
     """``(K, B, h)`` of the shell's equation ``K omega_s' = h - B tau`` (module docstring)."""
-    M = dynamics.mass_matrix(p, q_a)
-    zero = jnp.zeros(3, M.dtype)
-    identity = jnp.asarray([1.0, 0.0, 0.0, 0.0], M.dtype)  # the shell's attitude enters nothing here
-    x = SphereState(p=zero[:2], q_s=identity, q_a=q_a, omega_s=zero, omega_a=omega_a)
-    f = dynamics.generalized_forces(p, x, zero, beta, psi)
-    M_ss, M_sa, M_as, M_aa = M[:3, :3], M[:3, 3:], M[3:, :3], M[3:, 3:]
-    coupling = M_sa @ inverse3(M_aa)
-    K = M_ss - coupling @ M_as
-    B = jnp.eye(3, dtype=M.dtype) + coupling
-    h = f[:3] - coupling @ f[3:]
+    K, B, h, _ = shell_equation_rate(p, q_a, omega_a, beta=beta, psi=psi)
     return K, B, h
 
 
-def shell_equation_rate(p: SphereParams, q_a, omega_a, rate=None):
-    """``((K, B, h), (dK, dB, dh))``: the shell's equation and its derivative along the pendulum
-    turning at ``rate`` (default ``omega_a``: ``dK`` is then ``dK/dt``), by forward-mode autodiff."""
+def shell_equation_rate(p: SphereParams, q_a, omega_a, rate=None, beta=0.0, psi=0.0):
+    r"""``(K, B, h, dK)``: the shell's equation and the derivative of ``K`` along the pendulum
+    turning at ``rate`` (plane frame; default ``omega_a``, when ``dK`` is ``dK/dt``), in closed form.
+
+    The quaternion turning as :math:`\dot q = \tfrac12 (0, w) \otimes q` keeps its norm, and
+    :func:`.dynamics.rotation`'s polynomial is :math:`R(q) = (1 - |q|^2)\,1 + |q|^2 R(q/|q|)`, so
+    :math:`\dot R_a = [w]_\times R_a - (1 - |q|^2)[w]_\times` (RK4's stages leave the unit sphere by
+    O(dt^2): the derivative is the polynomial's there too, as the integrator needs). Then
+    :math:`\dot b_3` is its third column, :math:`\dot J = \dot R_a D R_a^T + R_a D \dot R_a^T`, and
+    with :math:`C = M_{sa}M_{aa}^{-1}` (:func:`.dynamics.pendulum_blocks`),
+    :math:`\dot C = (\dot M_{sa} - C\dot M_{aa})M_{aa}^{-1}` and
+    :math:`\dot K = -(\dot C M_{sa}^T + C\dot M_{sa}^T)`. The tests hold it to forward-mode
+    autodiff of ``K``.
+    """
     rate = omega_a if rate is None else rate
-    return jax.jvp(lambda q: shell_equation(p, q, omega_a), (q_a,), (dynamics.quaternion_rate(q_a, rate),))
+    R_a = dynamics.rotation(q_a)
+    M_sa, M_aa = dynamics.pendulum_blocks(p, R_a)
+    W = inverse3(M_aa)
+    coupling = M_sa @ W
+    K = dynamics.shell_block(p, M_aa.dtype) - coupling @ M_sa.T
+    B = jnp.eye(3, dtype=M_aa.dtype) + coupling
+    f_s, f_a = dynamics.forces(p, R_a, omega_a, jnp.zeros(3, M_aa.dtype), beta, psi)
+    h = f_s - coupling @ f_a
+    # The derivative along the turn: R_a's, then the blocks'.
+    turn = dynamics.hat(rate)
+    dR_a = turn @ R_a - (1.0 - jnp.dot(q_a, q_a)) * turn
+    b3, db3 = R_a[:, 2], dR_a[:, 2]
+    eye = jnp.eye(3, dtype=b3.dtype)
+    half = dR_a @ jnp.diag(jnp.stack([p.J_1, p.J_2, p.J_3])) @ R_a.T
+    dM_sa = dynamics.coupling_block(p, db3)
+    spread = 2.0 * jnp.dot(b3, db3) * eye - jnp.outer(db3, b3) - jnp.outer(b3, db3)
+    dM_aa = half + half.T + p.m_a * p.l**2 * spread
+    dcoupling = (dM_sa - coupling @ dM_aa) @ W
+    return K, B, h, -(dcoupling @ M_sa.T + coupling @ dM_sa.T)
 
 
 def rolling_velocity(r, p_dot):

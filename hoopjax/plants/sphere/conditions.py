@@ -75,7 +75,7 @@ def _at_attitude(p: SphereParams, q_a, ws):
     inv_sqrt = V @ jnp.diag(lam**-0.5) @ V.T
 
     def along(axis):  # dK_r along the pendulum turning about ``axis``
-        return shell_equation_rate(p, q_a, jnp.zeros(3, q_a.dtype), rate=axis)[1][0][:2, :2]
+        return shell_equation_rate(p, q_a, jnp.zeros(3, q_a.dtype), rate=axis)[3][:2, :2]
 
     A_axes = 0.5 * inv_sqrt @ jax.vmap(along)(jnp.eye(3, dtype=q_a.dtype)) @ inv_sqrt
     A = jnp.einsum("dj,jkl->dkl", ws, A_axes)

@@ -119,29 +119,44 @@ def rotor_matrix(reflected_inertia, dtype):
     return jnp.block([[D, -D], [-D, D]])
 
 
-def mass_matrix(p: SphereParams, q_a, reflected_inertia=None):
-    """M of the module's equations (6 x 6, symmetric positive definite); with the geared rotors'
-    ``reflected_inertia`` (kg m^2, :func:`rotor_matrix`) when given."""
-    R_a = rotation(q_a)
+def shell_block(p: SphereParams, dtype):
+    """``M_ss = I_s 1 - m r^2 [e3]x^2 = diag(I_s + m r^2, I_s + m r^2, I_s)``, ``m = m_s + m_a``."""
+    m_r2 = (p.m_s + p.m_a) * p.r**2
+    return jnp.diag(jnp.stack([p.I_s + m_r2, p.I_s + m_r2, p.I_s + 0.0 * m_r2]).astype(dtype))
+
+
+def pendulum_blocks(p: SphereParams, R_a):
+    """``(M_sa, M_aa)`` of :func:`mass_matrix` at the pendulum's attitude ``R_a`` (``M_as = M_sa^T``):
+    ``M_sa = m_a r l [e3]x [b3]x = m_a r l (b3 e3^T - b3_3 1)`` and
+    ``M_aa = J - m_a l^2 [b3]x^2 = J + m_a l^2 (|b3|^2 1 - b3 b3^T)``."""
     b3 = R_a[:, 2]
-    e3 = jnp.asarray(E3, b3.dtype)
-    E, B = hat(e3), hat(b3)
-    m = p.m_s + p.m_a
     eye = jnp.eye(3, dtype=b3.dtype)
-    top = jnp.concatenate([p.I_s * eye - m * p.r**2 * E @ E, p.m_a * p.r * p.l * E @ B], 1)
-    J = pendulum_inertia(p, R_a)
-    bottom = jnp.concatenate([p.m_a * p.r * p.l * B @ E, J - p.m_a * p.l**2 * B @ B], 1)
-    M = jnp.concatenate([top, bottom], 0)
+    M_aa = pendulum_inertia(p, R_a) + p.m_a * p.l**2 * (jnp.dot(b3, b3) * eye - jnp.outer(b3, b3))
+    return coupling_block(p, b3), M_aa
+
+
+def coupling_block(p: SphereParams, b3):
+    """``M_sa = m_a r l (b3 e3^T - b3_3 1)``, linear in ``b3`` (so its rate is the same map of b3's)."""
+    eye = jnp.eye(3, dtype=b3.dtype)
+    return p.m_a * p.r * p.l * (jnp.outer(b3, eye[2]) - b3[2] * eye)
+
+
+def mass_matrix(p: SphereParams, q_a, reflected_inertia=None):
+    """M of the module's equations (6 x 6, symmetric positive definite), from :func:`shell_block`
+    and :func:`pendulum_blocks`; with the geared rotors' ``reflected_inertia`` (kg m^2,
+    :func:`rotor_matrix`) when given."""
+    M_sa, M_aa = pendulum_blocks(p, rotation(q_a))
+    M = jnp.block([[shell_block(p, M_aa.dtype), M_sa], [M_sa.T, M_aa]])
     return M if reflected_inertia is None else M + rotor_matrix(reflected_inertia, M.dtype)
 
 
-def generalized_forces(p: SphereParams, x: SphereState, tau, beta, psi):
-    """f of the module's equations: the motor torque, gravity and the velocity terms."""
-    R_a = rotation(x.q_a)
+def forces(p: SphereParams, R_a, omega_a, tau, beta, psi):
+    """``(f_s, f_a)`` of the module's equations, the pendulum at ``R_a`` turning at ``omega_a``:
+    the motor torque, gravity and the velocity terms."""
     b3 = R_a[:, 2]
     e3 = jnp.asarray(E3, b3.dtype)
     g = gravity(p, beta, psi)
-    w = x.omega_a
+    w = omega_a
     centripetal = jnp.cross(w, jnp.cross(w, b3))
     f_s = -tau + p.r * jnp.cross(e3, (p.m_s + p.m_a) * g + p.m_a * p.l * centripetal)
     J = pendulum_inertia(p, R_a)
@@ -151,26 +166,36 @@ def generalized_forces(p: SphereParams, x: SphereState, tau, beta, psi):
         - p.m_a * p.l * jnp.cross(b3, g)
         - p.m_a * p.l**2 * jnp.cross(b3, w) * jnp.dot(w, b3)
     )
-    return jnp.concatenate([f_s, f_a])
+    return f_s, f_a
+
+
+def generalized_forces(p: SphereParams, x: SphereState, tau, beta, psi):
+    """f of the module's equations (:func:`forces`, the shell's three then the pendulum's)."""
+    return jnp.concatenate(forces(p, rotation(x.q_a), x.omega_a, tau, beta, psi))
 
 
 def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=None, reflected_inertia=None):
-    """(d omega_s/dt, d omega_a/dt) (rad/s^2) under the motor torque ``tau`` (N m, plane frame).
+    """(d omega_s/dt, d omega_a/dt) (rad/s^2) under the motor torque ``tau`` (N m, plane frame),
+    by the blocks of M (:func:`mass_matrix`) and the Schur complement of the pendulum's.
 
     ``shell_torque`` (N m, plane frame): an external torque on the shell about its centre (rolling
     resistance), added to ``f_s``. ``reflected_inertia``: the geared rotors' (:func:`rotor_matrix`,
     and their momentum's gyroscopic terms ``-+ j_r omega_s x omega_a``).
     """
-    f = generalized_forces(p, x, tau, beta, psi)
+    R_a = rotation(x.q_a)
+    f_s, f_a = forces(p, R_a, x.omega_a, tau, beta, psi)
+    M_sa, M_aa = pendulum_blocks(p, R_a)
+    M_ss = shell_block(p, M_aa.dtype)
     if shell_torque is not None:
-        f = f + jnp.concatenate([shell_torque, jnp.zeros_like(shell_torque)])
+        f_s = f_s + shell_torque
     if reflected_inertia is not None:
         # The rotors' momentum +-j_r w (w = omega_a - omega_s) turns with each body:
         # omega_s x (-j_r w) on the shell, omega_a x (j_r w) on the pendulum, both +-j_r omega_s x omega_a.
         gyroscopic = reflected_inertia * jnp.cross(x.omega_s, x.omega_a)
-        f = f + jnp.concatenate([-gyroscopic, gyroscopic])
-    a = solve_blocks(mass_matrix(p, x.q_a, reflected_inertia), f)
-    return a[:3], a[3:]
+        f_s, f_a = f_s - gyroscopic, f_a + gyroscopic
+        D = reflected_inertia * jnp.eye(3, dtype=M_aa.dtype)  # rotor_matrix's blocks
+        M_ss, M_sa, M_aa = M_ss + D, M_sa - D, M_aa + D
+    return solve_blocks((M_ss, M_sa, M_sa.T, M_aa), f_s, f_a)
 
 
 def vector_field(
