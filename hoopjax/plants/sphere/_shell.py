@@ -57,7 +57,7 @@ def shell_equation_rate(p: SphereParams, q_a, omega_a, rate=None, beta=0.0, psi=
     dR_a = turn @ R_a - (1.0 - jnp.dot(q_a, q_a)) * turn
     b3, db3 = R_a[:, 2], dR_a[:, 2]
     eye = jnp.eye(3, dtype=b3.dtype)
-    half = dR_a @ jnp.diag(jnp.stack([p.J_1, p.J_2, p.J_3])) @ R_a.T
+    half = (dR_a * dynamics.principal_inertias(p)) @ R_a.T
     dM_sa = dynamics.coupling_block(p, db3)
     spread = 2.0 * jnp.dot(b3, db3) * eye - jnp.outer(db3, b3) - jnp.outer(b3, db3)
     dM_aa = half + half.T + p.m_a * p.l**2 * spread

@@ -102,8 +102,14 @@ def gravity(p: SphereParams, beta, psi):
 
 
 def pendulum_inertia(p: SphereParams, R_a):
-    """The pendulum's inertia about its centre of mass in the plane frame (kg m^2)."""
-    return R_a @ jnp.diag(jnp.stack([p.J_1, p.J_2, p.J_3])) @ R_a.T
+    """The pendulum's inertia about its centre of mass in the plane frame (kg m^2):
+    ``R_a diag(J) R_a^T``, each column of ``R_a`` scaled by its principal inertia."""
+    return (R_a * principal_inertias(p)) @ R_a.T
+
+
+def principal_inertias(p: SphereParams):
+    """``(J_1, J_2, J_3)`` as an array (kg m^2)."""
+    return jnp.stack([p.J_1, p.J_2, p.J_3])
 
 
 def shell_velocity(p: SphereParams, omega_s):
