@@ -152,6 +152,27 @@ def test_every_combination_traces_under_jit_vmap_and_derivatives_and_keeps_its_t
         assert a.shape == b.shape and a.dtype == b.dtype
 
 
+@pytest.mark.parametrize("timing", ["continuous", "sampled_delay_sensors_friction"])
+def test_loop_signals_are_the_step_s_signals_without_the_step(timing):
+    """What a rollout records at its end (``loop_signals``) equals, bit for bit, the signals
+    ``loop_step`` returns from the same state: at a control instant (k = 0) and between (k = 1).
+    The core's code, the same for every plant: the default plant's loop checks it."""
+    from hoopjax.core._loop import loop_signals
+
+    system, example = closed_loop(plants.DEFAULT_PLANT, "pid", "torque_source", timing)
+    x0 = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float64), example["x0"])
+
+    @jax.jit
+    def both(s):
+        first = init_loop_state(s, x0)
+        second = loop_step(s, first, DT)[0]
+        return [(loop_step(s, state, DT)[1], loop_signals(s, state, DT)) for state in (first, second)]
+
+    for stepped, recorded in both(system):
+        for a, b in zip(jax.tree_util.tree_leaves(stepped), jax.tree_util.tree_leaves(recorded), strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
 def covering(example) -> list[tuple[str, str, str]]:
     """One case per (timing, actuator) pair, the controllers in turn: with two controllers every
     pair of (controller, actuator, timing) values is in some case (with one actuator, every

@@ -128,7 +128,8 @@ def rotor_matrix(reflected_inertia, dtype):
 def shell_block(p: SphereParams, dtype):
     """``M_ss = I_s 1 - m r^2 [e3]x^2 = diag(I_s + m r^2, I_s + m r^2, I_s)``, ``m = m_s + m_a``."""
     m_r2 = (p.m_s + p.m_a) * p.r**2
-    return jnp.diag(jnp.stack([p.I_s + m_r2, p.I_s + m_r2, p.I_s + 0.0 * m_r2]).astype(dtype))
+    spin = p.I_s + 0.0 * m_r2  # the shape of the other two when only a mass is batched
+    return jnp.diag(jnp.stack([p.I_s + m_r2, p.I_s + m_r2, spin]).astype(dtype))
 
 
 def pendulum_blocks(p: SphereParams, R_a):
