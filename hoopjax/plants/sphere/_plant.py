@@ -72,7 +72,7 @@ class Sphere(AbstractPlant):
     ``(x, y)`` (m). Its dissipative loads take a :class:`hoopjax.core.Friction`
     (:mod:`hoopjax.plants.sphere._friction`). Its motors may be geared DC motors, one per axis of
     an orthonormal triad, each seeing its component of ``omega_a - omega_s``; their rotors'
-    ``reflected_inertia`` enters its equations (:func:`~hoopjax.plants.sphere.dynamics.rotor_matrix`).
+    ``reflected_inertia`` enters its equations (:func:`~hoopjax.plants.sphere.dynamics.blocks`).
     """
 
     params: SphereParams = SphereParams()

@@ -117,14 +117,6 @@ def shell_velocity(p: SphereParams, omega_s):
     return p.r * jnp.stack([omega_s[1], -omega_s[0]])
 
 
-def rotor_matrix(reflected_inertia, dtype):
-    """The geared rotors' share of M: ``[[D, -D], [-D, D]]`` with ``D = j_r I`` (6 x 6), from their
-    energy ``1/2 j_r |omega_a - omega_s|^2`` (``j_r = n^2 J_m`` of one motor, each of the three on
-    an orthonormal triad of axes seeing its component of the relative rate; docs/sphere.md)."""
-    D = jnp.asarray(reflected_inertia, dtype) * jnp.eye(3, dtype=dtype)
-    return jnp.block([[D, -D], [-D, D]])
-
-
 def shell_block(p: SphereParams, dtype):
     """``M_ss = I_s 1 - m r^2 [e3]x^2 = diag(I_s + m r^2, I_s + m r^2, I_s)``, ``m = m_s + m_a``."""
     m_r2 = (p.m_s + p.m_a) * p.r**2
@@ -148,13 +140,25 @@ def coupling_block(p: SphereParams, b3):
     return p.m_a * p.r * p.l * (jnp.outer(b3, eye[2]) - b3[2] * eye)
 
 
+def blocks(p: SphereParams, R_a, reflected_inertia=None):
+    """``(M_ss, M_sa, M_aa)`` of :func:`mass_matrix` (``M_as = M_sa^T``) at the pendulum's attitude
+    ``R_a``: :func:`shell_block` and :func:`pendulum_blocks`, and with the geared rotors'
+    ``reflected_inertia`` ``j_r`` (kg m^2) their share ``[[D, -D], [-D, D]]``, ``D = j_r 1``, from
+    their energy ``1/2 j_r |omega_a - omega_s|^2`` (``j_r = n^2 J_m`` of one motor, each of the
+    three on an orthonormal triad of axes seeing its component of the relative rate;
+    docs/sphere.md)."""
+    M_sa, M_aa = pendulum_blocks(p, R_a)
+    M_ss = shell_block(p, M_aa.dtype)
+    if reflected_inertia is None:
+        return M_ss, M_sa, M_aa
+    D = reflected_inertia * jnp.eye(3, dtype=M_aa.dtype)
+    return M_ss + D, M_sa - D, M_aa + D
+
+
 def mass_matrix(p: SphereParams, q_a, reflected_inertia=None):
-    """M of the module's equations (6 x 6, symmetric positive definite), from :func:`shell_block`
-    and :func:`pendulum_blocks`; with the geared rotors' ``reflected_inertia`` (kg m^2,
-    :func:`rotor_matrix`) when given."""
-    M_sa, M_aa = pendulum_blocks(p, rotation(q_a))
-    M = jnp.block([[shell_block(p, M_aa.dtype), M_sa], [M_sa.T, M_aa]])
-    return M if reflected_inertia is None else M + rotor_matrix(reflected_inertia, M.dtype)
+    """M of the module's equations (6 x 6, symmetric positive definite), from its :func:`blocks`."""
+    M_ss, M_sa, M_aa = blocks(p, rotation(q_a), reflected_inertia)
+    return jnp.block([[M_ss, M_sa], [M_sa.T, M_aa]])
 
 
 def forces(p: SphereParams, R_a, omega_a, tau, beta, psi):
@@ -186,13 +190,11 @@ def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=
     by the blocks of M (:func:`mass_matrix`) and the Schur complement of the pendulum's.
 
     ``shell_torque`` (N m, plane frame): an external torque on the shell about its centre (rolling
-    resistance), added to ``f_s``. ``reflected_inertia``: the geared rotors' (:func:`rotor_matrix`,
+    resistance), added to ``f_s``. ``reflected_inertia``: the geared rotors' (:func:`blocks`,
     and their momentum's gyroscopic terms ``-+ j_r omega_s x omega_a``).
     """
     R_a = rotation(x.q_a)
     f_s, f_a = forces(p, R_a, x.omega_a, tau, beta, psi)
-    M_sa, M_aa = pendulum_blocks(p, R_a)
-    M_ss = shell_block(p, M_aa.dtype)
     if shell_torque is not None:
         f_s = f_s + shell_torque
     if reflected_inertia is not None:
@@ -200,8 +202,7 @@ def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=
         # omega_s x (-j_r w) on the shell, omega_a x (j_r w) on the pendulum, both +-j_r omega_s x omega_a.
         gyroscopic = reflected_inertia * jnp.cross(x.omega_s, x.omega_a)
         f_s, f_a = f_s - gyroscopic, f_a + gyroscopic
-        D = reflected_inertia * jnp.eye(3, dtype=M_aa.dtype)  # rotor_matrix's blocks
-        M_ss, M_sa, M_aa = M_ss + D, M_sa - D, M_aa + D
+    M_ss, M_sa, M_aa = blocks(p, R_a, reflected_inertia)
     return solve_blocks((M_ss, M_sa, M_sa.T, M_aa), f_s, f_a)
 
 
