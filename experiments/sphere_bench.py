@@ -5,10 +5,12 @@ Workload (``hoopjax bench --model sphere``'s, smaller): N rollouts of the sphere
 its nominal masses and inertias, slopes U[0, 0.1] rad rising in any direction, from rest 3 m from
 the origin, the paper's gains, S RK4 steps of 0.01 s; the hoop's standard workload with the same N
 and S. hoopjax in float32 (and float64), numba in float64 (its parallel kernel, one thread per
-core). Checks that the kernel is the same loop: after 100 steps its states equal hoopjax's float64
-ones. Writes ``docs/results/sphere_bench.json``.
+core). The machine's speed drifts by a third between minutes, so the sphere, the hoop and the
+kernel are timed in turn, ``--rounds`` times, and each round gives its own ratios (their median is
+reported beside every round's). Checks that the kernel is the same loop: after 100 steps its
+states equal hoopjax's float64 ones. Writes ``docs/results/sphere_bench.json``.
 
-    python experiments/sphere_bench.py [--n 4096] [--steps 1000]
+    python experiments/sphere_bench.py [--n 4096] [--steps 1000] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -64,43 +66,55 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=4096)
     ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args(argv)
     n, steps, dt = args.n, args.steps, STANDARD["dt"]
     results = {"workload": {"n": n, "steps": steps, "dt": dt}, "cpu_count": os.cpu_count()}
-    common = dict(n=n, steps=steps, repeats=3)
-    print("hoopjax sphere float32 ...", flush=True)
-    results["sphere_hoopjax_float32"] = run_benchmark(model="sphere", **common)
-    print("hoopjax hoop float32 ...", flush=True)
-    results["hoop_hoopjax_float32"] = run_benchmark(**common)
-    jax.config.update("jax_enable_x64", True)
-    print("hoopjax sphere float64 ...", flush=True)
-    results["sphere_hoopjax_float64"] = run_benchmark(model="sphere", dtype="float64", **common)
-
+    common = dict(n=n, steps=steps, repeats=1)
+    with jax.enable_x64(True):  # the kernel's table in float64
+        box, sample, table = samples(n)
     kernel = sphere_baselines.make_numba_kernel()
     if kernel is not None:
         import numba
 
-        box, sample, table = samples(n)
         nominal = np.array([float(getattr(box.nominal, k)) for k in PARAM_FIELDS])
         gains = np.array([16.0, 7.0, 4.0])
         x0 = np.concatenate([np.ravel(np.asarray(v, float)) for v in scenarios.at_rest(box.x0_position)]
                             + [np.zeros(3)])  # fmt: skip
         out = np.empty((n, sphere_baselines.N_STATE))
-        print(f"numba parallel kernel, float64, {numba.get_num_threads()} threads ...", flush=True)
         t0 = time.perf_counter()
         kernel(table[:8], nominal, gains, x0, dt, 2, out[:8])
-        compile_time = time.perf_counter() - t0
-        times = []
-        for _ in range(3):
+        results["numba_compile_time_s"] = time.perf_counter() - t0
+        results["numba_threads"] = numba.get_num_threads()
+
+    rounds = []
+    for r in range(args.rounds):
+        print(f"round {r + 1} of {args.rounds}: sphere, hoop (hoopjax float32), numba kernel ...", flush=True)
+        entry = {
+            "sphere_hoopjax_float32": run_benchmark(model="sphere", **common),
+            "hoop_hoopjax_float32": run_benchmark(**common),
+        }
+        if kernel is not None:
             t0 = time.perf_counter()
             kernel(table, nominal, gains, x0, dt, steps, out)
-            times.append(time.perf_counter() - t0)
-        results["sphere_numba_float64"] = {
-            "rollout_steps_per_s": n * steps / min(times),
-            "run_times_s": times,
-            "compile_time_s": compile_time,
-            "threads": numba.get_num_threads(),
+            entry["sphere_numba_float64"] = {"rollout_steps_per_s": n * steps / (time.perf_counter() - t0)}
+        sphere = entry["sphere_hoopjax_float32"]["rollout_steps_per_s"]
+        entry["sphere_hoopjax_float32_over"] = {
+            key: sphere / value["rollout_steps_per_s"]
+            for key, value in entry.items()
+            if key != "sphere_hoopjax_float32"
         }
+        print(json.dumps(entry["sphere_hoopjax_float32_over"]), flush=True)
+        rounds.append(entry)
+    results["rounds"] = rounds
+    results["median_sphere_hoopjax_float32_over"] = {
+        key: float(np.median([entry["sphere_hoopjax_float32_over"][key] for entry in rounds]))
+        for key in rounds[0]["sphere_hoopjax_float32_over"]
+    }
+    jax.config.update("jax_enable_x64", True)
+    print("hoopjax sphere float64 ...", flush=True)
+    results["sphere_hoopjax_float64"] = run_benchmark(model="sphere", dtype="float64", **common)
+    if kernel is not None:
         short = np.empty((64, sphere_baselines.N_STATE))
         kernel(table[:64], nominal, gains, x0, dt, 100, short)
         difference = np.abs(hoopjax_states(box, sample, 64, dt, 100) - short[:, :16])
@@ -111,14 +125,8 @@ def main(argv=None) -> int:
         }
         print(results["numba_vs_hoopjax_float64"], flush=True)
 
-    base = results["sphere_hoopjax_float32"]["rollout_steps_per_s"]
-    results["sphere_hoopjax_float32_over"] = {
-        key: base / value["rollout_steps_per_s"]
-        for key, value in results.items()
-        if isinstance(value, dict) and "rollout_steps_per_s" in value and key != "sphere_hoopjax_float32"
-    }
     OUT.write_text(json.dumps(results, indent=2) + "\n")
-    print(json.dumps(results["sphere_hoopjax_float32_over"], indent=2))
+    print("median over rounds:", json.dumps(results["median_sphere_hoopjax_float32_over"], indent=2))
     print(f"wrote {OUT}")
     return 0
 

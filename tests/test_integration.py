@@ -53,3 +53,33 @@ def test_closed_loop_matches_scipy_dop853():
     np.testing.assert_allclose(ours, sol.y[:, -1], rtol=0, atol=1e-9)
     # A converging case: the tracking error has shrunk well below its initial 2 m.
     assert abs(sol.y[0, -1] - np.sin(0.2 * T)) < 0.15 * 2.0
+
+
+def test_the_rolled_stages_are_the_closed_form_step():
+    """``rk4_step(..., rolled=True)`` (the four stages as one loop, the sphere's) equals the
+    closed form on a pytree field with a time dependence to rounding (a float32 leaf beside
+    float64 ones, a Python float time), keeps each leaf's dtype, and returns the first stage's
+    aux; over 200 steps the two stay within rounding of each other."""
+    from hoopjax.core import rk4_step
+
+    def field(y, t):
+        a, (b, c) = y
+        slopes = (jnp.sum(b) * jnp.cos(a) - 0.3 * t, (-jnp.sin(a) * b, (a.astype(c.dtype) - c) * c))
+        return slopes, (a + t, jnp.sum(b))
+
+    y = (jnp.asarray(0.7), (jnp.asarray([0.2, -1.1]), jnp.asarray([0.5, 2.0], jnp.float32)))
+    step = jax.jit(lambda y, t, rolled: rk4_step(field, y, t, 0.01, rolled=rolled), static_argnums=2)
+    closed, rolled = (step(y, 0.25, r) for r in (False, True))
+    for c, r in zip(jax.tree_util.tree_leaves(closed), jax.tree_util.tree_leaves(rolled), strict=True):
+        assert c.dtype == r.dtype
+        np.testing.assert_allclose(r, c, rtol=4 * np.finfo(c.dtype).eps, atol=0)
+    np.testing.assert_array_equal(rolled[1][0], y[0] + 0.25)  # aux of the first stage, at (y, t)
+
+    def run(rolled, y):
+        return jax.lax.fori_loop(
+            0, 200, lambda k, y_: rk4_step(field, y_, k * 0.01, 0.01, rolled=rolled)[0], y
+        )
+
+    ends = [jax.jit(run, static_argnums=0)(r, y) for r in (False, True)]
+    for c, r in zip(*map(jax.tree_util.tree_leaves, ends), strict=True):
+        np.testing.assert_allclose(r, c, rtol=1e-5 if c.dtype == jnp.float32 else 1e-12)

@@ -129,7 +129,7 @@ def loop_step(system: ClosedLoop, s: LoopState, dt):
     Pure and traceable (jit, vmap, grad); the time is ``s.k dt``.
     """
     s, field, y, t = _step_from(system, s, dt)
-    y, signals = rk4_step(field, y, t, dt)
+    y, signals = rk4_step(field, y, t, dt, rolled=system.plant.rolled_rk4)
     x = system.plant.retract(y[0])
     if system.timing.period_steps is None:
         _, c, a, e = y

@@ -49,6 +49,10 @@ class AbstractPlant(abc.ABC):
     velocities_from_angles: ClassVar[bool] = True
     #: Whether its joint takes an actuator's reflected inertia (a geared DC motor's rotor).
     takes_reflected_inertia: ClassVar[bool] = True
+    #: Whether the loop integrates it with RK4's four stages as one loop, compiling its field
+    #: (and a continuous controller) once instead of four times (:func:`~hoopjax.core.rk4_step`):
+    #: for a field of hundreds of operations (the sphere's), not a cheap one (the hoop's).
+    rolled_rk4: ClassVar[bool] = False
 
     # The state --------------------------------------------------------------------------
 

@@ -84,7 +84,8 @@ def held_response(system, x, commands, durations, substeps: int):
 
         def step(state, _):
             y_, t = state
-            y_, _ = rk4_step(lambda yy, tt: held_field(system, yy, tt, command), y_, t, h)
+            field = lambda yy, tt: held_field(system, yy, tt, command)  # noqa: E731
+            y_, _ = rk4_step(field, y_, t, h, rolled=system.plant.rolled_rk4)
             y_ = (system.plant.retract(y_[0]), *y_[1:])  # as the loop does after every step
             return (y_, t + h), None
 

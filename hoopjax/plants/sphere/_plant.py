@@ -84,6 +84,9 @@ class Sphere(AbstractPlant):
     reference_shape = (2,)
     has_sensor_channels = True
     velocities_from_angles = False
+    # Its field and controller are ~700 operations a stage: compiled once, the closed loop
+    # compiles about twice as fast and runs 1.3-1.5x faster at 4,096 rollouts (docs/performance.md).
+    rolled_rk4 = True
 
     def initial_state(self, x0) -> SphereState:
         if not isinstance(x0, SphereState):
