@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 
 def plot_history(
     history: list, files, paper: dict | None = None, names=("kp", "kd", "ki"), baseline: str = "paper"
@@ -178,8 +180,6 @@ def plot_adversarial(rounds: list, held: dict, files) -> None:
 
 def incline_text(defaults, beta_deg: float) -> str:
     """The box's incline as a title gives it: the plant's ``SWEEP_INCLINE`` with its bound."""
-    import re
-
     return re.sub(r"\bB\b", f"{beta_deg:g}", defaults.SWEEP_INCLINE)
 
 

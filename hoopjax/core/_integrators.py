@@ -48,10 +48,10 @@ def rk4_step_rolled(vector_field, y, t, dt):
     dtypes (the loop's carry). The results equal the closed form's to rounding: XLA emits the
     field's reductions differently inside the loop, which moves float32 results by an ulp.
 
-    Worth it for a field of a few hundred operations per stage, evaluated on a large batch: the
-    sphere's closed loop compiles about twice as fast and runs 1.3-1.5x faster at 4,096
-    rollouts. For a cheap field the loop's own cost per iteration (about 1.5 us on a CPU)
-    dominates: the hoop keeps the closed form.
+    Worth it for a field of a few hundred operations per stage: the sphere's closed loop traces
+    and compiles about twice as fast, and runs as fast or up to 1.5x faster (4,096 rollouts,
+    runs taken in turn with the closed form). For a cheap field the loop's own cost per
+    iteration (about 1.5 us on a CPU) weighs: the hoop keeps the closed form.
     """
     dtype = jnp.result_type(float)  # the widest float: rounded per leaf below
     times = jnp.asarray([0.0, dt / 2, dt / 2, dt], dtype)

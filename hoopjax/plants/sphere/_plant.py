@@ -85,7 +85,7 @@ class Sphere(AbstractPlant):
     has_sensor_channels = True
     velocities_from_angles = False
     # Its field and controller are ~700 operations a stage: compiled once, the closed loop
-    # compiles about twice as fast and runs 1.3-1.5x faster at 4,096 rollouts (docs/performance.md).
+    # compiles about twice as fast and runs as fast or up to 1.5x faster (docs/performance.md).
     rolled_rk4 = True
 
     def initial_state(self, x0) -> SphereState:
