@@ -68,6 +68,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args(argv)
+    if min(args.n, args.steps, args.rounds) < 1:
+        ap.error("--n, --steps and --rounds must be positive")
     n, steps, dt = args.n, args.steps, STANDARD["dt"]
     results = {"workload": {"n": n, "steps": steps, "dt": dt}, "cpu_count": os.cpu_count()}
     common = dict(n=n, steps=steps, repeats=1)

@@ -144,6 +144,8 @@ def test_every_combination_traces_under_jit_vmap_and_derivatives_and_keeps_its_t
         for value, derivative in zip(*map(jax.tree_util.tree_leaves, traced.out_info), strict=True):
             assert value.shape == derivative.shape and value.shape[:1] == (n,)
             assert value.dtype == derivative.dtype == jnp.float64
+        # A plant that asks for RK4's stages as one loop gets it: a scan of four in the step.
+        assert (4 in scan_lengths(traced.jaxpr.jaxpr)) == system.plant.rolled_rk4
     # State trees: one step of the loop returns the structure, shapes and dtypes it was given.
     initial = jax.eval_shape(lambda s: init_loop_state(s, x0), system)
     stepped = jax.eval_shape(lambda s, state: loop_step(s, state, DT)[0], system, initial)
@@ -171,6 +173,20 @@ def test_loop_signals_are_the_step_s_signals_without_the_step(timing):
     for stepped, recorded in both(system):
         for a, b in zip(jax.tree_util.tree_leaves(stepped), jax.tree_util.tree_leaves(recorded), strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def scan_lengths(jaxpr) -> set[int]:
+    """The lengths of every ``scan`` in ``jaxpr`` and the jaxprs inside it."""
+    lengths = set()
+    for eqn in jaxpr.eqns:
+        if eqn.primitive.name == "scan":
+            lengths.add(eqn.params["length"])
+        for param in eqn.params.values():
+            for sub in param if isinstance(param, tuple | list) else (param,):
+                inner = getattr(sub, "jaxpr", None)
+                if inner is not None:
+                    lengths |= scan_lengths(getattr(inner, "jaxpr", inner))
+    return lengths
 
 
 def covering(example) -> list[tuple[str, str, str]]:

@@ -3,6 +3,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 import hoopjax as hj
@@ -64,7 +65,7 @@ def test_the_rolled_stages_are_the_closed_form_step():
 
     def field(y, t):
         a, (b, c) = y
-        slopes = (jnp.sum(b) * jnp.cos(a) - 0.3 * t, (-jnp.sin(a) * b, (a.astype(c.dtype) - c) * c))
+        slopes = (jnp.sum(b) * jnp.cos(a) - 0.3 * t, (-jnp.sin(a) * b, (a.astype(c.dtype) - c) * c + t))
         return slopes, (a + t, jnp.sum(b))
 
     y = (jnp.asarray(0.7), (jnp.asarray([0.2, -1.1]), jnp.asarray([0.5, 2.0], jnp.float32)))
@@ -74,6 +75,8 @@ def test_the_rolled_stages_are_the_closed_form_step():
         assert c.dtype == r.dtype
         np.testing.assert_allclose(r, c, rtol=4 * np.finfo(c.dtype).eps, atol=0)
     np.testing.assert_array_equal(rolled[1][0], y[0] + 0.25)  # aux of the first stage, at (y, t)
+    with pytest.raises(ValueError, match="floating leaves only"):
+        rk4_step(field, (y[0], (y[1][0], jnp.asarray([1, 2]))), 0.0, 0.01, rolled=True)
 
     def run(rolled, y):
         return jax.lax.fori_loop(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 
 def rk4_step(vector_field, y, t, dt, *, rolled: bool = False):
@@ -48,11 +49,21 @@ def rk4_step_rolled(vector_field, y, t, dt):
     dtypes (the loop's carry). The results equal the closed form's to rounding: XLA emits the
     field's reductions differently inside the loop, which moves float32 results by an ulp.
 
+    ``y``'s leaves are floating arrays. The field sees the stage time as an array (a tracer, so
+    no Python branching on it): a Python-number ``t`` is taken in the dtype of ``y``'s widest
+    leaf.
+
     Worth it for a field of a few hundred operations per stage: the sphere's closed loop traces
-    and compiles about twice as fast, and runs as fast or up to 1.5x faster (4,096 rollouts,
-    runs taken in turn with the closed form). For a cheap field the loop's own cost per
-    iteration (about 1.5 us on a CPU) weighs: the hoop keeps the closed form.
+    about twice as fast and compiles 1.3-2.5x as fast; it runs about as fast at 64 rollouts and
+    up to 1.5x faster at 1 and 4,096 (runs taken in turn with the closed form). For a cheap
+    field the loop's own cost per iteration (about 1.5 us on a CPU) weighs: the hoop keeps the
+    closed form.
     """
+    leaves = jax.tree_util.tree_leaves(y)
+    if not all(jnp.issubdtype(jnp.result_type(leaf), jnp.floating) for leaf in leaves):
+        raise ValueError("rk4_step(rolled=True) integrates floating leaves only")
+    if not isinstance(t, jax.Array | np.ndarray):
+        t = jnp.asarray(t, jnp.result_type(*leaves))
     dtype = jnp.result_type(float)  # the widest float: rounded per leaf below
     times = jnp.asarray([0.0, dt / 2, dt / 2, dt], dtype)
     weights = jnp.asarray([1.0, 2.0, 2.0, 1.0], dtype)

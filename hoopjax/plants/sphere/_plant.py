@@ -85,7 +85,8 @@ class Sphere(AbstractPlant):
     has_sensor_channels = True
     velocities_from_angles = False
     # Its field and controller are ~700 operations a stage: compiled once, the closed loop
-    # compiles about twice as fast and runs as fast or up to 1.5x faster (docs/performance.md).
+    # compiles 1.3-2.5x as fast and runs up to 1.5x faster (about as fast at 64 rollouts;
+    # docs/performance.md).
     rolled_rk4 = True
 
     def initial_state(self, x0) -> SphereState:
