@@ -46,8 +46,8 @@ def rk4_step_rolled(vector_field, y, t, dt):
     itself), adds it to the sum ``((k_1 + 2 k_2) + 2 k_3) + k_4`` in the closed form's order, and
     forms the next stage's ``y_{i+1} = y + c_{i+1} h k_i``. Each stage's constants are rounded to
     each leaf's dtype, as the closed form's Python floats are, and the stage states keep ``y``'s
-    dtypes (the loop's carry). The results equal the closed form's to rounding: XLA emits the
-    field's reductions differently inside the loop, which moves float32 results by an ulp.
+    dtypes (the loop's carry). The results equal the closed form's to rounding, not bit for bit
+    (XLA compiles the field inside the loop differently; one float32 ulp after tens of steps).
 
     ``y``'s leaves are floating arrays. The field sees the stage time as an array (a tracer, so
     no Python branching on it): a Python-number ``t`` is taken in the dtype of ``y``'s widest
@@ -55,9 +55,8 @@ def rk4_step_rolled(vector_field, y, t, dt):
 
     Worth it for a field of a few hundred operations per stage: the sphere's closed loop traces
     about twice as fast and compiles 1.3-2.5x as fast; it runs about as fast at 64 rollouts and
-    up to 1.5x faster at 1 and 4,096 (runs taken in turn with the closed form). For a cheap
-    field the loop's own cost per iteration (about 1.5 us on a CPU) weighs: the hoop keeps the
-    closed form.
+    up to 1.5x faster at 1 and 4,096 (runs taken in turn with the closed form). The hoop keeps
+    the closed form: at 4,096 rollouts its cheap field ran 7 % slower in the loop.
     """
     leaves = jax.tree_util.tree_leaves(y)
     if not all(jnp.issubdtype(jnp.result_type(leaf), jnp.floating) for leaf in leaves):
