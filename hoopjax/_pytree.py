@@ -38,6 +38,33 @@ def is_concrete(tree) -> bool:
     return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(tree))
 
 
+def depending_on(tree, sources):
+    """``tree``, bit for bit, made to depend on every floating leaf of ``sources`` for JAX's
+    transformations: each floating leaf passes through a select whose predicate is always false
+    and whose other branch sums ``sources``.
+
+    For the initial carry of a ``lax.scan`` whose carry comes to depend on what is batched or
+    differentiated (the loop's state on the plant's parameters): the scan's batching and
+    forward-differentiation rules then find the carry batched and differentiated at their first
+    pass instead of re-tracing the body until that settles (a quarter of the tracing of a tuning
+    gradient). XLA folds the select away, so the compiled program is unchanged.
+    """
+    floating = lambda x: jnp.issubdtype(jnp.result_type(x), jnp.floating)  # noqa: E731
+    leaves = [x for x in jax.tree_util.tree_leaves(sources) if floating(x)]
+    if not leaves:
+        return tree
+    seed = sum(jnp.sum(x) for x in leaves)
+    never = jnp.zeros((), bool)
+
+    def leaf(x):
+        if not floating(x):
+            return x
+        shape, dtype = jnp.shape(x), jnp.result_type(x)
+        return jax.lax.select(jnp.broadcast_to(never, shape), jnp.broadcast_to(seed.astype(dtype), shape), x)
+
+    return jax.tree_util.tree_map(leaf, tree)
+
+
 def cast_floats(tree, dtype):
     """Cast every floating (or Python scalar) leaf of ``tree`` to ``dtype``."""
 

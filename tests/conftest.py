@@ -17,6 +17,17 @@ if "HOOPJAX_CACHE_DIR" not in os.environ:
     atexit.register(shutil.rmtree, os.environ["HOOPJAX_CACHE_DIR"], ignore_errors=True)
 CACHE_DIR = os.environ["HOOPJAX_CACHE_DIR"]
 
+# Tests compile at LLVM's lowest optimization level: the same XLA programs (its HLO passes and
+# fusions are unchanged), compiled in about half the time, rounding within a few ulps of the
+# optimized code. Set by environment, so the command lines the tests start compile the same way
+# (their bit-for-bit comparisons with this process hold); the goldens' commands run with the
+# user's flags (tests/test_goldens.py). HOOPJAX_TEST_OPTIMIZED=1 compiles as a user does.
+QUICK_COMPILE_FLAGS = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+if os.environ.get("HOOPJAX_TEST_OPTIMIZED") != "1" and QUICK_COMPILE_FLAGS not in os.environ.get(
+    "XLA_FLAGS", ""
+):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_COMPILE_FLAGS}".strip()
+
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)

@@ -30,7 +30,6 @@ from hoopjax.core import (
 )
 
 DT, STEPS = 0.005, 40
-QUICK = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 ACTUATORS = {"torque_source": hj.TorqueSource(tau_max=30.0), "dc_motor": hj.DCMotor()}
 TIMINGS = ("continuous", "sampled", "sampled_delay_sensors_friction")
 
@@ -225,8 +224,7 @@ def test_the_covering_set_covers_every_pair(name):
 @pytest.mark.parametrize("name,controller,actuator,timing", COVERING)
 def test_a_combination_runs_with_finite_values_and_derivatives(name, controller, actuator, timing):
     _, _, batch, traced = programs(name, controller, actuator, timing)
-    # A quick compile (the run is 3 x 40 steps): finiteness, not speed, is what is checked here.
-    values, derivatives = traced.lower().compile(QUICK)(batch)
+    values, derivatives = traced.lower().compile()(batch)
     assert np.all(np.isfinite(values)) and np.all(np.isfinite(derivatives))
     assert np.all(values[:, 0] > 0)  # the example starts away from its reference
     assert np.any(derivatives != 0)  # the derivatives see the parameters

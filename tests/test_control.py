@@ -4,6 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import central_differences
 
 import hoopjax as hj
 from hoopjax.control import control, pid_torque
@@ -159,12 +160,8 @@ def test_the_differentiable_riccati_gain_equals_scipy_and_its_derivative_finite_
 
         q, r = f64(DEFAULT_Q), f64(DEFAULT_R)
         grad_q, grad_r = gain(q, r)[0]
-        h = 1e-6
-        for i in range(5):
-            e = jnp.zeros(5).at[i].set(h)
-            assert float(grad_q[i]) == pytest.approx(
-                float((value(q + e, r) - value(q - e, r)) / (2 * h)), rel=1e-6
-            )
-        assert float(grad_r) == pytest.approx(
-            float((value(q, r + h * 1e-2) - value(q, r - h * 1e-2)) / (2e-2 * h)), rel=1e-5
-        )
+        # Steps of 1e-4 of each weight: central differences good to 1e-8 here (at 1e-6 absolute,
+        # the smallest weights' rounding reached 1e-6).
+        qr = jnp.concatenate([q, r[None]])
+        expected = central_differences(lambda x: value(x[:5], x[5]), qr, relative_step=1e-4)
+        np.testing.assert_allclose(jnp.append(grad_q, grad_r), expected, rtol=1e-7)

@@ -8,10 +8,12 @@ changes only with a documented change of meaning (CHANGELOG.md); regenerate it w
 """
 
 import json
+import os
 import subprocess
 import sys
 
 import pytest
+from conftest import QUICK_COMPILE_FLAGS
 from goldens import COMMANDS, GOLDEN_FILE
 
 GOLDEN = json.loads(GOLDEN_FILE.read_text())
@@ -19,9 +21,12 @@ GOLDEN = json.loads(GOLDEN_FILE.read_text())
 
 @pytest.fixture(scope="module")
 def current():
+    # Compiled as a user's commands are: without the suite's quick-compile flags (conftest.py).
+    flags = os.environ.get("XLA_FLAGS", "").replace(QUICK_COMPILE_FLAGS, "").strip()
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | ({"XLA_FLAGS": flags} if flags else {})
     out = subprocess.run(
         [sys.executable, str(GOLDEN_FILE.parent.parent / "goldens.py"), *COMMANDS],
-        capture_output=True, text=True, timeout=600, check=False,
+        capture_output=True, text=True, timeout=600, check=False, env=env,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1])

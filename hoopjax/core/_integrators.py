@@ -6,6 +6,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hoopjax._pytree import depending_on
+
 
 def rk4_step(vector_field, y, t, dt, *, rolled: bool = False):
     r"""One classical 4th-order Runge-Kutta step of ``y' = f(y, t)``.
@@ -84,6 +86,7 @@ def rk4_step_rolled(vector_field, y, t, dt):
         return (jnp.zeros((), bool), total, y_stage), aux
 
     total = jax.tree_util.tree_map(lambda yi: jnp.zeros(jnp.shape(yi), jnp.result_type(yi)), y)
+    total = depending_on(total, y)  # traced once by scan's rules (hoopjax._pytree.depending_on)
     (_, total, _), aux = jax.lax.scan(stage, (jnp.ones((), bool), total, y), (times, weights, next_offsets))
     y_next = jax.tree_util.tree_map(lambda yi, s: yi + dt / 6 * s, y, total)
     return y_next, jax.tree_util.tree_map(lambda a: a[0], aux)

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hoopjax._pytree import cast_floats, resolve_dtype
+from hoopjax._pytree import cast_floats, depending_on, resolve_dtype
 from hoopjax._validate import require_finite, require_memory, require_positive
 from hoopjax.core._loop import init_loop_state, loop_signals, loop_step, reported_state, state_dtype
 from hoopjax.core._monitor import Observation
@@ -254,7 +254,9 @@ def rollout(
 
     if remat:
         body = jax.checkpoint(body)
-    carry0 = (s0, acc0, status0, zero + jnp.inf, jnp.zeros((), jnp.int32))
+    # Dependent on the system from the start: scan's rules trace the body once, not until its
+    # carry's batching and derivatives settle.
+    carry0 = depending_on((s0, acc0, status0, zero + jnp.inf, jnp.zeros((), jnp.int32)), (system, s0))
     (final, acc, status, failure_time, _), recorded = jax.lax.scan(
         body, carry0, None, length=n_steps, unroll=unroll
     )
