@@ -160,8 +160,8 @@ def test_the_differentiable_riccati_gain_equals_scipy_and_its_derivative_finite_
 
         q, r = f64(DEFAULT_Q), f64(DEFAULT_R)
         grad_q, grad_r = gain(q, r)[0]
-        # Steps of 1e-4 of each weight: central differences good to 1e-8 here (at 1e-6 absolute,
-        # the smallest weights' rounding reached 1e-6).
+        # Steps of 1e-4 of each weight: central differences good to 1e-8 here (with steps of 1e-6,
+        # one derivative was off by 4e-7 optimized and 1e-6 unoptimized).
         qr = jnp.concatenate([q, r[None]])
         expected = central_differences(lambda x: value(x[:5], x[5]), qr, relative_step=1e-4)
         np.testing.assert_allclose(jnp.append(grad_q, grad_r), expected, rtol=1e-7)
