@@ -17,16 +17,16 @@ if "HOOPJAX_CACHE_DIR" not in os.environ:
     atexit.register(shutil.rmtree, os.environ["HOOPJAX_CACHE_DIR"], ignore_errors=True)
 CACHE_DIR = os.environ["HOOPJAX_CACHE_DIR"]
 
-# Tests compile at LLVM's lowest optimization level: the same XLA programs (its HLO passes and
-# fusions are unchanged), compiled in about half the time, rounding within a few ulps of the
-# optimized code. Set by environment, so the command lines the tests start compile the same way
-# (their bit-for-bit comparisons with this process hold); the goldens' commands run with the
-# user's flags (tests/test_goldens.py). HOOPJAX_TEST_OPTIMIZED=1 compiles as a user does.
-QUICK_COMPILE_FLAGS = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
-if os.environ.get("HOOPJAX_TEST_OPTIMIZED") != "1" and QUICK_COMPILE_FLAGS not in os.environ.get(
-    "XLA_FLAGS", ""
-):
-    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_COMPILE_FLAGS}".strip()
+# Tests compile with JAX's "disable most optimizations" (LLVM's lowest level: the same XLA
+# programs, HLO passes and fusions unchanged, compiled in about half the time, rounding within
+# a few ulps of the optimized code). Set by environment, so the command lines the tests start
+# compile the same way (their bit-for-bit comparisons with this process hold); the goldens'
+# commands compile as a user's (tests/test_goldens.py), and so do tests marked ``optimized``
+# (those that run more than they compile). HOOPJAX_TEST_OPTIMIZED=1 compiles everything so.
+QUICK_COMPILE = "JAX_DISABLE_MOST_OPTIMIZATIONS"
+if os.environ.get("HOOPJAX_TEST_OPTIMIZED") != "1":
+    os.environ[QUICK_COMPILE] = "1"
+jax.config.update("jax_disable_most_optimizations", os.environ.get(QUICK_COMPILE) == "1")
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
@@ -51,6 +51,27 @@ def pytest_collection_modifyitems(items):
 
 
 F64 = "float64"
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "optimized: compile this test's programs as a user's (conftest.py)")
+
+
+@pytest.fixture(autouse=True)
+def _compile_as_marked(request):
+    if request.node.get_closest_marker("optimized") is None:
+        yield
+        return
+    # The flag is not part of jit's cache key: programs compiled before are dropped (the
+    # persistent cache keeps both kinds apart), and those compiled here after.
+    quick = jax.config.values["jax_disable_most_optimizations"]
+    jax.config.update("jax_disable_most_optimizations", False)
+    jax.clear_caches()
+    try:
+        yield
+    finally:
+        jax.config.update("jax_disable_most_optimizations", quick)
+        jax.clear_caches()
 
 
 @pytest.fixture

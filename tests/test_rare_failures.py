@@ -67,6 +67,7 @@ def test_cross_entropy_refuses_settings_that_cannot_work():
             cross_entropy(KNOWN["half-space"], 5, **kwargs)
 
 
+@pytest.mark.optimized  # 80,000 rollouts of 1,000 steps: unoptimized they ran 3.5x as long
 def test_failure_probability_agrees_between_methods_and_for_any_chunking():
     """Monte Carlo (the box's own draw, as ``hoopjax sweep`` runs it) and cross-entropy importance
     sampling agree where failures are rare and two-moded (about 4.5e-3, at either end of the
