@@ -39,30 +39,35 @@ def is_concrete(tree) -> bool:
 
 
 def depending_on(tree, sources):
-    """``tree``, bit for bit, made to depend on every floating leaf of ``sources`` for JAX's
-    transformations: each floating leaf passes through a select whose predicate is always false
-    and whose other branch sums ``sources``.
+    """``tree``, its values bit for bit, made to depend on every floating leaf of ``sources`` for
+    JAX's transformations: each strongly typed floating leaf passes through a select whose
+    predicate is always false and whose other branch is an exact zero built from empty slices of
+    ``sources`` (no arithmetic on their values). Weakly typed leaves (Python numbers) and
+    non-floating ones (counters, PRNG keys) are returned as they are.
 
-    For the initial carry of a ``lax.scan`` whose carry comes to depend on what is batched or
-    differentiated (the loop's state on the plant's parameters): the scan's batching and
-    forward-differentiation rules then find the carry batched and differentiated at their first
-    pass instead of re-tracing the body until that settles (a quarter of the tracing of a tuning
-    gradient). XLA folds the select away, so the compiled program is unchanged.
+    For the initial carry of a ``lax.scan`` whose floating leaves all come to depend on what is
+    differentiated or batched (the loop's state on the plant's parameters): scan's
+    forward-differentiation rule then finds the carry's derivatives at its first pass instead of
+    re-tracing the body until they settle (a quarter less tracing of the tuning gradients'
+    programs), and its batching rule finds those leaves batched. XLA folds the select away.
     """
-    floating = lambda x: jnp.issubdtype(jnp.result_type(x), jnp.floating)  # noqa: E731
-    leaves = [x for x in jax.tree_util.tree_leaves(sources) if floating(x)]
+    leaves = [x for x in jax.tree_util.tree_leaves(sources) if _floating(x)]
     if not leaves:
         return tree
-    seed = sum(jnp.sum(x) for x in leaves)
+    zero = sum(jnp.sum(jnp.ravel(x)[:0]) for x in leaves)
     never = jnp.zeros((), bool)
 
     def leaf(x):
-        if not floating(x):
+        if not _floating(x) or isinstance(x, (int, float)) or jax.typeof(x).weak_type:
             return x
-        shape, dtype = jnp.shape(x), jnp.result_type(x)
-        return jax.lax.select(jnp.broadcast_to(never, shape), jnp.broadcast_to(seed.astype(dtype), shape), x)
+        dtype = jnp.result_type(x)
+        return jax.lax.select(never, jnp.broadcast_to(zero.astype(dtype), jnp.shape(x)), x)
 
     return jax.tree_util.tree_map(leaf, tree)
+
+
+def _floating(x) -> bool:
+    return jnp.issubdtype(jnp.result_type(x), jnp.floating)
 
 
 def cast_floats(tree, dtype):

@@ -18,15 +18,19 @@ if "HOOPJAX_CACHE_DIR" not in os.environ:
 CACHE_DIR = os.environ["HOOPJAX_CACHE_DIR"]
 
 # Tests compile with JAX's "disable most optimizations" (LLVM's lowest level: the same XLA
-# programs, HLO passes and fusions unchanged, compiled in about half the time, rounding within
-# a few ulps of the optimized code). Set by environment, so the command lines the tests start
-# compile the same way (their bit-for-bit comparisons with this process hold); the goldens'
-# commands compile as a user's (tests/test_goldens.py), and so do tests marked ``optimized``
-# (those that run more than they compile). HOOPJAX_TEST_OPTIMIZED=1 compiles everything so.
-QUICK_COMPILE = "JAX_DISABLE_MOST_OPTIMIZATIONS"
-if os.environ.get("HOOPJAX_TEST_OPTIMIZED") != "1":
-    os.environ[QUICK_COMPILE] = "1"
-jax.config.update("jax_disable_most_optimizations", os.environ.get(QUICK_COMPILE) == "1")
+# programs, HLO passes and fusions unchanged; the suite's compiling fell from 565 s to 410 s, and
+# each operation may round otherwise than the optimized code). Set by environment, so the
+# command lines the tests start compile the same way (their bit-for-bit comparisons with this
+# process hold); the goldens' commands compile as a user's (tests/test_goldens.py), and so do
+# tests marked ``optimized`` (those that run more than they compile). HOOPJAX_TEST_OPTIMIZED=1
+# compiles everything so.
+QUICK_COMPILE_ENV = "JAX_DISABLE_MOST_OPTIMIZATIONS"
+OPTIMIZED = os.environ.get("HOOPJAX_TEST_OPTIMIZED") == "1"
+if OPTIMIZED:
+    os.environ.pop(QUICK_COMPILE_ENV, None)
+else:
+    os.environ[QUICK_COMPILE_ENV] = "1"
+jax.config.update("jax_disable_most_optimizations", not OPTIMIZED)
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
@@ -58,20 +62,24 @@ def pytest_configure(config):
 
 
 @pytest.fixture(autouse=True)
-def _compile_as_marked(request):
-    if request.node.get_closest_marker("optimized") is None:
+def _compile_as_marked(request, monkeypatch):
+    if OPTIMIZED or request.node.get_closest_marker("optimized") is None:
         yield
         return
-    # The flag is not part of jit's cache key: programs compiled before are dropped (the
-    # persistent cache keeps both kinds apart), and those compiled here after.
-    quick = jax.config.values["jax_disable_most_optimizations"]
-    jax.config.update("jax_disable_most_optimizations", False)
-    jax.clear_caches()
+    from hoopjax.sweeps._sweep import _compiled_chunk_runner
+
+    # The flag is in no in-memory cache's key: programs compiled before are dropped, and those
+    # compiled here after (the persistent cache keeps both kinds apart).
+    monkeypatch.delenv(QUICK_COMPILE_ENV)  # and the command lines it starts
     try:
+        jax.config.update("jax_disable_most_optimizations", False)
+        jax.clear_caches()
+        _compiled_chunk_runner.cache_clear()
         yield
     finally:
-        jax.config.update("jax_disable_most_optimizations", quick)
+        jax.config.update("jax_disable_most_optimizations", True)
         jax.clear_caches()
+        _compiled_chunk_runner.cache_clear()
 
 
 @pytest.fixture

@@ -86,3 +86,35 @@ def test_the_rolled_stages_are_the_closed_form_step():
     ends = [jax.jit(run, static_argnums=0)(r, y) for r in (False, True)]
     for c, r in zip(*map(jax.tree_util.tree_leaves, ends), strict=True):
         np.testing.assert_allclose(r, c, rtol=1e-5 if c.dtype == jnp.float32 else 1e-12)
+
+
+def test_a_carry_made_to_depend_on_its_sources_keeps_its_values_and_types():
+    """``depending_on`` changes no bit (signed zero, NaN, inf; even with sources holding both
+    infinities), keeps dtypes and weak types, leaves counters and keys alone, and gives the
+    carry its sources' batching and derivatives (with no derivative of its own)."""
+    from hoopjax._pytree import depending_on
+
+    x = jnp.asarray([-0.0, jnp.nan, jnp.inf, -1.5], jnp.float32)
+    sources = (jnp.asarray([jnp.inf, -jnp.inf]), 2.0)
+    tree = (x, 3.0, jnp.asarray(4, jnp.int32), jax.random.key(1), jnp.asarray(2.0))
+    for out in (depending_on(tree, sources), jax.jit(depending_on)(tree, sources)):
+        np.testing.assert_array_equal(out[0], x)
+        assert np.array_equal(np.signbit(out[0]), np.signbit(x)) and out[0].dtype == jnp.float32
+        assert out[1] == 3.0 and out[2].dtype == jnp.int32 and out[4].dtype == jnp.float64
+        assert jax.random.key_data(out[3]).tolist() == jax.random.key_data(tree[3]).tolist()
+    assert depending_on((), sources) == () and depending_on(tree, (jnp.asarray(1),)) is tree
+    # Batched and differentiated with the sources (the plain leaf is neither): a batched output
+    # refuses vmap's out_axes=None, and the tangent's program reads the sources' tangent.
+    seeded, plain = (lambda s: depending_on(x, s)), (lambda s: x)
+    jax.vmap(plain, out_axes=None)(jnp.ones((5, 2)))
+    with pytest.raises(ValueError, match="out_axes"):
+        jax.vmap(seeded, out_axes=None)(jnp.ones((5, 2)))
+
+    def reads_tangent(f):
+        jaxpr = jax.make_jaxpr(lambda t: jax.jvp(f, (sources[0],), (t,))[1])(jnp.ones(2)).jaxpr
+        return any(jaxpr.invars[0] in eqn.invars for eqn in jaxpr.eqns)
+
+    assert reads_tangent(seeded) and not reads_tangent(plain)
+    value, tangent = jax.jvp(seeded, (sources[0],), (jnp.ones(2),))
+    np.testing.assert_array_equal(value, x)
+    np.testing.assert_array_equal(tangent, jnp.zeros(4))

@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import central_differences
+from conftest import OPTIMIZED, central_differences
 
 import hoopjax as hj
 from hoopjax.cli import main
@@ -32,15 +32,16 @@ def test_every_feature_off_reproduces_the_ideal_loop():
     loop was made of components (tests/data/legacy_golden.json) to 1e-11 (1e-12 compiled as a
     user's; the suite's quick compile, conftest.py, rounds differently: up to 3e-12 after 30,000
     steps)."""
+    rtol = 1e-12 if OPTIMIZED else 1e-11
     for name in SCENARIOS:
         tr = paper_scenario(name).run(dtype="float64")
         for key, value in GOLDEN[f"{name}/metrics"].items():
-            np.testing.assert_allclose(float(getattr(tr.metrics, key)), value, rtol=1e-11, err_msg=key)
+            np.testing.assert_allclose(float(getattr(tr.metrics, key)), value, rtol=rtol, err_msg=key)
         idx = np.arange(0, tr.t.shape[0], 997)
         for field in ("o", "omega", "theta_a", "omega_a", "o_int"):
             np.testing.assert_allclose(np.asarray(getattr(tr.states, field))[idx], GOLDEN[f"{name}/{field}"],
-                                       rtol=1e-11, atol=1e-12, err_msg=field)  # fmt: skip
-        np.testing.assert_allclose(np.asarray(tr.tau)[idx], GOLDEN[f"{name}/tau"], rtol=1e-11)
+                                       rtol=rtol, atol=1e-12, err_msg=field)  # fmt: skip
+        np.testing.assert_allclose(np.asarray(tr.tau)[idx], GOLDEN[f"{name}/tau"], rtol=rtol)
 
 
 def test_external_hoop_torque_and_rotor_inertia_match_the_lagrangian():
