@@ -614,17 +614,24 @@ def test_the_sphere_s_lqi_stays_stable_when_sampled():
 
 
 def test_the_closed_form_solves_equal_lapack_s():
-    """inverse3, solve3 and the 6 x 6 block solve against jnp.linalg on random non-symmetric
-    matrices (float64)."""
-    from hoopjax.plants.sphere._linalg import inverse3, solve3, solve_blocks
+    """inverse3, solve3, the coupling block's written-out products and the 6 x 6 block solve
+    against numpy's matrix products and LAPACK on random non-symmetric blocks (float64)."""
+    from hoopjax.plants.sphere._linalg import Coupling, column_products, inverse3, solve3, solve_blocks
 
     rng = np.random.default_rng(3)
     for _ in range(5):
-        A, M = rng.normal(size=(3, 3)) + 3 * np.eye(3), rng.normal(size=(6, 6)) + 4 * np.eye(6)
-        b, f = rng.normal(size=3), rng.normal(size=6)
+        A, X = rng.normal(size=(3, 3)) + 3 * np.eye(3), rng.normal(size=(3, 3))
+        b, f, w = rng.normal(size=3), rng.normal(size=6), rng.normal(size=3)
         np.testing.assert_allclose(inverse3(jnp.asarray(A)), np.linalg.inv(A), rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(solve3(jnp.asarray(A), jnp.asarray(b)), np.linalg.solve(A, b), rtol=1e-12)
-        M = jnp.asarray(M)
-        blocks = (M[:3, :3], M[:3, 3:], M[3:, :3], M[3:, 3:])
-        x = jnp.concatenate(solve_blocks(blocks, jnp.asarray(f[:3]), jnp.asarray(f[3:])))
+        np.testing.assert_allclose(column_products(A, w, X), A @ np.diag(w) @ X.T, rtol=1e-13, atol=1e-14)
+        coupling = Coupling(u=jnp.asarray(rng.normal(size=3)), s=jnp.asarray(rng.normal()))
+        M_sa = np.asarray(coupling.matrix())
+        np.testing.assert_array_equal(M_sa[:, :2], -float(coupling.s) * np.eye(3)[:, :2])
+        np.testing.assert_allclose(coupling.times(X), M_sa @ X, rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(coupling.after(X), X @ M_sa.T, rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(coupling.transpose_times(b), M_sa.T @ b, rtol=1e-14, atol=1e-15)
+        M_ss, M_aa = rng.normal(size=(3, 3)) + 4 * np.eye(3), rng.normal(size=(3, 3)) + 4 * np.eye(3)
+        M = np.block([[M_ss, M_sa], [M_sa.T, M_aa]])
+        x = jnp.concatenate(solve_blocks(M_ss, coupling, M_aa, jnp.asarray(f[:3]), jnp.asarray(f[3:])))
         np.testing.assert_allclose(x, np.linalg.solve(M, f), rtol=1e-11)

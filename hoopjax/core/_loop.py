@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from hoopjax._small_arrays import sum_of
 from hoopjax.core._integrators import rk4_step
 from hoopjax.core._state import ClosedLoop, LoopState
 
@@ -57,7 +58,7 @@ def plant_response(system: ClosedLoop, x, actuator_state, command):
 def _energy_rate(signals: Signals):
     # Integrated only for an actuator with a supply: a rectangle rule is biased (the torque and
     # the acceleration it causes are correlated within a step), and RK4 costs 8 % of a step.
-    return () if signals.power_in is None else jnp.sum(signals.power_in)  # all motors' supply
+    return () if signals.power_in is None else sum_of(signals.power_in)  # all motors' supply
 
 
 def continuous_field(system: ClosedLoop, y, t):

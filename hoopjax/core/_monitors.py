@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 
 from hoopjax._pytree import pytree_dataclass
+from hoopjax._small_arrays import max_of, sum_of
 from hoopjax.core._monitor import AbstractMonitor, Observation
 
 
@@ -198,15 +199,15 @@ class Effort(AbstractMonitor):
         s = obs.signals
         # Over the motors of a vector command (a scalar one: the values themselves).
         return (
-            _keep(alive, jnp.maximum(peak_tau, jnp.max(jnp.abs(s.tau))), peak_tau),
-            _keep(alive, jnp.maximum(peak_command, jnp.max(jnp.abs(s.command))), peak_command),
-            _keep(alive, sum_sq_tau + jnp.sum(s.tau**2), sum_sq_tau),
-            _keep(alive, jnp.maximum(peak_power, jnp.abs(jnp.sum(s.tau * s.joint_speed))), peak_power),
+            _keep(alive, jnp.maximum(peak_tau, max_of(jnp.abs(s.tau))), peak_tau),
+            _keep(alive, jnp.maximum(peak_command, max_of(jnp.abs(s.command))), peak_command),
+            _keep(alive, sum_sq_tau + sum_of(s.tau**2), sum_sq_tau),
+            _keep(alive, jnp.maximum(peak_power, jnp.abs(sum_of(s.tau * s.joint_speed))), peak_power),
         )
 
     def finish(self, acc, last: Observation, alive, dt) -> dict:
         peak_tau, peak_command, sum_sq_tau, peak_power = self.update(acc, last, alive)
-        end_sample = _keep(alive, jnp.sum(last.signals.tau**2), 0.0)  # the end sample starts no step
+        end_sample = _keep(alive, sum_of(last.signals.tau**2), 0.0)  # the end sample starts no step
         return dict(
             max_abs_tau=peak_tau,
             max_abs_command=peak_command,

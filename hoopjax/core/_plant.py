@@ -23,6 +23,8 @@ from typing import Any, ClassVar
 
 import jax.numpy as jnp
 
+from hoopjax._small_arrays import dot
+
 
 class PlantWarning(UserWarning):
     """A plant that is physically valid but outside the paper's assumptions."""
@@ -101,7 +103,7 @@ class AbstractPlant(abc.ABC):
         error = self.output(x) - reference
         if jnp.ndim(error) == 0:
             return jnp.abs(error)
-        return jnp.sqrt(jnp.sum(error**2, axis=-1))
+        return jnp.sqrt(dot(error, error))
 
     def progress(self, x):
         """A scalar coordinate of the output whose peak the metrics report (default: the

@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import pytree_dataclass
+from hoopjax._small_arrays import dot
 from hoopjax._validate import describe, require_finite, require_positive
 from hoopjax.core import AbstractPlant, PlantWarning
 from hoopjax.plants.sphere import dynamics
@@ -121,8 +122,8 @@ class Sphere(AbstractPlant):
     def retract(self, x):
         """Both attitude quaternions renormalized to unit length (RK4 does not keep it; docs/sphere.md)."""
         return x._replace(
-            q_s=x.q_s / jnp.linalg.norm(x.q_s, axis=-1, keepdims=True),
-            q_a=x.q_a / jnp.linalg.norm(x.q_a, axis=-1, keepdims=True),
+            q_s=x.q_s / jnp.sqrt(dot(x.q_s, x.q_s))[..., None],
+            q_a=x.q_a / jnp.sqrt(dot(x.q_a, x.q_a))[..., None],
         )
 
     def output(self, x):
@@ -134,13 +135,13 @@ class Sphere(AbstractPlant):
 
     def actuator_speed(self, x):
         """|omega_a| (rad/s), the pendulum's angular speed."""
-        return jnp.sqrt(jnp.sum(x.omega_a**2, axis=-1))
+        return jnp.sqrt(dot(x.omega_a, x.omega_a))
 
     def excursion(self, x):
         """The pendulum's height toward the top, ``(1 + b3 . g_hat) / 2``: 0 hanging, 1 inverted."""
         b3 = dynamics.rotation(x.q_a)[..., :, 2]
         down = dynamics.gravity(self.params, self.beta, self.psi) / self.params.g
-        return 0.5 * (1.0 + jnp.sum(b3 * down, axis=-1))
+        return 0.5 * (1.0 + dot(b3, down))
 
     def sensor_channels(self, x):
         """Angles: the rolled angles ``x / r`` and ``-y / r`` (odometry; their rates are ``omega_s2``

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from hoopjax._small_arrays import dot
 from hoopjax.plants.sphere import dynamics
-from hoopjax.plants.sphere._linalg import inverse3
+from hoopjax.plants.sphere._linalg import column_products, inverse3
 from hoopjax.plants.sphere._params import SphereParams
 
 
@@ -41,28 +42,29 @@ def shell_equation_rate(p: SphereParams, q_a, omega_a, rate=None, beta=0.0, psi=
     with :math:`C = M_{sa}M_{aa}^{-1}` (:func:`.dynamics.pendulum_blocks`),
     :math:`\dot C = (\dot M_{sa} - C\dot M_{aa})M_{aa}^{-1}` and
     :math:`\dot K = -(\dot C M_{sa}^T + C\dot M_{sa}^T)`. The tests hold it to forward-mode
-    autodiff of ``K``.
+    autodiff of ``K``. Products with ``M_sa`` and ``J`` are written out by their structure
+    (:class:`._linalg.Coupling`, :func:`._linalg.column_products`); two 3 x 3 products remain.
     """
     rate = omega_a if rate is None else rate
     R_a = dynamics.rotation(q_a)
     M_sa, M_aa = dynamics.pendulum_blocks(p, R_a)
     W = inverse3(M_aa)
-    coupling = M_sa @ W
-    K = dynamics.shell_block(p, M_aa.dtype) - coupling @ M_sa.T
+    coupling = M_sa.times(W)
+    K = dynamics.shell_block(p, M_aa.dtype) - M_sa.after(coupling)
     B = jnp.eye(3, dtype=M_aa.dtype) + coupling
     f_s, f_a = dynamics.forces(p, R_a, omega_a, jnp.zeros(3, M_aa.dtype), beta, psi)
     h = f_s - coupling @ f_a
     # The derivative along the turn: R_a's, then the blocks'.
-    turn = dynamics.hat(rate)
-    dR_a = turn @ R_a - (1.0 - jnp.dot(q_a, q_a)) * turn
+    turn = jnp.cross(rate[:, None], R_a, axisa=0, axisb=0, axisc=0)  # [rate]x R_a, by columns
+    dR_a = turn - (1.0 - dot(q_a, q_a)) * dynamics.hat(rate)
     b3, db3 = R_a[:, 2], dR_a[:, 2]
     eye = jnp.eye(3, dtype=b3.dtype)
-    half = (dR_a * dynamics.principal_inertias(p)) @ R_a.T
+    half = column_products(dR_a, dynamics.principal_inertias(p), R_a)
     dM_sa = dynamics.coupling_block(p, db3)
-    spread = 2.0 * jnp.dot(b3, db3) * eye - jnp.outer(db3, b3) - jnp.outer(b3, db3)
+    spread = 2.0 * dot(b3, db3) * eye - jnp.outer(db3, b3) - jnp.outer(b3, db3)
     dM_aa = half + half.T + p.m_a * p.l**2 * spread
-    dcoupling = (dM_sa - coupling @ dM_aa) @ W
-    return K, B, h, -(dcoupling @ M_sa.T + coupling @ dM_sa.T)
+    dcoupling = dM_sa.times(W) - (coupling @ dM_aa) @ W
+    return K, B, h, -(M_sa.after(dcoupling) + dM_sa.after(coupling))
 
 
 def rolling_velocity(r, p_dot):

@@ -44,7 +44,8 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from hoopjax.plants.sphere._linalg import solve_blocks
+from hoopjax._small_arrays import dot
+from hoopjax.plants.sphere._linalg import Coupling, column_products, solve_blocks
 from hoopjax.plants.sphere._params import SphereParams
 
 E3 = (0.0, 0.0, 1.0)
@@ -91,7 +92,7 @@ def rotation(q):
 def quaternion_rate(q, omega):
     r""":math:`\dot q = \tfrac12 (0, \omega) \otimes q` for the plane-frame angular velocity ``omega``."""
     w, v = q[..., :1], q[..., 1:]
-    scalar = -jnp.sum(omega * v, -1, keepdims=True)
+    scalar = -dot(omega, v)[..., None]
     return 0.5 * jnp.concatenate([scalar, w * omega + jnp.cross(omega, v)], -1)
 
 
@@ -103,8 +104,8 @@ def gravity(p: SphereParams, beta, psi):
 
 def pendulum_inertia(p: SphereParams, R_a):
     """The pendulum's inertia about its centre of mass in the plane frame (kg m^2):
-    ``R_a diag(J) R_a^T``, each column of ``R_a`` scaled by its principal inertia."""
-    return (R_a * principal_inertias(p)) @ R_a.T
+    ``R_a diag(J) R_a^T``, the sum of ``J_k r_k r_k^T`` over the columns ``r_k`` of ``R_a``."""
+    return column_products(R_a, principal_inertias(p), R_a)
 
 
 def principal_inertias(p: SphereParams):
@@ -126,24 +127,26 @@ def shell_block(p: SphereParams, dtype):
 
 def pendulum_blocks(p: SphereParams, R_a):
     """``(M_sa, M_aa)`` of :func:`mass_matrix` at the pendulum's attitude ``R_a`` (``M_as = M_sa^T``):
-    ``M_sa = m_a r l [e3]x [b3]x = m_a r l (b3 e3^T - b3_3 1)`` and
+    ``M_sa = m_a r l [e3]x [b3]x = m_a r l (b3 e3^T - b3_3 1)`` (a :class:`~._linalg.Coupling`) and
     ``M_aa = J - m_a l^2 [b3]x^2 = J + m_a l^2 (|b3|^2 1 - b3 b3^T)``."""
     b3 = R_a[:, 2]
     eye = jnp.eye(3, dtype=b3.dtype)
-    M_aa = pendulum_inertia(p, R_a) + p.m_a * p.l**2 * (jnp.dot(b3, b3) * eye - jnp.outer(b3, b3))
+    M_aa = pendulum_inertia(p, R_a) + p.m_a * p.l**2 * (dot(b3, b3) * eye - jnp.outer(b3, b3))
     return coupling_block(p, b3), M_aa
 
 
-def coupling_block(p: SphereParams, b3):
-    """``M_sa = m_a r l (b3 e3^T - b3_3 1)``, linear in ``b3`` (so its rate is the same map of b3's)."""
-    eye = jnp.eye(3, dtype=b3.dtype)
-    return p.m_a * p.r * p.l * (jnp.outer(b3, eye[2]) - b3[2] * eye)
+def coupling_block(p: SphereParams, b3) -> Coupling:
+    """``M_sa = m_a r l (b3 e3^T - b3_3 1)`` as a :class:`~._linalg.Coupling` ``u e3^T - s 1``;
+    linear in ``b3`` (so its rate is the same map of b3's)."""
+    u = p.m_a * p.r * p.l * b3
+    return Coupling(u=u, s=u[2])
 
 
 def blocks(p: SphereParams, R_a, reflected_inertia=None):
     """``(M_ss, M_sa, M_aa)`` of :func:`mass_matrix` (``M_as = M_sa^T``) at the pendulum's attitude
-    ``R_a``: :func:`shell_block` and :func:`pendulum_blocks`, and with the geared rotors'
-    ``reflected_inertia`` ``j_r`` (kg m^2) their share ``[[D, -D], [-D, D]]``, ``D = j_r 1``, from
+    ``R_a``: :func:`shell_block` and :func:`pendulum_blocks` (``M_sa`` a :class:`~._linalg.Coupling`),
+    and with the geared rotors' ``reflected_inertia`` ``j_r`` (kg m^2) their share
+    ``[[D, -D], [-D, D]]``, ``D = j_r 1``, from
     their energy ``1/2 j_r |omega_a - omega_s|^2`` (``j_r = n^2 J_m`` of one motor, each of the
     three on an orthonormal triad of axes seeing its component of the relative rate;
     docs/sphere.md)."""
@@ -152,12 +155,13 @@ def blocks(p: SphereParams, R_a, reflected_inertia=None):
     if reflected_inertia is None:
         return M_ss, M_sa, M_aa
     D = reflected_inertia * jnp.eye(3, dtype=M_aa.dtype)
-    return M_ss + D, M_sa - D, M_aa + D
+    return M_ss + D, M_sa._replace(s=M_sa.s + reflected_inertia), M_aa + D
 
 
 def mass_matrix(p: SphereParams, q_a, reflected_inertia=None):
     """M of the module's equations (6 x 6, symmetric positive definite), from its :func:`blocks`."""
     M_ss, M_sa, M_aa = blocks(p, rotation(q_a), reflected_inertia)
+    M_sa = M_sa.matrix()
     return jnp.block([[M_ss, M_sa], [M_sa.T, M_aa]])
 
 
@@ -175,7 +179,7 @@ def forces(p: SphereParams, R_a, omega_a, tau, beta, psi):
         tau
         - jnp.cross(w, J @ w)
         - p.m_a * p.l * jnp.cross(b3, g)
-        - p.m_a * p.l**2 * jnp.cross(b3, w) * jnp.dot(w, b3)
+        - p.m_a * p.l**2 * jnp.cross(b3, w) * dot(w, b3)
     )
     return f_s, f_a
 
@@ -203,7 +207,7 @@ def accelerations(p: SphereParams, x: SphereState, tau, beta, psi, shell_torque=
         gyroscopic = reflected_inertia * jnp.cross(x.omega_s, x.omega_a)
         f_s, f_a = f_s - gyroscopic, f_a + gyroscopic
     M_ss, M_sa, M_aa = blocks(p, R_a, reflected_inertia)
-    return solve_blocks((M_ss, M_sa, M_sa.T, M_aa), f_s, f_a)
+    return solve_blocks(M_ss, M_sa, M_aa, f_s, f_a)
 
 
 def vector_field(
