@@ -639,12 +639,15 @@ def test_the_closed_form_solves_equal_lapack_s():
 
 def test_written_out_sums_equal_the_reductions_and_the_sphere_s_loop_compiles_without_library_ones():
     """``hoopjax._small_arrays``' sums, maxima and dot products equal jnp's reductions (NaN
-    propagates, a scalar passes through unchanged), and the sphere's closed loop compiled under
-    ``vmap`` in float32 holds no YNNPACK fusion: XLA's CPU backend ran each reduction over a
-    rollout's 3-vectors as an unfused library call, at half the loop's speed (docs/performance.md)."""
+    propagates, a scalar passes through unchanged), and the sphere's closed loop with friction and
+    sampled, noisy sensors, compiled under ``vmap`` in float32, holds no YNNPACK fusion: XLA's CPU
+    backend ran each reduction over a rollout's 3-vectors as an unfused library call, at half the
+    loop's speed (docs/performance.md). Skipped where XLA gives no reduction to YNNPACK."""
+    import dataclasses
+
     from hoopjax._small_arrays import dot, max_of, sum_of
-    from hoopjax.core import ClosedLoop, Gains, fixed_point, rollout
-    from hoopjax.plants.sphere import Sphere, SpherePID
+    from hoopjax.core import rollout
+    from hoopjax.plants.sphere import examples
 
     rng = np.random.default_rng(5)
     u, v = jnp.asarray(rng.normal(size=(5, 3))), jnp.asarray(rng.normal(size=3))
@@ -656,20 +659,25 @@ def test_written_out_sums_equal_the_reductions_and_the_sphere_s_loop_compiles_wi
     for reduced in (sum_of(scalar), max_of(scalar)):
         assert reduced.dtype == jnp.float32 and reduced.shape == () and float(reduced) == 1.5
 
-    plant = jax.tree_util.tree_map(jnp.float32, SphereParams())
-    identity = jnp.asarray([1.0, 0.0, 0.0, 0.0], jnp.float32)
-    x0 = dynamics.SphereState(jnp.asarray([-3.0, 0.0], jnp.float32), identity, identity,
-                              jnp.zeros(3, jnp.float32), jnp.zeros(3, jnp.float32))  # fmt: skip
+    # Compiled, not run. XLA's cost model gives YNNPACK the reductions from about 1,024 rollouts
+    # up (with jnp.sum and jnp.dot the loop held 3 such fusions at 1,024, 11 at 2,048 and 4,096).
+    n = 4096
+    control = jax.jit(lambda x: jnp.sum(x * x, axis=-1)).lower(jnp.zeros((n, 3), jnp.float32))
+    if jax.default_backend() != "cpu" or "__ynn_fusion" not in control.compile().as_text():
+        pytest.skip("this backend gives no reduction to YNNPACK")
+    example = examples.conformance()
+    hardware = hj.Hardware(
+        sensors=example["sensors"], friction=example["friction"], timing=hj.sampled(100.0, 0.01)
+    )
+    system = hj.ClosedLoop(
+        plant=example["plant"], controller=example["controllers"]["pid"], reference=example["reference"]
+    ).with_hardware(hardware)
+    system = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), system)
+    x0 = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), example["x0"])
 
     def run(psi):
-        system = ClosedLoop(
-            plant=Sphere(params=plant, beta=jnp.float32(0.1), psi=psi),
-            controller=SpherePID(gains=Gains(*map(jnp.float32, (16.0, 7.0, 4.0))), nominal=plant),
-            reference=fixed_point(jnp.zeros(2, jnp.float32)),
-        )
-        return rollout(system, x0, 0.01, n_steps=2)[1].final_abs_error
+        turned = dataclasses.replace(system, plant=dataclasses.replace(system.plant, psi=psi))
+        return rollout(turned, x0, 0.01, 2)[1].final_abs_error
 
-    # Compiled, not run: XLA's cost model gives YNNPACK the reductions from about 1,024 rollouts
-    # up (with jnp.sum and jnp.dot: 3 fusions at 1,024, 11 at 2,048 and 4,096; none at 512).
-    program = jax.jit(jax.vmap(run)).lower(jnp.zeros(4096, jnp.float32)).compile().as_text()
+    program = jax.jit(jax.vmap(run)).lower(jnp.zeros(n, jnp.float32)).compile().as_text()
     assert "__ynn_fusion" not in program

@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from hoopjax._small_arrays import dot
 from hoopjax.core import Friction
 from hoopjax.plants.sphere._params import SphereParams
 
 
 def smooth_direction(v, e):
     """``tanh(|v| / e) v / |v|``: 0 at ``v = 0``, where its Jacobian is ``1 / e`` (no NaN)."""
-    speed_squared = jnp.sum(v * v, axis=-1, keepdims=True)
+    speed_squared = dot(v, v)[..., None]
     moving = speed_squared > 0
     speed = jnp.sqrt(jnp.where(moving, speed_squared, 1.0))
     return jnp.where(moving, jnp.tanh(speed / e) / speed, 1.0 / e) * v

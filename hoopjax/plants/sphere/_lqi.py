@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hoopjax._pytree import is_concrete, pytree_dataclass
+from hoopjax._small_arrays import dot
 from hoopjax._validate import require_positive
 from hoopjax.core import AbstractController, solve_care
 from hoopjax.plants.sphere import dynamics
@@ -92,7 +93,7 @@ def tilt(q_a):
     the first two components of the rotation vector."""
     b3 = dynamics.rotation(q_a)[:, 2]
     c = jnp.stack([-b3[1], b3[0]])  # (e3 x b3)_{1,2}
-    s2 = jnp.sum(c**2)
+    s2 = dot(c, c)
     safe = jnp.where(s2 > 0, s2, 1.0)  # no NaN in the derivative when hanging straight
     sine = jnp.sqrt(safe)
     scale = jnp.where(s2 > 0, jnp.arctan2(sine, b3[2]) / sine, 1.0)

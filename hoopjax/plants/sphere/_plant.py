@@ -34,7 +34,7 @@ def rotation_vector(q):
     and ``-q`` give the same); differentiable at the identity, where it is ``2 v / w``."""
     q = q * jnp.where(q[..., :1] < 0, -1.0, 1.0)
     w, v = q[..., 0], q[..., 1:]
-    s2 = jnp.sum(v * v, axis=-1)
+    s2 = dot(v, v)
     small = s2 < 1e-12
     s = jnp.sqrt(jnp.where(small, 1.0, s2))
     factor = jnp.where(small, 2.0 / w, 2.0 * jnp.arctan2(s, w) / s)
@@ -43,7 +43,7 @@ def rotation_vector(q):
 
 def from_rotation_vector(phi):
     """The unit quaternion (scalar first) of the rotation vector ``phi``."""
-    t2 = jnp.sum(phi * phi, axis=-1)
+    t2 = dot(phi, phi)
     small = t2 < 1e-12
     t = jnp.sqrt(jnp.where(small, 1.0, t2))
     half = jnp.where(small, 0.5 - t2 / 48.0, jnp.sin(0.5 * t) / t)

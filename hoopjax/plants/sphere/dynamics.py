@@ -154,6 +154,8 @@ def blocks(p: SphereParams, R_a, reflected_inertia=None):
     M_ss = shell_block(p, M_aa.dtype)
     if reflected_inertia is None:
         return M_ss, M_sa, M_aa
+    if jnp.ndim(reflected_inertia) != 0:  # Coupling's s is a scalar: the three motors alike
+        raise ValueError(f"reflected_inertia must be a scalar, got shape {jnp.shape(reflected_inertia)}")
     D = reflected_inertia * jnp.eye(3, dtype=M_aa.dtype)
     return M_ss + D, M_sa._replace(s=M_sa.s + reflected_inertia), M_aa + D
 
