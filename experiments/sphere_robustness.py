@@ -16,7 +16,7 @@ success by the slope (0-2, 2-5, 5-10 deg), by the model error of the pendulum's 
 heavier than the model) and by the direction the start lies in (uphill or downhill of the target).
 
 Writes ``docs/results/sphere_robustness.json`` and ``docs/figures/sphere_robustness.png``.
-About 25 minutes on two CPU cores (``--n`` sets N, default 256), the breakdown 5 more.
+About 4 minutes on two CPU cores (``--n`` sets N, default 256), the breakdown 1 more.
 """
 
 from __future__ import annotations
