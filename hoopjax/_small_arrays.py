@@ -3,10 +3,10 @@ a quaternion's, a vector command's motors), written out term by term.
 
 Under ``vmap`` such a reduction runs over minor axes of length 3 or 4, and XLA's CPU backend
 hands each one to a library call of its own (a YNNPACK fusion) instead of fusing it with the
-arithmetic around it: on the sphere's closed loop those calls took as long as the rest of the
-step (docs/performance.md). Written as operations on slices, they fuse. The terms are combined
-left to right, in the reduction's order; a scalar is returned as it is, so the hoop's scalar
-signals pass unchanged.
+arithmetic around it: on the sphere's closed loop those calls, and the fusions they cut in
+pieces, halved its speed (docs/performance.md). Written as operations on slices, they fuse.
+The terms are combined left to right, in the reduction's order; a scalar is returned as it is,
+so the hoop's scalar signals pass unchanged.
 """
 
 from __future__ import annotations
