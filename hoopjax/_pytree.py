@@ -51,14 +51,14 @@ def depending_on(tree, sources):
     re-tracing the body until they settle (a quarter less tracing of the tuning gradients'
     programs), and its batching rule finds those leaves batched. XLA folds the select away.
     """
-    leaves = [x for x in jax.tree_util.tree_leaves(sources) if _floating(x)]
+    leaves = [x for x in jax.tree_util.tree_leaves(sources) if is_floating(x)]
     if not leaves:
         return tree
     zero = sum(jnp.sum(jnp.ravel(x)[:0]) for x in leaves)
     never = jnp.zeros((), bool)
 
     def leaf(x):
-        if not _floating(x) or isinstance(x, (int, float)) or jax.typeof(x).weak_type:
+        if not is_floating(x) or isinstance(x, (int, float)) or jax.typeof(x).weak_type:
             return x
         dtype = jnp.result_type(x)
         return jax.lax.select(never, jnp.broadcast_to(zero.astype(dtype), jnp.shape(x)), x)
@@ -66,7 +66,8 @@ def depending_on(tree, sources):
     return jax.tree_util.tree_map(leaf, tree)
 
 
-def _floating(x) -> bool:
+def is_floating(x) -> bool:
+    """Whether ``x``'s dtype is a floating one."""
     return jnp.issubdtype(jnp.result_type(x), jnp.floating)
 
 

@@ -66,20 +66,16 @@ def _compile_as_marked(request, monkeypatch):
     if OPTIMIZED or request.node.get_closest_marker("optimized") is None:
         yield
         return
-    from hoopjax.sweeps._sweep import _compiled_chunk_runner
-
-    # The flag is in no in-memory cache's key: programs compiled before are dropped, and those
-    # compiled here after (the persistent cache keeps both kinds apart).
+    # The flag is in no key of JAX's in-memory caches: programs compiled before are dropped, and
+    # those compiled here after (the sweep engine's cache and the persistent one key on it).
     monkeypatch.delenv(QUICK_COMPILE_ENV)  # and the command lines it starts
     try:
         jax.config.update("jax_disable_most_optimizations", False)
         jax.clear_caches()
-        _compiled_chunk_runner.cache_clear()
         yield
     finally:
         jax.config.update("jax_disable_most_optimizations", True)
         jax.clear_caches()
-        _compiled_chunk_runner.cache_clear()
 
 
 @pytest.fixture

@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hoopjax._pytree import depending_on
+from hoopjax._pytree import depending_on, is_floating
 
 
 def rk4_step(vector_field, y, t, dt, *, rolled: bool = False):
@@ -61,7 +61,7 @@ def rk4_step_rolled(vector_field, y, t, dt):
     the closed form: at 4,096 rollouts its cheap field ran 7 % slower in the loop.
     """
     leaves = jax.tree_util.tree_leaves(y)
-    if not all(jnp.issubdtype(jnp.result_type(leaf), jnp.floating) for leaf in leaves):
+    if not all(is_floating(leaf) for leaf in leaves):
         raise ValueError("rk4_step(rolled=True) integrates floating leaves only")
     if not isinstance(t, jax.Array | np.ndarray):
         t = jnp.asarray(t, jnp.result_type(*leaves))

@@ -314,14 +314,17 @@ def compile_chunk_runner(
     leaves, treedef = jax.tree_util.tree_flatten(inputs)
     avals = tuple((leaf.shape, leaf.dtype) for leaf in leaves)
     dtype_name = np.dtype(inputs.dt.dtype).name
+    # The flag changes the compiled code but is in no key of JAX's: it is in this cache's.
+    unoptimized = bool(jax.config.read("jax_disable_most_optimizations"))
     return _compiled_chunk_runner(
-        distribution, n_steps, criteria, dtype_name, tuple(devices), chunk, treedef, avals, point_dimension
-    )
+        distribution, n_steps, criteria, dtype_name, tuple(devices), chunk, treedef, avals, point_dimension,
+        unoptimized,
+    )  # fmt: skip
 
 
 @functools.lru_cache(maxsize=16)
 def _compiled_chunk_runner(
-    distribution, n_steps, criteria, dtype_name, devices, chunk, treedef, avals, point_dimension
+    distribution, n_steps, criteria, dtype_name, devices, chunk, treedef, avals, point_dimension, unoptimized
 ):
     """The compiled sweep program for one static configuration, reused by later sweeps.
 
