@@ -31,13 +31,31 @@ def _permissions(directory: bool = False) -> int:
     return (0o777 if directory else 0o666) & ~mask
 
 
+#: Held by a commit outside the main thread (the command line runs its command in a thread of
+#: its own): the main thread's Ctrl-C handler takes it before it ends the process
+#: (:func:`commits_finished`). Reentrant: a result's commit renames files that commit too.
+_COMMITTING = threading.RLock()
+
+
+@contextlib.contextmanager
+def commits_finished():
+    """Wait, inside the block, until no commit of another thread is in progress, and start none."""
+    with _COMMITTING:
+        yield
+
+
 @contextlib.contextmanager
 def interrupts_deferred():
     """Hold a Ctrl-C (SIGINT) that arrives inside the block until the block ends, so that a
     commit finishes before the interruption takes effect; then the handler that was in place
-    runs (Python's raises KeyboardInterrupt). Outside the main thread it does nothing."""
-    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is None:
-        yield  # another thread, or a handler not installed from Python: nothing to defer
+    runs (Python's raises KeyboardInterrupt). Outside the main thread, whose handler is the one
+    that acts, the block holds the lock that handler waits for (:func:`commits_finished`)."""
+    if threading.current_thread() is not threading.main_thread():
+        with _COMMITTING:
+            yield
+        return
+    if signal.getsignal(signal.SIGINT) is None:
+        yield  # a handler not installed from Python: nothing to defer
         return
     held = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(frame))

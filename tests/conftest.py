@@ -32,6 +32,58 @@ else:
     os.environ[QUICK_COMPILE_ENV] = "1"
 jax.config.update("jax_disable_most_optimizations", not OPTIMIZED)
 
+# And with XLA's older CPU loop emitter (LLVM IR) in place of its MLIR "fusion emitters", whose
+# MLIR pipeline per fusion was most of the compiling: the suite's CPU time fell from 871 s to
+# 586 s, its wall time from 470 s to 323 s (one machine, one hour). Its loops round otherwise, by
+# how a program fuses and by a loop's length (a batch's size): the goldens' commands compile as
+# a user's (``as_a_user``), the comparisons of one device with two run both commands with XLA's
+# own emitter (``with_xla_s_emitter``), and two comparisons with older results hold to
+# rounding under it (QUICK_EMITTER). XLA dies on a flag it does not know: a JAX that lacks
+# this one is asked first, once, in a fresh interpreter, and the suite then goes without.
+QUICK_XLA_FLAG = "--xla_cpu_use_fusion_emitters=false"
+QUICK_XLA_FLAG_CHECKED = "HOOPJAX_TEST_XLA_FLAG_CHECKED"
+
+
+def _xla_knows(flag: str) -> bool:
+    import subprocess
+    import sys
+
+    probe = "import jax.numpy as jnp; jnp.zeros(1).block_until_ready()"
+    env = {**os.environ, "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {flag}".strip()}
+    return subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True).returncode == 0
+
+
+if not OPTIMIZED and QUICK_XLA_FLAG_CHECKED not in os.environ:  # the first process; its workers inherit
+    os.environ[QUICK_XLA_FLAG_CHECKED] = "1"
+    if _xla_knows(QUICK_XLA_FLAG):
+        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_XLA_FLAG}".strip()
+#: Whether this process emits its loops so (a few comparisons hold to rounding only then).
+QUICK_EMITTER = QUICK_XLA_FLAG in os.environ.get("XLA_FLAGS", "")
+
+
+def with_xla_s_emitter(env: dict) -> dict:
+    """``env`` without the quick emitter: a command started with it emits its loops as a user's."""
+    out = {k: v for k, v in env.items() if k != "XLA_FLAGS"}
+    flags = env.get("XLA_FLAGS", "").replace(QUICK_XLA_FLAG, "").strip()
+    if flags:
+        out["XLA_FLAGS"] = flags
+    return out
+
+
+def as_a_user(env: dict) -> dict:
+    """``env`` without the suite's quick compile: a command started with it compiles as a user's."""
+    return {k: v for k, v in with_xla_s_emitter(env).items() if k != QUICK_COMPILE_ENV}
+
+
+def without_a_device_count(env: dict) -> dict:
+    """``env`` with no CPU device count in XLA_FLAGS (the suite's quick compile kept)."""
+    flags = [f for f in env.get("XLA_FLAGS", "").split() if "xla_force_host_platform_device_count" not in f]
+    out = {k: v for k, v in env.items() if k != "XLA_FLAGS"}
+    if flags:
+        out["XLA_FLAGS"] = " ".join(flags)
+    return out
+
+
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
@@ -42,10 +94,10 @@ import hoopjax as hj  # noqa: E402
 #: files in this order, one file each at a time (``--dist loadfile``), so the longest go first and
 #: the two finish together instead of one waiting on the other's last heavy file.
 SLOWEST_FIRST = (
-    "test_tuning.py", "test_goldens.py", "test_conformance.py", "test_cli_sphere.py", "test_gradients.py",
-    "test_sphere.py", "test_tuning_sphere.py", "test_sweeps.py", "test_identify.py", "test_cli.py",
-    "test_realism.py", "test_rare_failures.py", "test_api.py", "test_control.py", "test_export.py",
-    "test_logs.py",
+    "test_conformance.py", "test_identify.py", "test_goldens.py", "test_tuning.py", "test_cli.py",
+    "test_sweeps.py", "test_gradients.py", "test_sphere.py", "test_cli_sphere.py", "test_rare_failures.py",
+    "test_realism.py", "test_api.py", "test_tuning_sphere.py", "test_export.py", "test_control.py",
+    "test_integration.py", "test_logs.py", "test_dynamics.py",
 )  # fmt: skip
 
 
@@ -93,3 +145,18 @@ def central_differences(f, x, relative_step=1e-5):
         e = jnp.zeros_like(x).at[i].set(h)
         out.append((float(f(x + e)) - float(f(x - e))) / (2 * h))
     return out
+
+
+def commands_at_once(*argvs, env: dict, timeout: float = 600) -> list:
+    """``hoopjax ARGV`` for each of ``argvs``, started together in fresh interpreters (each then
+    compiles while the others do); their completed processes, in order."""
+    import subprocess
+    import sys
+
+    pipes = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True}
+    procs = [subprocess.Popen([sys.executable, "-m", "hoopjax", *argv], env=env, **pipes) for argv in argvs]
+    done = []
+    for argv, proc in zip(argvs, procs, strict=True):
+        out, err = proc.communicate(timeout=timeout)
+        done.append(subprocess.CompletedProcess(argv, proc.returncode, out, err))
+    return done

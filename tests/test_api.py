@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import central_differences
+from conftest import central_differences, without_a_device_count
 
 import hoopjax as hj
 from hoopjax._pytree import stack
@@ -140,7 +140,7 @@ def test_use_cpu_cores_splits_the_cpu_before_jax_starts():
         "    warnings.simplefilter('always'); hj.utils.use_cpu_cores(3)\n"
         "print(n, 'already started with 2' in str(w[0].message))"
     )
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    env = without_a_device_count(dict(os.environ))
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env)
     assert proc.stdout.split() == ["2", "True"], proc.stderr
 

@@ -492,7 +492,9 @@ def test_top_level_help_is_plain_text(capsys):
 
 def test_ctrl_c_ends_a_command_with_one_line_and_exit_130(tmp_path):
     """The console script under SIGINT (a terminal's Ctrl-C) mid-sweep: exit 130, one line,
-    no crash, nothing written. (It once died by a segmentation fault in 8 of 12 interrupts.)"""
+    no crash, nothing written. (It once died by a segmentation fault in 8 of 12 interrupts.) At
+    once: the signal comes 8 s in, inside one XLA call of the sweep (its first chunk runs for over
+    a minute), which the main thread's handler once waited for."""
     import signal
     import time
 
@@ -500,9 +502,11 @@ def test_ctrl_c_ends_a_command_with_one_line_and_exit_130(tmp_path):
     argv = [sys.executable, "-m", "hoopjax", "sweep", "--n", "200000", "--T", "40", "--no-progress",
             "--no-compile-cache", "--cpu-devices", "1", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4)  # JAX started, the program compiling or running
+    time.sleep(8)  # JAX started, the program compiled and running
     proc.send_signal(signal.SIGINT)
+    sent = time.monotonic()
     stdout, stderr = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 5.0
     assert proc.returncode == 130, (proc.returncode, stderr)
     assert stderr == "hoopjax sweep: interrupted\n" and stdout == ""
     assert not out.exists()

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import commands_at_once, with_xla_s_emitter
 
 from hoopjax.cli import main
 
@@ -144,35 +145,22 @@ def test_commands_the_sphere_does_not_take_refuse_it_in_one_line(tmp_path, capsy
 
 def test_a_sphere_sweep_is_the_same_on_two_devices_as_on_one(tmp_path):
     """Bit for bit, with the hardware the sphere takes (a torque limit, 50 Hz sampled control with a
-    period of delay, sensor noise on every channel, encoders, friction): 10 rollouts on this
-    process's one device and on two."""
-    import subprocess
-    import sys
-
-    from hoopjax import robot
-    from hoopjax.plants.sphere import distributions
-    from hoopjax.sweeps import sweep
+    period of delay, sensor noise on every channel, encoders, friction): 10 rollouts on one device
+    and on two, both emitting XLA's loops as a user's do (conftest.py)."""
+    import os
 
     flags = ["--torque-limit", "30", "--control-rate", "50", "--delay", "1",
              "--friction", "viscous=0.01,coulomb=0.02,rolling=0.005", "--encoder-counts", "4096",
              "--noise", "p=0.001,attitude=0.002,omega_s=0.01,omega_a=0.02"]  # fmt: skip
-    settings = robot.RobotSettings(
-        model="sphere", torque_limit=30.0, control_rate=50.0, delay=1, encoder_counts=4096,
-        friction={"viscous": 0.01, "coulomb": 0.02, "rolling": 0.005},
-        noise={"p": 0.001, "attitude": 0.002, "omega_s": 0.01, "omega_a": 0.02},
-    )  # fmt: skip
-    box = distributions.box()
-    here = sweep(box, n=10, seed=2, T=1.0, dt=0.01, progress=False, hardware=robot.resolve(settings, 0.01))
-    argv = ["sweep", *SPHERE, "--n", "10", "--seed", "2", *QUICK, "--no-progress", *flags,
-            "--cpu-devices", "2", "--out", str(tmp_path)]  # fmt: skip
-    proc = subprocess.run(
-        [sys.executable, "-m", "hoopjax", *argv], capture_output=True, text=True, timeout=600
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads((tmp_path / "summary.json").read_text())["devices"] == 2
-    data = np.load(tmp_path / "results.npz")
-    for key, value in {**here.metrics, **here.samples}.items():
-        np.testing.assert_array_equal(data[key], value, err_msg=key)
+    argv = ["sweep", *SPHERE, "--n", "10", "--seed", "2", *QUICK, "--no-progress", *flags]
+    argvs = ([*argv, "--cpu-devices", str(d), "--out", str(tmp_path / f"on{d}")] for d in (1, 2))
+    for run in commands_at_once(*argvs, env=with_xla_s_emitter(dict(os.environ))):
+        assert run.returncode == 0, run.stderr
+    assert json.loads((tmp_path / "on2" / "summary.json").read_text())["devices"] == 2
+    here, data = np.load(tmp_path / "on1" / "results.npz"), np.load(tmp_path / "on2" / "results.npz")
+    assert set(here.files) == set(data.files) and {"ise", "psi", "m_s"} <= set(here.files)
+    for key in here.files:
+        np.testing.assert_array_equal(data[key], here[key], err_msg=key)
     # The box: each rollout's own draw, the slope in [0, 10] deg rising along any direction.
     assert np.all((data["psi"] >= 0) & (data["psi"] < 2 * math.pi)) and np.ptp(data["psi"]) > 2.0
     assert np.all((data["beta"] >= 0) & (data["beta"] <= math.radians(10.0) + 1e-6))

@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import QUICK_COMPILE_ENV
+from conftest import as_a_user
 from goldens import COMMANDS, GOLDEN_FILE
 
 GOLDEN = json.loads(GOLDEN_FILE.read_text())
@@ -22,7 +22,7 @@ GOLDEN = json.loads(GOLDEN_FILE.read_text())
 @pytest.fixture(scope="module")
 def current():
     # Compiled as a user's commands are: without the suite's quick compile (conftest.py).
-    env = {k: v for k, v in os.environ.items() if k != QUICK_COMPILE_ENV}
+    env = as_a_user(dict(os.environ))
     out = subprocess.run(
         [sys.executable, str(GOLDEN_FILE.parent.parent / "goldens.py"), *COMMANDS],
         capture_output=True, text=True, timeout=600, check=False, env=env,

@@ -8,6 +8,7 @@ import pathlib
 import numpy as np
 import pytest
 import tomllib
+from conftest import without_a_device_count
 
 from hoopjax import plants
 from hoopjax.cli import main
@@ -257,8 +258,8 @@ def test_a_fit_split_over_two_devices_equals_the_fit_on_one(example_log, tmp_pat
         if devices == 1:
             assert main(args) == 0
         else:
-            # Without this process's XLA_FLAGS: a device count set here would win over --cpu-devices.
-            env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+            # Without a device count in XLA_FLAGS: one set here would win over --cpu-devices.
+            env = without_a_device_count(dict(os.environ))
             run = subprocess.run(
                 [sys.executable, "-m", "hoopjax", *args],
                 check=True,

@@ -223,3 +223,35 @@ def test_a_ctrl_c_during_a_commit_lands_after_it(tmp_path):
 
         files._switch = switch.__get__(files)
     assert (tmp_path / "a.txt").read_bytes() == b"1" and (tmp_path / "b.txt").read_bytes() == b"2"
+
+
+def test_a_ctrl_c_while_another_thread_commits_waits_for_the_commit(tmp_path):
+    """The console script runs its command beside the main thread, whose Ctrl-C handler ends the
+    process only once no commit is in progress (``commits_finished``)."""
+    import threading
+    import time
+
+    from hoopjax._io import ResultFiles, commits_finished
+
+    in_commit, events = threading.Event(), []
+
+    def command():
+        with ResultFiles(tmp_path) as files:
+            files.write_bytes("a.txt", b"1")
+            real = ResultFiles._switch
+
+            def switch(self, target):
+                in_commit.set()
+                time.sleep(0.3)
+                real(self, target)
+                events.append("committed")
+
+            files._switch = switch.__get__(files)
+
+    worker = threading.Thread(target=command)
+    worker.start()
+    assert in_commit.wait(10)
+    with commits_finished():  # what the handler does before it ends the process
+        events.append("handler")
+    worker.join()
+    assert events == ["committed", "handler"] and (tmp_path / "a.txt").read_bytes() == b"1"

@@ -5,6 +5,7 @@ import pathlib
 
 import numpy as np
 import pytest
+from conftest import QUICK_EMITTER
 
 from hoopjax.cli import main
 from hoopjax.logs import check_columns, read_log, write_log
@@ -55,7 +56,9 @@ def test_a_replay_holds_each_command_to_the_next_row():
 
 def test_a_dithered_controller_adds_its_held_dither_to_the_command():
     """On a zero controller (a replay of zeros) the command at each control instant is that
-    instant's dither row; with a zero dither the paper's loop runs as without it, to the bit."""
+    instant's dither row; with a zero dither the paper's loop runs as without it, to the bit (to
+    1e-14 under the suite's quick loop emitter, conftest.py, whose fused loops round by how
+    the program fuses: measured 9e-16)."""
     import dataclasses
 
     import hoopjax
@@ -78,9 +81,10 @@ def test_a_dithered_controller_adds_its_held_dither_to_the_command():
     np.testing.assert_array_equal(np.asarray(alone.command)[instants], dither)
     pid = scenario.system.controller
     plain, dithered = run(pid), run(Dithered(pid, zero))
+    tolerance = {"rtol": 1e-14, "atol": 1e-14} if QUICK_EMITTER else {"rtol": 0, "atol": 0}
     for name in ("o", "omega", "theta_a", "omega_a"):
-        np.testing.assert_array_equal(
-            getattr(dithered.states, name), getattr(plain.states, name), err_msg=name
+        np.testing.assert_allclose(
+            getattr(dithered.states, name), getattr(plain.states, name), err_msg=name, **tolerance
         )
 
 

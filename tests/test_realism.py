@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import OPTIMIZED, central_differences
+from conftest import OPTIMIZED, QUICK_EMITTER, central_differences
 
 import hoopjax as hj
 from hoopjax.cli import main
@@ -29,10 +29,11 @@ def f64(tree):
 
 def test_every_feature_off_reproduces_the_ideal_loop():
     """The paper's scenarios, 30 s at dt = 1 ms in float64, equal results computed before the
-    loop was made of components (tests/data/legacy_golden.json) to 1e-11 (1e-12 compiled as a
-    user's; the suite's quick compile, conftest.py, rounds differently: up to 3e-12 after 30,000
-    steps)."""
-    rtol = 1e-12 if OPTIMIZED else 1e-11
+    loop was made of components (tests/data/legacy_golden.json) to 1e-12 compiled as a user's. The
+    suite's quick compile (conftest.py) rounds differently: up to 3e-12 after 30,000 steps; with
+    its quick loop emitter too, 2e-11, and the torque near its zeros to 5e-11 of its largest value
+    (measured: 1.9e-10 N m where it is 1.03 N m)."""
+    rtol = 1e-12 if OPTIMIZED else 5e-11 if QUICK_EMITTER else 1e-11
     for name in SCENARIOS:
         tr = paper_scenario(name).run(dtype="float64")
         for key, value in GOLDEN[f"{name}/metrics"].items():
@@ -41,7 +42,9 @@ def test_every_feature_off_reproduces_the_ideal_loop():
         for field in ("o", "omega", "theta_a", "omega_a", "o_int"):
             np.testing.assert_allclose(np.asarray(getattr(tr.states, field))[idx], GOLDEN[f"{name}/{field}"],
                                        rtol=rtol, atol=1e-12, err_msg=field)  # fmt: skip
-        np.testing.assert_allclose(np.asarray(tr.tau)[idx], GOLDEN[f"{name}/tau"], rtol=rtol)
+        tau = np.asarray(GOLDEN[f"{name}/tau"])
+        atol = rtol * np.max(np.abs(tau)) if QUICK_EMITTER and not OPTIMIZED else 0.0
+        np.testing.assert_allclose(np.asarray(tr.tau)[idx], tau, rtol=rtol, atol=atol)
 
 
 def test_external_hoop_torque_and_rotor_inertia_match_the_lagrangian():

@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import commands_at_once, with_xla_s_emitter
 
 import hoopjax as hj
 from hoopjax.cli import main
@@ -296,22 +297,10 @@ def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
     noise, encoders, estimated velocities, friction), and shards of other sizes: 130 rollouts run as
     one shard of 192 on one device and two of 128 on two (the SPMD program XLA compiles for
     several devices rounds the sensors' arithmetic differently; each device runs the one-device
-    program). The ideal loop on two processes: test_two_processes_with_jax_distributed_equal_one."""
-    from hoopjax import robot
-
-    settings = robot.RobotSettings(
-        torque_limit=8.0,
-        control_rate=50.0,
-        delay=1,
-        noise={"o": 0.001, "theta_a": 0.002},
-        encoder_counts=4096.0,
-        velocity="estimated",
-        velocity_filter=0.02,
-        friction={"viscous": 0.01, "coulomb": 0.05, "rolling": 0.005},
-    )
-    # At dt = 5 ms (the one SPMD program for both devices: 1 of the 130 rollouts differed).
-    here = sweep(n=130, seed=3, T=2.0, dt=0.005, progress=False, hardware=robot.resolve(settings, 0.005))
-    assert here.summary["chunk"] == 192
+    program). At dt = 5 ms (the one SPMD program for both devices: 1 of the 130 rollouts differed).
+    Both commands emit XLA's loops as a user's do (the suite's quick emitter, conftest.py, rounds
+    a loop by its length). The ideal loop on two processes:
+    test_two_processes_with_jax_distributed_equal_one."""
     flags = [
         *REALISM_FLAGS.split(),
         "--velocity",
@@ -321,15 +310,19 @@ def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
         "--friction",
         "viscous=0.01,coulomb=0.05,rolling=0.005",
     ]
-    args = ["sweep", "--n", "130", "--seed", "3", "--T", "2", "--dt", "0.005", "--no-progress"]
-    proc = _run([*args, *flags, "--cpu-devices", "2", "--out", str(tmp_path)])
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["devices"] == 2 and summary["chunk"] == 256
-    data = np.load(tmp_path / "results.npz")
-    for key, value in {**here.metrics, **here.samples}.items():
-        np.testing.assert_array_equal(data[key], value, err_msg=key)
-    peaks = here.metrics["max_abs_tau"]
+    args = ["sweep", "--n", "130", "--seed", "3", "--T", "2", "--dt", "0.005", "--no-progress", *flags]
+    argvs = ([*args, "--cpu-devices", str(d), "--out", str(tmp_path / f"on{d}")] for d in (1, 2))
+    runs = commands_at_once(*argvs, env=with_xla_s_emitter(dict(os.environ)))
+    for run in runs:
+        assert run.returncode == 0, run.stderr
+    one, two = (tmp_path / "on1", tmp_path / "on2")
+    assert [json.loads((d / "summary.json").read_text())["chunk"] for d in (one, two)] == [192, 256]
+    assert json.loads((two / "summary.json").read_text())["devices"] == 2
+    here, there = np.load(one / "results.npz"), np.load(two / "results.npz")
+    assert set(here.files) == set(there.files) and {"ise", "max_abs_tau", "beta"} <= set(here.files)
+    for key in here.files:
+        np.testing.assert_array_equal(there[key], here[key], err_msg=key)
+    peaks = here["max_abs_tau"]
     assert peaks.max() <= 8.0 + 1e-6 and np.mean(peaks > 8.0 - 1e-3) > 0.5  # the limit binds
 
 

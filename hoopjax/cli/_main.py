@@ -12,6 +12,7 @@ import contextlib
 import os
 import signal
 import sys
+import threading
 import warnings
 
 from hoopjax.cli._cache import add_cache_option, enable_compile_cache
@@ -35,7 +36,12 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def main(argv=None, *, runner=None) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``) and return its exit status.
+
+    ``runner(run, args)`` calls the command's ``run(args)`` (default: directly, in this thread);
+    the console script runs it in a thread beside the main one (:func:`console_main`).
+    """
     parser = build_parser(argv)
     command = "hoopjax"
     try:
@@ -52,7 +58,7 @@ def main(argv=None) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                code = args.run(args)
+                code = args.run(args) if runner is None else runner(args.run, args)
             except BrokenPipeError:  # `hoopjax ... | head`: the reader left; so does the output
                 with contextlib.suppress(OSError, ValueError):
                     os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -74,25 +80,52 @@ def main(argv=None) -> int:
         return 1
 
 
+def beside_the_main_thread(run, args) -> int:
+    """``run(args)`` in a thread of its own while this (the main) thread waits, free to act on a
+    signal: Python runs a signal's handler in the main thread only, between its own steps, and
+    a thread inside one XLA call (a sweep's chunk: measured 64 s) takes none. What ``run``
+    returns or raises, this returns or raises."""
+    outcome = {}
+
+    def work():
+        try:
+            outcome["code"] = run(args)
+        except BaseException as exc:  # handed to the main thread, which reports it
+            outcome["error"] = exc
+
+    worker = threading.Thread(target=work, name=f"hoopjax {args.command}", daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.1)
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["code"]
+
+
 def console_main() -> None:
     """The ``hoopjax`` console script: :func:`main` in a process of its own.
 
     Ctrl-C ends the process at once with one line and exit status 130, as a kill would (every
     result is committed atomically, and a commit in progress finishes first): raising
     KeyboardInterrupt instead can be swallowed inside JAX's callbacks, and a teardown under a
-    running XLA computation can crash. Once the work is done, a late Ctrl-C is ignored.
+    running XLA computation can crash. The command runs beside the main thread, which acts on
+    Ctrl-C within 0.1 s (:func:`beside_the_main_thread`). Once the work is done, a late Ctrl-C
+    is ignored.
     """
+    from hoopjax._io import commits_finished
+
     prog = f"hoopjax {sys.argv[1]}" if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "hoopjax"
 
     def interrupted(signum, frame):
-        # Raw writes: the handler may have interrupted a buffered write, whose buffer would
-        # raise "reentrant call" rather than write.
-        if os.environ.get(SUPERVISED) != "1":  # the supervising parent reports it
-            with contextlib.suppress(Exception):
-                os.write(2, f"{prog}: interrupted\n".encode())
-        os._exit(EXIT_INTERRUPTED)
+        with commits_finished():  # the command's commit in progress, if any, first
+            # Raw writes: the handler may have interrupted a buffered write, whose buffer would
+            # raise "reentrant call" rather than write.
+            if os.environ.get(SUPERVISED) != "1":  # the supervising parent reports it
+                with contextlib.suppress(Exception):
+                    os.write(2, f"{prog}: interrupted\n".encode())
+            os._exit(EXIT_INTERRUPTED)
 
     signal.signal(signal.SIGINT, interrupted)
-    code = main()
+    code = main(runner=beside_the_main_thread)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     sys.exit(code)
