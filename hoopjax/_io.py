@@ -33,7 +33,8 @@ def _permissions(directory: bool = False) -> int:
 
 #: Held by a commit outside the main thread (the command line runs its command in a thread of
 #: its own): the main thread's Ctrl-C handler takes it before it ends the process
-#: (:func:`commits_finished`). Reentrant: a result's commit renames files that commit too.
+#: (:func:`commits_finished`). Reentrant: a second Ctrl-C runs the handler again while the first
+#: holds it.
 _COMMITTING = threading.RLock()
 
 

@@ -21,9 +21,10 @@ CACHE_DIR = os.environ["HOOPJAX_CACHE_DIR"]
 # programs, HLO passes and fusions unchanged; the suite's compiling fell from 565 s to 410 s, and
 # each operation may round otherwise than the optimized code). Set by environment, so the
 # command lines the tests start compile the same way (their bit-for-bit comparisons with this
-# process hold); the goldens' commands compile as a user's (tests/test_goldens.py), and so do
-# tests marked ``optimized`` (those that run more than they compile). HOOPJAX_TEST_OPTIMIZED=1
-# compiles everything so.
+# process hold); the goldens' commands compile as a user's (tests/test_goldens.py), and tests
+# marked ``optimized`` (those that run more than they compile) with LLVM's optimizations (their
+# loop emitter stays the suite's, below: XLA reads its flags once). HOOPJAX_TEST_OPTIMIZED=1
+# compiles everything as a user's.
 QUICK_COMPILE_ENV = "JAX_DISABLE_MOST_OPTIMIZATIONS"
 OPTIMIZED = os.environ.get("HOOPJAX_TEST_OPTIMIZED") == "1"
 if OPTIMIZED:
@@ -34,12 +35,13 @@ jax.config.update("jax_disable_most_optimizations", not OPTIMIZED)
 
 # And with XLA's older CPU loop emitter (LLVM IR) in place of its MLIR "fusion emitters", whose
 # MLIR pipeline per fusion was most of the compiling: the suite's CPU time fell from 871 s to
-# 586 s, its wall time from 470 s to 323 s (one machine, one hour). Its loops round otherwise, by
-# how a program fuses and by a loop's length (a batch's size): the goldens' commands compile as
-# a user's (``as_a_user``), the comparisons of one device with two run both commands with XLA's
-# own emitter (``with_xla_s_emitter``), and two comparisons with older results hold to
-# rounding under it (QUICK_EMITTER). XLA dies on a flag it does not know: a JAX that lacks
-# this one is asked first, once, in a fresh interpreter, and the suite then goes without.
+# 586 s, its wall time from 470 s to 323 s (one machine, one hour). Its loops round otherwise and
+# by how a program fuses: a sweep with sensors on two devices no longer matched one bit for bit,
+# nor a loop with a zero dither the loop without. So the goldens' commands compile as a user's
+# (``as_a_user``), the two-device sweeps with hardware run both commands with XLA's own emitter
+# (``with_xla_s_emitter``), and two comparisons hold to rounding under it (QUICK_EMITTER). XLA
+# dies on a flag it does not know: a JAX that lacks this one is asked first, once, in a fresh
+# interpreter, and the suite then goes without.
 QUICK_XLA_FLAG = "--xla_cpu_use_fusion_emitters=false"
 QUICK_XLA_FLAG_CHECKED = "HOOPJAX_TEST_XLA_FLAG_CHECKED"
 
@@ -50,7 +52,11 @@ def _xla_knows(flag: str) -> bool:
 
     probe = "import jax.numpy as jnp; jnp.zeros(1).block_until_ready()"
     env = {**os.environ, "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {flag}".strip()}
-    return subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True).returncode == 0
+    try:
+        run = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, timeout=120)
+    except subprocess.TimeoutExpired:
+        return False
+    return run.returncode == 0
 
 
 if not OPTIMIZED and QUICK_XLA_FLAG_CHECKED not in os.environ:  # the first process; its workers inherit
@@ -110,7 +116,7 @@ F64 = "float64"
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "optimized: compile this test's programs as a user's (conftest.py)")
+    config.addinivalue_line("markers", "optimized: compile this test's programs with LLVM's optimizations")
 
 
 @pytest.fixture(autouse=True)
@@ -156,7 +162,30 @@ def commands_at_once(*argvs, env: dict, timeout: float = 600) -> list:
     pipes = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True}
     procs = [subprocess.Popen([sys.executable, "-m", "hoopjax", *argv], env=env, **pipes) for argv in argvs]
     done = []
-    for argv, proc in zip(argvs, procs, strict=True):
-        out, err = proc.communicate(timeout=timeout)
-        done.append(subprocess.CompletedProcess(argv, proc.returncode, out, err))
+    try:
+        for argv, proc in zip(argvs, procs, strict=True):
+            out, err = proc.communicate(timeout=timeout)
+            done.append(subprocess.CompletedProcess(argv, proc.returncode, out, err))
+    finally:
+        for proc in procs:  # none outlives a timeout
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     return done
+
+
+def assert_flags_mean(argv, settings, dt: float) -> None:
+    """The command line ``argv``'s hardware flags resolve to the Hardware that the library makes
+    of ``settings`` (a ``robot.RobotSettings``) at step ``dt``: the same tree, the same leaves."""
+    import numpy as np
+
+    from hoopjax import robot
+    from hoopjax.cli._hardware import hardware_settings
+    from hoopjax.cli._main import build_parser
+
+    argv = [*argv, "--out", "unused"]  # parsed, not run
+    args, _ = build_parser(argv).parse_known_args(argv)
+    flags, library = robot.resolve(hardware_settings(args), dt), robot.resolve(settings, dt)
+    assert jax.tree_util.tree_structure(flags) == jax.tree_util.tree_structure(library)
+    for a, b in zip(jax.tree_util.tree_leaves(flags), jax.tree_util.tree_leaves(library), strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import commands_at_once, with_xla_s_emitter
+from conftest import assert_flags_mean, commands_at_once, with_xla_s_emitter
 
 from hoopjax.cli import main
 
@@ -146,13 +146,22 @@ def test_commands_the_sphere_does_not_take_refuse_it_in_one_line(tmp_path, capsy
 def test_a_sphere_sweep_is_the_same_on_two_devices_as_on_one(tmp_path):
     """Bit for bit, with the hardware the sphere takes (a torque limit, 50 Hz sampled control with a
     period of delay, sensor noise on every channel, encoders, friction): 10 rollouts on one device
-    and on two, both emitting XLA's loops as a user's do (conftest.py)."""
+    and on two, both emitting XLA's loops as a user's do (conftest.py). The flags mean what the
+    library's settings do."""
     import os
+
+    from hoopjax import robot
 
     flags = ["--torque-limit", "30", "--control-rate", "50", "--delay", "1",
              "--friction", "viscous=0.01,coulomb=0.02,rolling=0.005", "--encoder-counts", "4096",
              "--noise", "p=0.001,attitude=0.002,omega_s=0.01,omega_a=0.02"]  # fmt: skip
+    settings = robot.RobotSettings(
+        model="sphere", torque_limit=30.0, control_rate=50.0, delay=1, encoder_counts=4096,
+        friction={"viscous": 0.01, "coulomb": 0.02, "rolling": 0.005},
+        noise={"p": 0.001, "attitude": 0.002, "omega_s": 0.01, "omega_a": 0.02},
+    )  # fmt: skip
     argv = ["sweep", *SPHERE, "--n", "10", "--seed", "2", *QUICK, "--no-progress", *flags]
+    assert_flags_mean(argv, settings, 0.01)
     argvs = ([*argv, "--cpu-devices", str(d), "--out", str(tmp_path / f"on{d}")] for d in (1, 2))
     for run in commands_at_once(*argvs, env=with_xla_s_emitter(dict(os.environ))):
         assert run.returncode == 0, run.stderr

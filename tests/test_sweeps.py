@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import commands_at_once, with_xla_s_emitter
+from conftest import assert_flags_mean, commands_at_once, with_xla_s_emitter
 
 import hoopjax as hj
 from hoopjax.cli import main
@@ -300,7 +300,20 @@ def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
     program). At dt = 5 ms (the one SPMD program for both devices: 1 of the 130 rollouts differed).
     Both commands emit XLA's loops as a user's do (the suite's quick emitter, conftest.py, rounds
     a loop by its length). The ideal loop on two processes:
-    test_two_processes_with_jax_distributed_equal_one."""
+    test_two_processes_with_jax_distributed_equal_one. The flags mean what the library's settings
+    do."""
+    from hoopjax import robot
+
+    settings = robot.RobotSettings(
+        torque_limit=8.0,
+        control_rate=50.0,
+        delay=1,
+        noise={"o": 0.001, "theta_a": 0.002},
+        encoder_counts=4096.0,
+        velocity="estimated",
+        velocity_filter=0.02,
+        friction={"viscous": 0.01, "coulomb": 0.05, "rolling": 0.005},
+    )
     flags = [
         *REALISM_FLAGS.split(),
         "--velocity",
@@ -311,6 +324,7 @@ def test_a_sweep_with_hardware_is_the_same_on_two_devices_as_on_one(tmp_path):
         "viscous=0.01,coulomb=0.05,rolling=0.005",
     ]
     args = ["sweep", "--n", "130", "--seed", "3", "--T", "2", "--dt", "0.005", "--no-progress", *flags]
+    assert_flags_mean(args, settings, 0.005)
     argvs = ([*args, "--cpu-devices", str(d), "--out", str(tmp_path / f"on{d}")] for d in (1, 2))
     runs = commands_at_once(*argvs, env=with_xla_s_emitter(dict(os.environ)))
     for run in runs:
