@@ -46,12 +46,20 @@ QUICK_XLA_FLAG = "--xla_cpu_use_fusion_emitters=false"
 QUICK_XLA_FLAG_CHECKED = "HOOPJAX_TEST_XLA_FLAG_CHECKED"
 
 
+def with_xla_flags(env: dict, add: str = "", drop: str = "") -> dict:
+    """``env`` with the flag ``add`` in its XLA_FLAGS and every flag naming ``drop`` out of it
+    (XLA_FLAGS left out where none remain): the one place the suite edits XLA's flags."""
+    flags = [f for f in env.get("XLA_FLAGS", "").split() if not (drop and drop in f)] + add.split()
+    out = {k: v for k, v in env.items() if k != "XLA_FLAGS"}
+    return {**out, "XLA_FLAGS": " ".join(flags)} if flags else out
+
+
 def _xla_knows(flag: str) -> bool:
     import subprocess
     import sys
 
     probe = "import jax.numpy as jnp; jnp.zeros(1).block_until_ready()"
-    env = {**os.environ, "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {flag}".strip()}
+    env = with_xla_flags(dict(os.environ), add=flag)
     try:
         run = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, timeout=120)
     except subprocess.TimeoutExpired:
@@ -62,18 +70,14 @@ def _xla_knows(flag: str) -> bool:
 if not OPTIMIZED and QUICK_XLA_FLAG_CHECKED not in os.environ:  # the first process; its workers inherit
     os.environ[QUICK_XLA_FLAG_CHECKED] = "1"
     if _xla_knows(QUICK_XLA_FLAG):
-        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {QUICK_XLA_FLAG}".strip()
+        os.environ["XLA_FLAGS"] = with_xla_flags(dict(os.environ), add=QUICK_XLA_FLAG)["XLA_FLAGS"]
 #: Whether this process emits its loops so (a few comparisons hold to rounding only then).
-QUICK_EMITTER = QUICK_XLA_FLAG in os.environ.get("XLA_FLAGS", "")
+QUICK_EMITTER = QUICK_XLA_FLAG in os.environ.get("XLA_FLAGS", "").split()
 
 
 def with_xla_s_emitter(env: dict) -> dict:
     """``env`` without the quick emitter: a command started with it emits its loops as a user's."""
-    out = {k: v for k, v in env.items() if k != "XLA_FLAGS"}
-    flags = env.get("XLA_FLAGS", "").replace(QUICK_XLA_FLAG, "").strip()
-    if flags:
-        out["XLA_FLAGS"] = flags
-    return out
+    return with_xla_flags(env, drop=QUICK_XLA_FLAG)
 
 
 def as_a_user(env: dict) -> dict:
@@ -83,11 +87,7 @@ def as_a_user(env: dict) -> dict:
 
 def without_a_device_count(env: dict) -> dict:
     """``env`` with no CPU device count in XLA_FLAGS (the suite's quick compile kept)."""
-    flags = [f for f in env.get("XLA_FLAGS", "").split() if "xla_force_host_platform_device_count" not in f]
-    out = {k: v for k, v in env.items() if k != "XLA_FLAGS"}
-    if flags:
-        out["XLA_FLAGS"] = " ".join(flags)
-    return out
+    return with_xla_flags(env, drop="xla_force_host_platform_device_count")
 
 
 jax.config.update("jax_enable_x64", True)
